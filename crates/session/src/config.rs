@@ -1,0 +1,709 @@
+//! Rig and scene descriptions (`rig-config/*.toml`).
+//!
+//! One schema covers the four kinds of source that produce a session: the
+//! physical rig, the emulated rig, a DEM scene and the reduced model. Which
+//! sections a file must carry depends on its `kind`:
+//!
+//! | kind       | required sections                                  |
+//! | ---------- | -------------------------------------------------- |
+//! | `physical` | `table`, `wheel`, `arm`, `profiler`, `trigger`, `ports` |
+//! | `emulated` | `table`, `wheel`, `arm`, `profiler`, `trigger`, `emulator` |
+//! | `dem`      | `wheel`, `dem`                                     |
+//! | `reduced`  | `table`, `wheel`, `reduced`                        |
+//!
+//! Unknown keys are errors, and every error names the file, line, column
+//! and key. Range checks run while deserialising, so they get the line of
+//! the offending value from the TOML parser. Defaults are stated once, in
+//! the documentation of each field.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Deserializer, Serialize};
+
+use crate::error::{Error, Result, line_column};
+
+/// Which program produces the session.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RigKind {
+    /// The rotating table in the lab, read over serial ports.
+    Physical,
+    /// A program that speaks the rig's serial protocols on pseudo-terminals.
+    Emulated,
+    /// A 2D soft-disk DEM scene.
+    Dem,
+    /// The reduced model: a wheel bouncing on a 1D height field.
+    Reduced,
+}
+
+impl RigKind {
+    /// The name used in files.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            RigKind::Physical => "physical",
+            RigKind::Emulated => "emulated",
+            RigKind::Dem => "dem",
+            RigKind::Reduced => "reduced",
+        }
+    }
+}
+
+/// A whole rig or scene description.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RigConfig {
+    /// Which source this file describes.
+    pub kind: RigKind,
+    /// A short human name, shown by `inspect`.
+    pub name: String,
+    /// Free text. Default: empty.
+    #[serde(default)]
+    pub description: String,
+    pub table: Option<TableConfig>,
+    pub wheel: WheelConfig,
+    pub arm: Option<ArmConfig>,
+    pub profiler: Option<ProfilerConfig>,
+    pub trigger: Option<TriggerConfig>,
+    pub ports: Option<PortsConfig>,
+    pub emulator: Option<EmulatorConfig>,
+    pub dem: Option<DemConfig>,
+    pub reduced: Option<ReducedConfig>,
+}
+
+/// The rotating table.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TableConfig {
+    /// Table diameter.
+    #[serde(deserialize_with = "positive")]
+    pub diameter_m: f64,
+    /// Radius of the wheel's track, where the sand bed is. Must not exceed
+    /// half the diameter.
+    #[serde(deserialize_with = "positive")]
+    pub track_radius_m: f64,
+    /// Nominal rotation rate (the paper ran 0.2 to 0.8 Hz, typically 0.6).
+    #[serde(deserialize_with = "positive")]
+    pub rotation_hz: f64,
+}
+
+impl TableConfig {
+    /// Length of the track: the period of the track coordinate `x_m`.
+    pub fn circumference_m(&self) -> f64 {
+        std::f64::consts::TAU * self.track_radius_m
+    }
+
+    /// Speed of the bed under the wheel at the nominal rotation rate.
+    pub fn nominal_speed_m_s(&self) -> f64 {
+        self.circumference_m() * self.rotation_hz
+    }
+}
+
+/// Shape of the wheel. The paper also ran a non-rotating square.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum WheelShape {
+    /// A rolling disk (default).
+    #[default]
+    Disk,
+    /// A non-rotating square of side `diameter_m`.
+    Square,
+}
+
+/// The wheel (for DEM scenes, its size and density may instead be given
+/// relative to the grains in `[dem]`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WheelConfig {
+    /// Mass of the wheel plus the share of the arm it carries.
+    #[serde(deserialize_with = "positive")]
+    pub mass_kg: f64,
+    /// Wheel diameter (the paper's: 100 mm).
+    #[serde(deserialize_with = "positive")]
+    pub diameter_m: f64,
+    /// Wheel width across the track (the paper's: 20 mm).
+    #[serde(deserialize_with = "positive")]
+    pub width_m: f64,
+    /// Default: `disk`.
+    #[serde(default)]
+    pub shape: WheelShape,
+}
+
+/// The lever arm and its potentiometer.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ArmConfig {
+    /// Pivot to wheel axle (the paper's: 330 mm).
+    #[serde(deserialize_with = "positive")]
+    pub length_m: f64,
+    /// Height of the pivot above the undisturbed bed surface.
+    #[serde(deserialize_with = "finite")]
+    pub pivot_height_m: f64,
+    pub potentiometer: PotentiometerCalibration,
+}
+
+/// ADC counts to arm angle: `angle = angle_at_zero_deg + deg_per_count * counts`,
+/// the angle measured from the horizontal, positive with the wheel below
+/// the pivot.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PotentiometerCalibration {
+    /// ADC resolution. Default: 12 bits.
+    #[serde(default = "default_adc_bits")]
+    pub adc_bits: u8,
+    #[serde(deserialize_with = "finite")]
+    pub angle_at_zero_deg: f64,
+    #[serde(deserialize_with = "finite")]
+    pub deg_per_count: f64,
+}
+
+fn default_adc_bits() -> u8 {
+    12
+}
+
+/// The laser displacement profiler looking at the bed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProfilerConfig {
+    /// Angular position of the laser spot on the table frame, measured in
+    /// the driving direction from the trigger sensor.
+    #[serde(deserialize_with = "finite")]
+    pub angle_deg: f64,
+    /// Profiles per second.
+    #[serde(deserialize_with = "positive")]
+    pub sample_rate_hz: f64,
+    /// Points per profile across the track (1 for a point sensor).
+    /// Default: 1.
+    #[serde(default = "one")]
+    pub points_per_profile: u32,
+    pub calibration: ProfilerCalibration,
+}
+
+fn one() -> u32 {
+    1
+}
+
+/// Raw profiler value to bed height: `height = offset_m + m_per_count * raw`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProfilerCalibration {
+    #[serde(deserialize_with = "finite")]
+    pub offset_m: f64,
+    #[serde(deserialize_with = "finite")]
+    pub m_per_count: f64,
+}
+
+/// Which edge of the optical sensor marks a rotation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Edge {
+    #[default]
+    Rising,
+    Falling,
+}
+
+/// The once-per-rotation optical trigger.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TriggerConfig {
+    /// Angular position of the wheel contact point from the trigger, in
+    /// the driving direction: where `x_m = 0` lies on the bed. Default: 0.
+    #[serde(default, deserialize_with = "finite")]
+    pub wheel_angle_deg: f64,
+    /// Default: `rising`.
+    #[serde(default)]
+    pub edge: Edge,
+    /// Pulses closer together than this are bounces of the sensor and
+    /// ignored. Default: 0.5 s (the table turns at most at 0.8 Hz).
+    #[serde(default = "default_debounce_s", deserialize_with = "positive")]
+    pub min_period_s: f64,
+}
+
+fn default_debounce_s() -> f64 {
+    0.5
+}
+
+/// The serial ports of the rig.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PortsConfig {
+    /// The arm and trigger microcontroller.
+    pub arm: PortConfig,
+    /// The laser profiler.
+    pub profiler: PortConfig,
+}
+
+/// Parity of a serial line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Parity {
+    #[default]
+    None,
+    Even,
+    Odd,
+}
+
+/// One serial port.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PortConfig {
+    /// Device path, e.g. `/dev/ttyACM0`.
+    pub path: PathBuf,
+    /// Line rate. Default: 921600 baud.
+    #[serde(default = "default_baud")]
+    pub baud: u32,
+    /// Default: 8.
+    #[serde(default = "default_data_bits")]
+    pub data_bits: u8,
+    /// Default: `none`.
+    #[serde(default)]
+    pub parity: Parity,
+    /// Default: 1.
+    #[serde(default = "default_stop_bits")]
+    pub stop_bits: u8,
+}
+
+fn default_baud() -> u32 {
+    921_600
+}
+fn default_data_bits() -> u8 {
+    8
+}
+fn default_stop_bits() -> u8 {
+    1
+}
+
+/// The emulated rig: the bed it pretends to measure and the faults it
+/// injects.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EmulatorConfig {
+    /// Seed of every random choice. Default: 1.
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+    /// Ripples grow only above this bed speed. Default: 1.5 m/s (the paper's v_c).
+    #[serde(default = "default_critical_speed", deserialize_with = "positive")]
+    pub critical_speed_m_s: f64,
+    /// Potentiometer sample rate, 1 to 5 kHz. Default: 2000 Hz.
+    #[serde(default = "default_adc_rate", deserialize_with = "positive")]
+    pub adc_rate_hz: f64,
+    /// Faults injected on both ports. Default: none.
+    #[serde(default)]
+    pub faults: FaultConfig,
+}
+
+fn default_seed() -> u64 {
+    1
+}
+fn default_critical_speed() -> f64 {
+    1.5
+}
+fn default_adc_rate() -> f64 {
+    2000.0
+}
+
+/// Faults the emulated rig injects.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FaultConfig {
+    /// Probability that a byte is corrupted. Default: 0.
+    #[serde(default, deserialize_with = "probability")]
+    pub corrupt_byte_rate: f64,
+    /// Probability that a frame is dropped. Default: 0.
+    #[serde(default, deserialize_with = "probability")]
+    pub drop_frame_rate: f64,
+    /// Relative error of the device clocks. Default: 0.
+    #[serde(default, deserialize_with = "finite")]
+    pub clock_drift_ppm: f64,
+    /// Standard deviation of timestamp jitter. Default: 0.
+    #[serde(default, deserialize_with = "non_negative")]
+    pub clock_jitter_s: f64,
+}
+
+/// Where the DEM bed lies on: a flat frictional wall, a layer of fixed
+/// grains, or nothing.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Floor {
+    #[default]
+    Flat,
+    Rough,
+    None,
+}
+
+/// A DEM scene. Defaults are the paper's.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DemConfig {
+    /// Length of the periodic box (the paper's: 1500 diameters = 12 m).
+    #[serde(deserialize_with = "positive")]
+    pub periodic_length_m: f64,
+    /// Mean grain diameter. Default: 8 mm.
+    #[serde(default = "default_grain_diameter", deserialize_with = "positive")]
+    pub grain_diameter_m: f64,
+    /// Half-width of the uniform diameter spread, relative. Default: 0.2.
+    #[serde(default = "default_polydispersity", deserialize_with = "fraction")]
+    pub polydispersity: f64,
+    /// Mass of an 8 mm grain; the 2D density is fixed, so mass grows as
+    /// d^2. Default: 0.16 g.
+    #[serde(default = "default_grain_mass", deserialize_with = "positive")]
+    pub grain_mass_at_8mm_kg: f64,
+    /// Bed thickness in mean diameters. Default: 20.
+    #[serde(default = "default_thickness", deserialize_with = "positive")]
+    pub bed_thickness_diameters: f64,
+    /// Normal spring constant. Default: 40 kN/m.
+    #[serde(default = "default_kn", deserialize_with = "positive")]
+    pub normal_stiffness_n_per_m: f64,
+    /// Coefficient of restitution. Default: 0.5.
+    #[serde(default = "default_restitution", deserialize_with = "restitution")]
+    pub restitution: f64,
+    /// Coulomb friction coefficient. Default: 0.3.
+    #[serde(default = "default_friction", deserialize_with = "non_negative")]
+    pub friction: f64,
+    /// Default: 9.81 m/s^2 (0 allowed).
+    #[serde(default = "default_gravity", deserialize_with = "non_negative")]
+    pub gravity_m_s2: f64,
+    /// Default: `flat`.
+    #[serde(default)]
+    pub floor: Floor,
+    /// Wheel diameter over mean grain diameter. Default: 12.5.
+    #[serde(default = "default_wheel_ratio", deserialize_with = "positive")]
+    pub wheel_diameter_ratio: f64,
+    /// Wheel 2D density over grain 2D density. Default: 0.2.
+    #[serde(default = "default_wheel_density", deserialize_with = "positive")]
+    pub wheel_density_ratio: f64,
+    /// Imposed horizontal wheel speed.
+    #[serde(deserialize_with = "non_negative")]
+    pub wheel_speed_m_s: f64,
+    /// Simulated time, when the run is not counted in passes. Default: none.
+    #[serde(default, deserialize_with = "optional_positive")]
+    pub duration_s: Option<f64>,
+    /// Passes of the wheel. Default: none.
+    #[serde(default)]
+    pub passes: Option<u32>,
+    /// Grain snapshots every so many seconds. Default: none.
+    #[serde(default, deserialize_with = "optional_positive")]
+    pub snapshot_interval_s: Option<f64>,
+    /// A grain table (CSV or Parquet) to start from instead of a settled
+    /// random bed, relative to this file.
+    #[serde(default)]
+    pub initial_grains: Option<PathBuf>,
+    /// Default: 1.
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+}
+
+fn default_grain_diameter() -> f64 {
+    0.008
+}
+fn default_polydispersity() -> f64 {
+    0.2
+}
+fn default_grain_mass() -> f64 {
+    0.16e-3
+}
+fn default_thickness() -> f64 {
+    20.0
+}
+fn default_kn() -> f64 {
+    40_000.0
+}
+fn default_restitution() -> f64 {
+    0.5
+}
+fn default_friction() -> f64 {
+    0.3
+}
+fn default_gravity() -> f64 {
+    9.81
+}
+fn default_wheel_ratio() -> f64 {
+    12.5
+}
+fn default_wheel_density() -> f64 {
+    0.2
+}
+
+/// The reduced model: a wheel with vertical dynamics on a periodic height
+/// field. Its force-law coefficients come from a calibration file made by
+/// a command, not from constants.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReducedConfig {
+    /// Cells of the height field around the track. Default: 4096.
+    #[serde(default = "default_cells")]
+    pub cells: u32,
+    /// 2D bed density: 3D density times wheel width. Default: 30 kg/m
+    /// (1500 kg/m^3 sand under a 20 mm wheel).
+    #[serde(default = "default_rho2d", deserialize_with = "positive")]
+    pub bed_density_kg_per_m: f64,
+    /// Angle of repose. Default: 32 degrees.
+    #[serde(default = "default_repose", deserialize_with = "positive")]
+    pub repose_angle_deg: f64,
+    /// Initial bed roughness (standard deviation). Default: 0.1 mm.
+    #[serde(default = "default_roughness", deserialize_with = "non_negative")]
+    pub initial_roughness_m: f64,
+    /// Rotations to run. Default: 200.
+    #[serde(default = "default_passes")]
+    pub passes: u32,
+    /// Calibration file of the force law, relative to this file. Default: none.
+    #[serde(default)]
+    pub calibration: Option<PathBuf>,
+    /// Default: 1.
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+}
+
+fn default_cells() -> u32 {
+    4096
+}
+fn default_rho2d() -> f64 {
+    30.0
+}
+fn default_repose() -> f64 {
+    32.0
+}
+fn default_roughness() -> f64 {
+    1e-4
+}
+fn default_passes() -> u32 {
+    200
+}
+
+// --- range checks that run inside deserialisation, so that the TOML
+// parser attaches the line of the offending value to the error.
+
+fn checked<'de, D: Deserializer<'de>>(d: D, ok: fn(f64) -> bool, what: &str) -> Result<f64, D::Error> {
+    let v = f64::deserialize(d)?;
+    if ok(v) {
+        Ok(v)
+    } else {
+        Err(serde::de::Error::custom(format!("{v} is out of range: must be {what}")))
+    }
+}
+
+fn positive<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    checked(d, |v| v.is_finite() && v > 0.0, "a finite number > 0")
+}
+fn non_negative<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    checked(d, |v| v.is_finite() && v >= 0.0, "a finite number >= 0")
+}
+fn finite<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    checked(d, f64::is_finite, "finite")
+}
+fn probability<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    checked(d, |v| (0.0..=1.0).contains(&v), "between 0 and 1")
+}
+fn fraction<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    checked(d, |v| (0.0..1.0).contains(&v), "at least 0 and below 1")
+}
+fn restitution<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    checked(d, |v| v > 0.0 && v <= 1.0, "above 0 and at most 1")
+}
+fn optional_positive<'de, D: Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
+    positive(d).map(Some)
+}
+
+impl RigConfig {
+    /// Reads and checks a rig or scene file.
+    pub fn load(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        Self::parse(&text, path)
+    }
+
+    /// Parses and checks rig-file text; `path` is only used in errors.
+    pub fn parse(text: &str, path: &Path) -> Result<Self> {
+        let config: RigConfig = toml::from_str(text).map_err(|e| Error::from_toml(path, text, &e))?;
+        config.check(text, path)?;
+        Ok(config)
+    }
+
+    /// The checks that involve more than one value.
+    fn check(&self, text: &str, path: &Path) -> Result<()> {
+        let required: &[(&str, bool)] = match self.kind {
+            RigKind::Physical => &[
+                ("table", self.table.is_some()),
+                ("arm", self.arm.is_some()),
+                ("profiler", self.profiler.is_some()),
+                ("trigger", self.trigger.is_some()),
+                ("ports", self.ports.is_some()),
+            ],
+            RigKind::Emulated => &[
+                ("table", self.table.is_some()),
+                ("arm", self.arm.is_some()),
+                ("profiler", self.profiler.is_some()),
+                ("trigger", self.trigger.is_some()),
+                ("emulator", self.emulator.is_some()),
+            ],
+            RigKind::Dem => &[("dem", self.dem.is_some())],
+            RigKind::Reduced => &[("table", self.table.is_some()), ("reduced", self.reduced.is_some())],
+        };
+        if let Some((section, _)) = required.iter().find(|(_, present)| !present) {
+            return Err(semantic_error(
+                path,
+                text,
+                "kind",
+                format!("kind `{}` needs a [{section}] section", self.kind.as_str()),
+            ));
+        }
+        if let Some(table) = &self.table
+            && table.track_radius_m > table.diameter_m / 2.0
+        {
+            return Err(semantic_error(
+                path,
+                text,
+                "track_radius_m",
+                format!(
+                    "track radius {} m lies outside a table of diameter {} m",
+                    table.track_radius_m, table.diameter_m
+                ),
+            ));
+        }
+        if let Some(emulator) = &self.emulator
+            && !(1000.0..=5000.0).contains(&emulator.adc_rate_hz)
+        {
+            return Err(semantic_error(
+                path,
+                text,
+                "adc_rate_hz",
+                format!("{} Hz is out of range: the arm ADC runs at 1 to 5 kHz", emulator.adc_rate_hz),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Length of the periodic track coordinate of sessions this source
+    /// writes: the table track, or the DEM box.
+    pub fn circumference_m(&self) -> Option<f64> {
+        match (&self.dem, &self.table) {
+            (Some(dem), _) if self.kind == RigKind::Dem => Some(dem.periodic_length_m),
+            (_, Some(table)) => Some(table.circumference_m()),
+            _ => None,
+        }
+    }
+
+    /// The file as a TOML table, for the full copy kept in `session.toml`.
+    pub fn to_table(&self) -> toml::Table {
+        toml::Table::try_from(self).unwrap_or_default()
+    }
+}
+
+/// An error found after parsing, located at the first line that sets `key`.
+fn semantic_error(path: &Path, text: &str, key: &str, message: String) -> Error {
+    let offset = text
+        .lines()
+        .scan(0usize, |pos, line| {
+            let start = *pos;
+            *pos += line.len() + 1;
+            Some((start, line))
+        })
+        .find(|(_, line)| {
+            line.trim_start()
+                .strip_prefix(key)
+                .is_some_and(|rest| rest.trim_start().starts_with('='))
+        })
+        .map_or(0, |(start, _)| start);
+    let (line, column) = line_column(text, offset);
+    Error::Toml {
+        path: PathBuf::from(path),
+        line,
+        column,
+        key: Some(key.to_string()),
+        message,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+
+    const MINIMAL_REDUCED: &str = r#"
+kind = "reduced"
+name = "test"
+
+[table]
+diameter_m = 1.0
+track_radius_m = 0.45
+rotation_hz = 0.6
+
+[wheel]
+mass_kg = 0.5
+diameter_m = 0.1
+width_m = 0.02
+
+[reduced]
+"#;
+
+    fn err(text: &str) -> Error {
+        RigConfig::parse(text, Path::new("x.toml")).unwrap_err()
+    }
+
+    #[test]
+    fn minimal_reduced_scene_takes_documented_defaults() {
+        let c = RigConfig::parse(MINIMAL_REDUCED, Path::new("x.toml")).unwrap();
+        let r = c.reduced.as_ref().unwrap();
+        assert_eq!(r.cells, 4096);
+        assert_eq!(r.passes, 200);
+        assert_eq!(c.wheel.shape, WheelShape::Disk);
+        let circ = c.circumference_m().unwrap();
+        assert!((circ - 2.0 * std::f64::consts::PI * 0.45).abs() < 1e-12);
+    }
+
+    #[test]
+    fn unknown_key_names_line_and_key() {
+        let text = MINIMAL_REDUCED.replace("width_m = 0.02", "width_m = 0.02\ncolour = \"red\"");
+        match err(&text) {
+            Error::Toml { line, key, message, .. } => {
+                assert_eq!(line, 14);
+                assert_eq!(key.as_deref(), Some("colour"));
+                assert!(message.contains("unknown field"), "{message}");
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn wrong_type_names_line_and_key() {
+        let text = MINIMAL_REDUCED.replace("mass_kg = 0.5", "mass_kg = \"heavy\"");
+        match err(&text) {
+            Error::Toml { line, key, .. } => {
+                assert_eq!(line, 11);
+                assert_eq!(key.as_deref(), Some("mass_kg"));
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn out_of_range_value_names_line() {
+        let text = MINIMAL_REDUCED.replace("mass_kg = 0.5", "mass_kg = -0.5");
+        let e = err(&text);
+        let shown = e.to_string();
+        assert!(shown.starts_with("x.toml:11:"), "{shown}");
+        assert!(shown.contains("mass_kg"), "{shown}");
+        assert!(shown.contains("> 0"), "{shown}");
+    }
+
+    #[test]
+    fn missing_section_for_kind_is_an_error_at_kind() {
+        let text = MINIMAL_REDUCED.replace("[reduced]", "");
+        let shown = err(&text).to_string();
+        assert!(shown.starts_with("x.toml:2:"), "{shown}");
+        assert!(shown.contains("[reduced]"), "{shown}");
+    }
+
+    #[test]
+    fn track_outside_table_is_rejected() {
+        let text = MINIMAL_REDUCED.replace("track_radius_m = 0.45", "track_radius_m = 0.6");
+        let shown = err(&text).to_string();
+        assert!(shown.starts_with("x.toml:7:"), "{shown}");
+    }
+
+    #[test]
+    fn config_round_trips_through_a_toml_table() {
+        let c = RigConfig::parse(MINIMAL_REDUCED, Path::new("x.toml")).unwrap();
+        let table = c.to_table();
+        let back: RigConfig = table.try_into().unwrap();
+        assert_eq!(back, c);
+    }
+}

@@ -1,0 +1,98 @@
+//! The unit of data: one rotation of the table (or one DEM pass).
+
+/// The bed height along the track, sampled at positions `x_m` in
+/// `[0, circumference)`, increasing.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct BedProfile {
+    pub x_m: Vec<f64>,
+    pub height_m: Vec<f64>,
+}
+
+/// The wheel along one rotation: time since the rotation began, position
+/// on the track, height of the wheel's lowest point, and whether it
+/// touches the bed there.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct WheelTrack {
+    pub t_s: Vec<f64>,
+    pub x_m: Vec<f64>,
+    pub z_m: Vec<f64>,
+    pub in_contact: Vec<bool>,
+}
+
+impl WheelTrack {
+    pub fn len(&self) -> usize {
+        self.t_s.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.t_s.is_empty()
+    }
+}
+
+/// One rotation as the session stores it.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Rotation {
+    /// Rotation number; successive rotations need not be consecutive
+    /// (an import may name rotations 5 and 80).
+    pub rotation: u32,
+    /// Start of the rotation, seconds after the session was created, when
+    /// the source has a clock (imported profiles have none).
+    pub start_t_s: Option<f64>,
+    /// Time between the trigger pulses that bound it, when known.
+    pub period_s: Option<f64>,
+    /// Bed speed under the wheel, when known.
+    pub speed_m_s: Option<f64>,
+    /// Samples the source lost during this rotation.
+    pub dropped_samples: u32,
+    pub profile: BedProfile,
+    pub wheel: WheelTrack,
+}
+
+impl Rotation {
+    /// Checks that the columns line up and hold finite numbers, so that a
+    /// bad rotation is refused before it reaches the journal.
+    pub fn check(&self) -> Result<(), String> {
+        let r = self.rotation;
+        if self.profile.x_m.len() != self.profile.height_m.len() {
+            return Err(format!(
+                "rotation {r}: profile has {} positions but {} heights",
+                self.profile.x_m.len(),
+                self.profile.height_m.len()
+            ));
+        }
+        let w = &self.wheel;
+        let n = w.t_s.len();
+        if w.x_m.len() != n || w.z_m.len() != n || w.in_contact.len() != n {
+            return Err(format!(
+                "rotation {r}: wheel columns differ in length (t {n}, x {}, z {}, contact {})",
+                w.x_m.len(),
+                w.z_m.len(),
+                w.in_contact.len()
+            ));
+        }
+        let columns: [(&str, &[f64]); 5] = [
+            ("profile x_m", &self.profile.x_m),
+            ("profile height_m", &self.profile.height_m),
+            ("wheel t_s", &w.t_s),
+            ("wheel x_m", &w.x_m),
+            ("wheel z_m", &w.z_m),
+        ];
+        for (name, values) in columns {
+            if let Some(i) = values.iter().position(|v| !v.is_finite()) {
+                return Err(format!("rotation {r}: {name}[{i}] is {}", values[i]));
+            }
+        }
+        for (name, v) in [
+            ("start_t_s", self.start_t_s),
+            ("period_s", self.period_s),
+            ("speed_m_s", self.speed_m_s),
+        ] {
+            if let Some(v) = v
+                && !v.is_finite()
+            {
+                return Err(format!("rotation {r}: {name} is {v}"));
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,277 @@
+//! Writing, reading and recovering session directories.
+//!
+//! ```text
+//! SESSION_DIR/
+//!   session.toml        metadata, status, event log (rewritten atomically)
+//!   journal.wbj         append-only records while recording (removed on close)
+//!   rotations.parquet   written on close or recovery
+//!   profiles.parquet
+//!   wheel.parquet
+//! ```
+
+use std::fs::{self, File, OpenOptions};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use crate::error::{Error, Result};
+use crate::fsutil;
+use crate::journal::{self, Damage, Entry};
+use crate::meta::{Event, EventKind, RunParameters, SessionMeta, Source, Status};
+use crate::rotation::Rotation;
+use crate::tables;
+
+pub const META_FILE: &str = "session.toml";
+
+/// Appends rotations to a new session, one durable record at a time.
+///
+/// Each [`append`](Self::append) returns only after the record is on disk,
+/// so a writer killed at any byte loses at most the rotation it was
+/// writing. While it lives, the writer holds an exclusive lock on the
+/// journal, so `recover` cannot run under a live recording.
+#[derive(Debug)]
+pub struct SessionWriter {
+    dir: PathBuf,
+    meta: SessionMeta,
+    journal: File,
+    last_rotation: Option<u32>,
+    rotations: usize,
+}
+
+impl SessionWriter {
+    /// Creates `dir` (which must not exist, or be empty) and starts a
+    /// session in it with status `recording`.
+    pub fn create(dir: &Path, source: Source, run: RunParameters) -> Result<Self> {
+        if !(run.circumference_m.is_finite() && run.circumference_m > 0.0) {
+            return Err(Error::invalid(
+                dir,
+                format!("circumference {} m must be a finite number > 0", run.circumference_m),
+            ));
+        }
+        if dir.exists() {
+            let empty = fs::read_dir(dir).map_err(|e| Error::io(dir, e))?.next().is_none();
+            if !empty {
+                return Err(Error::state(dir, "already exists and is not empty; choose a new session directory"));
+            }
+        }
+        fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+        let meta = SessionMeta::new(source, run);
+        fsutil::write_atomic(&dir.join(META_FILE), meta.to_toml().as_bytes())?;
+        let journal_path = dir.join(journal::FILE_NAME);
+        let mut journal = OpenOptions::new()
+            .create_new(true)
+            .append(true)
+            .open(&journal_path)
+            .map_err(|e| Error::io(&journal_path, e))?;
+        journal
+            .try_lock()
+            .map_err(|e| Error::state(&journal_path, format!("cannot lock the journal: {e}")))?;
+        journal
+            .write_all(journal::HEADER)
+            .and_then(|()| journal.sync_all())
+            .map_err(|e| Error::io(&journal_path, e))?;
+        fsutil::sync_dir(dir)?;
+        Ok(SessionWriter {
+            dir: dir.to_path_buf(),
+            meta,
+            journal,
+            last_rotation: None,
+            rotations: 0,
+        })
+    }
+
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    pub fn meta(&self) -> &SessionMeta {
+        &self.meta
+    }
+
+    /// Rotations appended so far.
+    pub fn rotations(&self) -> usize {
+        self.rotations
+    }
+
+    /// Appends one complete rotation and flushes it to disk. Rotation
+    /// numbers must increase.
+    pub fn append(&mut self, rotation: &Rotation) -> Result<()> {
+        let journal_path = self.dir.join(journal::FILE_NAME);
+        rotation.check().map_err(|m| Error::invalid(&journal_path, m))?;
+        if let Some(last) = self.last_rotation
+            && rotation.rotation <= last
+        {
+            return Err(Error::invalid(
+                &journal_path,
+                format!(
+                    "rotation {} does not follow rotation {last}: numbers must increase",
+                    rotation.rotation
+                ),
+            ));
+        }
+        self.write_record(&Entry::Rotation(rotation.clone()))?;
+        self.last_rotation = Some(rotation.rotation);
+        self.rotations += 1;
+        Ok(())
+    }
+
+    /// Adds an entry to the event log, durably.
+    pub fn log(&mut self, event: Event) -> Result<()> {
+        self.write_record(&Entry::Event(event))
+    }
+
+    fn write_record(&mut self, entry: &Entry) -> Result<()> {
+        let record = journal::encode(entry);
+        self.journal
+            .write_all(&record)
+            .and_then(|()| self.journal.sync_data())
+            .map_err(|e| Error::io(self.dir.join(journal::FILE_NAME), e))
+    }
+
+    /// Closes the session: writes the Parquet tables and sets `status`
+    /// (`complete` or `aborted`).
+    pub fn finish(self, status: Status) -> Result<SessionMeta> {
+        let SessionWriter { dir, journal, .. } = self;
+        Ok(finalize(&dir, status, journal)?.meta)
+    }
+}
+
+/// What `recover` found.
+#[derive(Debug, Clone)]
+pub struct Recovery {
+    pub meta: SessionMeta,
+    pub rotations: usize,
+    pub damage: Vec<Damage>,
+}
+
+/// Rebuilds a session whose writer died: every complete rotation in the
+/// journal is kept, damaged bytes are reported in the event log, and the
+/// status becomes `recovered`.
+pub fn recover(dir: &Path) -> Result<Recovery> {
+    let meta = read_meta(dir)?;
+    if meta.status != Status::Recording {
+        return Err(Error::state(
+            dir,
+            format!("session is {}, not recording: there is nothing to recover", meta.status.as_str()),
+        ));
+    }
+    let journal_path = dir.join(journal::FILE_NAME);
+    let journal = File::open(&journal_path).map_err(|e| Error::io(&journal_path, e))?;
+    if journal.try_lock().is_err() {
+        return Err(Error::state(
+            &journal_path,
+            "is locked by a live writer: the session is still recording",
+        ));
+    }
+    finalize(dir, Status::Recovered, journal)
+}
+
+/// Turns the journal into Parquet tables and sets the final status. The
+/// order (tables, then `session.toml`, then removing the journal) means a
+/// crash at any step leaves a session that is either still `recording`
+/// (and recoverable again) or fully closed.
+///
+/// `_lock` is the locked journal handle, held until the journal is gone.
+fn finalize(dir: &Path, status: Status, _lock: File) -> Result<Recovery> {
+    let mut meta = read_meta(dir)?;
+    let mut extra_events = Vec::new();
+    let journal_path = dir.join(journal::FILE_NAME);
+    let (rotations, events, damage) = read_journal(&journal_path)?;
+    for d in &damage {
+        let what = if d.at_end {
+            "torn tail (a record the writer did not finish)"
+        } else {
+            "corrupted record"
+        };
+        extra_events.push(Event::now(
+            EventKind::TornTail,
+            format!("journal: {} bytes at offset {} discarded: {what}", d.len, d.offset),
+        ));
+    }
+    if status == Status::Recovered {
+        extra_events.push(Event::now(
+            EventKind::Recovered,
+            format!("recovered {} complete rotations from the journal", rotations.len()),
+        ));
+    }
+    tables::write_all(dir, &rotations)?;
+    meta.events.extend(events);
+    meta.events.extend(extra_events);
+    meta.status = status;
+    fsutil::write_atomic(&dir.join(META_FILE), meta.to_toml().as_bytes())?;
+    fs::remove_file(&journal_path).map_err(|e| Error::io(&journal_path, e))?;
+    fsutil::sync_dir(dir)?;
+    Ok(Recovery {
+        meta,
+        rotations: rotations.len(),
+        damage,
+    })
+}
+
+type JournalParts = (Vec<Rotation>, Vec<Event>, Vec<Damage>);
+
+fn read_journal(path: &Path) -> Result<JournalParts> {
+    let bytes = fs::read(path).map_err(|e| Error::io(path, e))?;
+    let contents = journal::decode(&bytes).map_err(|message| Error::Journal {
+        path: path.to_path_buf(),
+        message,
+    })?;
+    let mut rotations = Vec::new();
+    let mut events = Vec::new();
+    for entry in contents.entries {
+        match entry {
+            Entry::Rotation(r) => rotations.push(r),
+            Entry::Event(e) => events.push(e),
+        }
+    }
+    Ok((rotations, events, contents.damage))
+}
+
+fn read_meta(dir: &Path) -> Result<SessionMeta> {
+    let path = dir.join(META_FILE);
+    if !dir.is_dir() {
+        return Err(Error::state(dir, "is not a directory (a session is a directory)"));
+    }
+    let text = match fs::read_to_string(&path) {
+        Ok(text) => text,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            return Err(Error::state(dir, format!("not a session directory: it has no {META_FILE}")));
+        }
+        Err(e) if e.kind() == std::io::ErrorKind::InvalidData => {
+            return Err(Error::invalid(&path, "is not UTF-8 text (not a session.toml)"));
+        }
+        Err(e) => return Err(Error::io(&path, e)),
+    };
+    SessionMeta::parse(&text, &path)
+}
+
+/// A session read from disk.
+#[derive(Debug, Clone)]
+pub struct Session {
+    pub dir: PathBuf,
+    pub meta: SessionMeta,
+    pub rotations: Vec<Rotation>,
+    /// Journal damage seen while reading a session that is still
+    /// recording (closed sessions report it in their event log).
+    pub live_damage: Vec<Damage>,
+}
+
+impl Session {
+    /// Reads a session. A closed one is read from its Parquet tables; one
+    /// still recording (or whose writer died) from its journal, read-only.
+    pub fn open(dir: &Path) -> Result<Session> {
+        let mut meta = read_meta(dir)?;
+        let (rotations, live_damage) = if meta.status == Status::Recording {
+            let (rotations, events, damage) = read_journal(&dir.join(journal::FILE_NAME))?;
+            meta.events.extend(events);
+            (rotations, damage)
+        } else {
+            (tables::read_all(dir)?, Vec::new())
+        };
+        Ok(Session {
+            dir: dir.to_path_buf(),
+            meta,
+            rotations,
+            live_damage,
+        })
+    }
+}

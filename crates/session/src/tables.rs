@@ -1,0 +1,244 @@
+//! The Parquet tables of a closed session, and the only place polars is
+//! used for them.
+//!
+//! | file                | columns                                                        |
+//! | ------------------- | -------------------------------------------------------------- |
+//! | `rotations.parquet` | rotation u32, start_t_s?, period_s?, speed_m_s? f64, profile_samples, wheel_samples, dropped_samples u32 |
+//! | `profiles.parquet`  | rotation u32, x_m f64, height_m f64                            |
+//! | `wheel.parquet`     | rotation u32, t_s f64, x_m f64, z_m f64, in_contact bool       |
+//!
+//! `?` marks nullable columns. Rows are in rotation order, then in order
+//! along the track (profiles) or in time (wheel).
+
+use std::fs::File;
+use std::path::Path;
+
+use polars::prelude::*;
+
+use crate::error::{Error, Result};
+use crate::fsutil;
+use crate::rotation::{BedProfile, Rotation, WheelTrack};
+
+pub const ROTATIONS: &str = "rotations.parquet";
+pub const PROFILES: &str = "profiles.parquet";
+pub const WHEEL: &str = "wheel.parquet";
+
+/// Writes the three tables of `rotations` into `dir`, each atomically
+/// (temporary file, fsync, rename).
+pub(crate) fn write_all(dir: &Path, rotations: &[Rotation]) -> Result<()> {
+    let n_profile: usize = rotations.iter().map(|r| r.profile.x_m.len()).sum();
+    let n_wheel: usize = rotations.iter().map(|r| r.wheel.len()).sum();
+
+    let rotation_table = DataFrame::new(
+        rotations.len(),
+        vec![
+            Column::new("rotation".into(), rotations.iter().map(|r| r.rotation).collect::<Vec<u32>>()),
+            Column::new(
+                "start_t_s".into(),
+                rotations.iter().map(|r| r.start_t_s).collect::<Vec<Option<f64>>>(),
+            ),
+            Column::new(
+                "period_s".into(),
+                rotations.iter().map(|r| r.period_s).collect::<Vec<Option<f64>>>(),
+            ),
+            Column::new(
+                "speed_m_s".into(),
+                rotations.iter().map(|r| r.speed_m_s).collect::<Vec<Option<f64>>>(),
+            ),
+            Column::new(
+                "profile_samples".into(),
+                rotations.iter().map(|r| r.profile.x_m.len() as u32).collect::<Vec<u32>>(),
+            ),
+            Column::new(
+                "wheel_samples".into(),
+                rotations.iter().map(|r| r.wheel.len() as u32).collect::<Vec<u32>>(),
+            ),
+            Column::new(
+                "dropped_samples".into(),
+                rotations.iter().map(|r| r.dropped_samples).collect::<Vec<u32>>(),
+            ),
+        ],
+    );
+    write_table(dir, ROTATIONS, rotation_table)?;
+
+    let profile_table = DataFrame::new(
+        n_profile,
+        vec![
+            Column::new("rotation".into(), repeat_numbers(rotations, |r| r.profile.x_m.len())),
+            Column::new("x_m".into(), flatten(rotations, |r| &r.profile.x_m)),
+            Column::new("height_m".into(), flatten(rotations, |r| &r.profile.height_m)),
+        ],
+    );
+    write_table(dir, PROFILES, profile_table)?;
+
+    let wheel_table = DataFrame::new(
+        n_wheel,
+        vec![
+            Column::new("rotation".into(), repeat_numbers(rotations, |r| r.wheel.len())),
+            Column::new("t_s".into(), flatten(rotations, |r| &r.wheel.t_s)),
+            Column::new("x_m".into(), flatten(rotations, |r| &r.wheel.x_m)),
+            Column::new("z_m".into(), flatten(rotations, |r| &r.wheel.z_m)),
+            Column::new(
+                "in_contact".into(),
+                rotations
+                    .iter()
+                    .flat_map(|r| r.wheel.in_contact.iter().copied())
+                    .collect::<Vec<bool>>(),
+            ),
+        ],
+    );
+    write_table(dir, WHEEL, wheel_table)
+}
+
+fn repeat_numbers(rotations: &[Rotation], len: impl Fn(&Rotation) -> usize) -> Vec<u32> {
+    rotations
+        .iter()
+        .flat_map(|r| std::iter::repeat_n(r.rotation, len(r)))
+        .collect()
+}
+
+fn flatten(rotations: &[Rotation], column: impl Fn(&Rotation) -> &Vec<f64>) -> Vec<f64> {
+    rotations.iter().flat_map(|r| column(r).iter().copied()).collect()
+}
+
+fn write_table(dir: &Path, name: &str, frame: PolarsResult<DataFrame>) -> Result<()> {
+    let path = dir.join(name);
+    let mut frame = frame.map_err(|e| Error::table(&path, e))?;
+    fsutil::write_atomic_with(&path, |file| {
+        ParquetWriter::new(file)
+            .with_compression(ParquetCompression::Zstd(None))
+            .finish(&mut frame)
+            .map(|_| ())
+            .map_err(std::io::Error::other)
+    })
+}
+
+/// Reads the three tables back into rotations, checking that they fit
+/// together.
+pub(crate) fn read_all(dir: &Path) -> Result<Vec<Rotation>> {
+    let path = dir.join(ROTATIONS);
+    let table = read_table(&path)?;
+    let numbers = u32_column(&table, "rotation", &path)?;
+    let start = optional_f64_column(&table, "start_t_s", &path)?;
+    let period = optional_f64_column(&table, "period_s", &path)?;
+    let speed = optional_f64_column(&table, "speed_m_s", &path)?;
+    let profile_samples = u32_column(&table, "profile_samples", &path)?;
+    let wheel_samples = u32_column(&table, "wheel_samples", &path)?;
+    let dropped = u32_column(&table, "dropped_samples", &path)?;
+
+    let path_p = dir.join(PROFILES);
+    let profiles = read_table(&path_p)?;
+    let p_rot = u32_column(&profiles, "rotation", &path_p)?;
+    let p_x = f64_column(&profiles, "x_m", &path_p)?;
+    let p_h = f64_column(&profiles, "height_m", &path_p)?;
+
+    let path_w = dir.join(WHEEL);
+    let wheel = read_table(&path_w)?;
+    let w_rot = u32_column(&wheel, "rotation", &path_w)?;
+    let w_t = f64_column(&wheel, "t_s", &path_w)?;
+    let w_x = f64_column(&wheel, "x_m", &path_w)?;
+    let w_z = f64_column(&wheel, "z_m", &path_w)?;
+    let w_c = bool_column(&wheel, "in_contact", &path_w)?;
+
+    let mut rotations = Vec::with_capacity(numbers.len());
+    let (mut p_at, mut w_at) = (0usize, 0usize);
+    for i in 0..numbers.len() {
+        let n = numbers[i];
+        let np = profile_samples[i] as usize;
+        let nw = wheel_samples[i] as usize;
+        let p_range = rows_of(&p_rot, p_at, np, n, &path_p)?;
+        let w_range = rows_of(&w_rot, w_at, nw, n, &path_w)?;
+        p_at = p_range.end;
+        w_at = w_range.end;
+        rotations.push(Rotation {
+            rotation: n,
+            start_t_s: start[i],
+            period_s: period[i],
+            speed_m_s: speed[i],
+            dropped_samples: dropped[i],
+            profile: BedProfile {
+                x_m: p_x[p_range.clone()].to_vec(),
+                height_m: p_h[p_range].to_vec(),
+            },
+            wheel: WheelTrack {
+                t_s: w_t[w_range.clone()].to_vec(),
+                x_m: w_x[w_range.clone()].to_vec(),
+                z_m: w_z[w_range.clone()].to_vec(),
+                in_contact: w_c[w_range].to_vec(),
+            },
+        });
+    }
+    for (rows, used, path) in [(p_rot.len(), p_at, &path_p), (w_rot.len(), w_at, &path_w)] {
+        if rows != used {
+            return Err(Error::table(
+                path,
+                format!("{} rows belong to no rotation in {ROTATIONS}", rows - used),
+            ));
+        }
+    }
+    Ok(rotations)
+}
+
+/// The `len` rows from `at`, which must all belong to rotation `n`.
+fn rows_of(numbers: &[u32], at: usize, len: usize, n: u32, path: &Path) -> Result<std::ops::Range<usize>> {
+    let range = at..at + len;
+    match numbers.get(range.clone()) {
+        Some(rows) if rows.iter().all(|&r| r == n) => Ok(range),
+        _ => Err(Error::table(
+            path,
+            format!("rows {at}..{} should all be rotation {n}, as {ROTATIONS} says; they are not", at + len),
+        )),
+    }
+}
+
+/// Reads one Parquet file whole.
+pub fn read_table(path: &Path) -> Result<DataFrame> {
+    let file = File::open(path).map_err(|e| Error::io(path, e))?;
+    ParquetReader::new(file)
+        .finish()
+        .map_err(|e| Error::table(path, format!("not a readable Parquet table: {e}")))
+}
+
+fn column<'a>(frame: &'a DataFrame, name: &str, path: &Path) -> Result<&'a Column> {
+    frame
+        .column(name)
+        .map_err(|_| Error::table(path, format!("has no column `{name}`")))
+}
+
+fn wrong_type(path: &Path, name: &str, column: &Column, expected: &str) -> Error {
+    Error::table(
+        path,
+        format!("column `{name}` is {}, expected {expected}", column.dtype()),
+    )
+}
+
+fn no_nulls<T>(values: Vec<Option<T>>, path: &Path, name: &str) -> Result<Vec<T>> {
+    let n = values.len();
+    let out: Vec<T> = values.into_iter().flatten().collect();
+    if out.len() != n {
+        return Err(Error::table(path, format!("column `{name}` has {} nulls", n - out.len())));
+    }
+    Ok(out)
+}
+
+pub(crate) fn optional_f64_column(frame: &DataFrame, name: &str, path: &Path) -> Result<Vec<Option<f64>>> {
+    let c = column(frame, name, path)?;
+    let values = c.f64().map_err(|_| wrong_type(path, name, c, "f64"))?;
+    Ok(values.iter().collect())
+}
+
+pub(crate) fn f64_column(frame: &DataFrame, name: &str, path: &Path) -> Result<Vec<f64>> {
+    no_nulls(optional_f64_column(frame, name, path)?, path, name)
+}
+
+fn u32_column(frame: &DataFrame, name: &str, path: &Path) -> Result<Vec<u32>> {
+    let c = column(frame, name, path)?;
+    let values = c.u32().map_err(|_| wrong_type(path, name, c, "u32"))?;
+    no_nulls(values.iter().collect(), path, name)
+}
+
+fn bool_column(frame: &DataFrame, name: &str, path: &Path) -> Result<Vec<bool>> {
+    let c = column(frame, name, path)?;
+    let values = c.bool().map_err(|_| wrong_type(path, name, c, "bool"))?;
+    no_nulls(values.iter().collect(), path, name)
+}
