@@ -1,0 +1,344 @@
+//! The per-rotation pipeline, with FFT plans and scratch buffers reused
+//! across rotations (no plan or buffer is allocated after the first
+//! rotation of a given length).
+//!
+//! Pipeline: normalise by `max |h|` (so huge or tiny inputs cannot overflow
+//! the spectrum), remove the mean, real FFT, zero the tilt bins, estimate the
+//! noise floor, detect the pattern from the largest band bin, estimate the
+//! fractional wavenumber, low-pass (Gaussian, no ringing) and inverse-FFT for
+//! crests, Fourier amplitude and patch envelope.
+
+use crate::crests::detect_crests;
+use crate::drift::refine_xcorr;
+use crate::patch::{Patch, crest_gap_patch, envelope_patch};
+use crate::spectrum::{
+    PeakEstimator, candan_offset, dtft, noise_var_from_differences, noise_var_from_spectrum, peak_tail_score,
+    quinn2_offset, refine_peak_ml, ripple_band,
+};
+use crate::{AnalysisParams, Profile, RotationMetrics};
+use realfft::num_complex::Complex64;
+use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
+use std::sync::Arc;
+
+/// Smallest profile analysed.
+pub(crate) const MIN_SAMPLES: usize = 16;
+/// Noise floor in normalised units (heights divided by `max |h|`): below
+/// this, residue of rounding is not taken for signal.
+const NOISE_FLOOR_REL: f64 = 1e-12;
+
+/// Normalised spectrum of one rotation, kept for the drift estimate.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct SpectrumState {
+    pub bins: Vec<Complex64>,
+    pub noise_var: f64,
+    pub n: usize,
+    pub circumference_m: f64,
+    pub band: Option<(usize, usize)>,
+    pub valid: bool,
+}
+
+/// Reusable analysis state: FFT plans for the current length and scratch.
+pub struct RotationAnalyzer {
+    planner: RealFftPlanner<f64>,
+    n: usize,
+    r2c: Option<Arc<dyn RealToComplex<f64>>>,
+    c2r: Option<Arc<dyn ComplexToReal<f64>>>,
+    fft_in: Vec<f64>,
+    y: Vec<f64>,
+    z: Vec<f64>,
+    spec_tmp: Vec<Complex64>,
+    scratch: Vec<Complex64>,
+    real_scratch: Vec<f64>,
+    env: Vec<f64>,
+    cross: Vec<(usize, Complex64)>,
+    pub(crate) last: SpectrumState,
+}
+
+impl std::fmt::Debug for RotationAnalyzer {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RotationAnalyzer").field("n", &self.n).finish_non_exhaustive()
+    }
+}
+
+impl Default for RotationAnalyzer {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl RotationAnalyzer {
+    /// An analyzer with no plans yet (they are made for the first length seen).
+    pub fn new() -> Self {
+        Self {
+            planner: RealFftPlanner::new(),
+            n: 0,
+            r2c: None,
+            c2r: None,
+            fft_in: Vec::new(),
+            y: Vec::new(),
+            z: Vec::new(),
+            spec_tmp: Vec::new(),
+            scratch: Vec::new(),
+            real_scratch: Vec::new(),
+            env: Vec::new(),
+            cross: Vec::new(),
+            last: SpectrumState::default(),
+        }
+    }
+
+    fn ensure(&mut self, n: usize) {
+        if self.n == n && self.r2c.is_some() {
+            return;
+        }
+        let r2c = self.planner.plan_fft_forward(n);
+        let c2r = self.planner.plan_fft_inverse(n);
+        let sl = r2c.get_scratch_len().max(c2r.get_scratch_len());
+        self.scratch = vec![Complex64::new(0.0, 0.0); sl];
+        self.fft_in = vec![0.0; n];
+        self.y = vec![0.0; n];
+        self.z = vec![0.0; n];
+        self.spec_tmp = vec![Complex64::new(0.0, 0.0); n / 2 + 1];
+        self.r2c = Some(r2c);
+        self.c2r = Some(c2r);
+        self.n = n;
+    }
+
+    /// Forward transform of `p` into `out` (normalised by `max |h|`, mean and
+    /// tilt removed). Returns the state; `valid` false if unusable.
+    fn spectrum_into(&mut self, p: &Profile<'_>, params: &AnalysisParams, out: &mut SpectrumState) -> f64 {
+        let h = p.heights_m;
+        let n = h.len();
+        out.valid = false;
+        out.n = n;
+        out.circumference_m = p.circumference_m;
+        out.band = None;
+        out.noise_var = 0.0;
+        if n < MIN_SAMPLES || !(p.circumference_m > 0.0 && p.circumference_m.is_finite()) || h.iter().any(|v| !v.is_finite()) {
+            return 0.0;
+        }
+        self.ensure(n);
+        let scale = h.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        if !(scale > 0.0) {
+            return 0.0;
+        }
+        let mean: f64 = h.iter().map(|v| v / scale / n as f64).sum();
+        for (yi, &hi) in self.y.iter_mut().zip(h) {
+            *yi = hi / scale - mean;
+        }
+        self.fft_in.copy_from_slice(&self.y);
+        out.bins.resize(n / 2 + 1, Complex64::new(0.0, 0.0));
+        let Some(r2c) = self.r2c.as_ref() else { return 0.0 };
+        if r2c.process_with_scratch(&mut self.fft_in, &mut out.bins, &mut self.scratch).is_err() {
+            return 0.0;
+        }
+        for b in out.bins.iter_mut().take(params.tilt_harmonics + 1) {
+            *b = Complex64::new(0.0, 0.0);
+        }
+        out.band = ripple_band(
+            n,
+            p.circumference_m,
+            params.tilt_harmonics,
+            params.min_wavelength_m,
+            params.max_wavelength_m,
+            params.min_samples_per_wavelength,
+        );
+        let k_hi = out.band.map_or(n / 4, |b| b.1);
+        let nv = noise_var_from_spectrum(&out.bins, n, k_hi, &mut self.real_scratch)
+            .unwrap_or_else(|| noise_var_from_differences(&self.y, &mut self.real_scratch));
+        out.noise_var = nv.max(NOISE_FLOOR_REL * NOISE_FLOOR_REL);
+        out.valid = true;
+        scale
+    }
+
+    /// Analyse one rotation.
+    pub fn analyze(&mut self, p: &Profile<'_>, params: &AnalysisParams) -> RotationMetrics {
+        let mut state = std::mem::take(&mut self.last);
+        let m = self.analyze_with_state(p, params, &mut state);
+        self.last = state;
+        m
+    }
+
+    pub(crate) fn analyze_with_state(&mut self, p: &Profile<'_>, params: &AnalysisParams, st: &mut SpectrumState) -> RotationMetrics {
+        let mut m = RotationMetrics::default();
+        let scale = self.spectrum_into(p, params, st);
+        if !st.valid {
+            m.input_ok = st.n >= MIN_SAMPLES
+                && p.circumference_m > 0.0
+                && p.circumference_m.is_finite()
+                && p.heights_m.iter().all(|v| v.is_finite());
+            return m;
+        }
+        m.input_ok = true;
+        m.noise_floor_m = finite_or_zero(st.noise_var.sqrt() * scale);
+        let Some((lo, hi)) = st.band else { return m };
+        m.band = Some((lo as u32, hi as u32));
+        let n = st.n;
+        let nf = n as f64;
+        let c = p.circumference_m;
+        let (kpk, pmax) = (lo..=hi)
+            .map(|k| (k, st.bins[k].norm_sqr()))
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+            .unwrap_or((lo, 0.0));
+        let t = pmax / (nf * st.noise_var);
+        m.peak_power_ratio = finite_or_zero(t);
+        m.detection_score = peak_tail_score(t, hi - lo + 1);
+        m.pattern = m.detection_score > -params.pattern_false_alarm.clamp(1e-300, 1.0).ln();
+        if !m.pattern {
+            return m;
+        }
+        let (xm, x0, xp) = (st.bins[kpk - 1], st.bins[kpk], st.bins[kpk + 1]);
+        let coarse = match params.peak_estimator {
+            PeakEstimator::Quinn2 => kpk as f64 + quinn2_offset(xm, x0, xp),
+            _ => kpk as f64 + candan_offset(xm, x0, xp, n),
+        };
+        // Low-passed, tilt-free profile for crests, ML refinement, amplitude, patch.
+        let kc = (params.crest_lowpass_harmonics * kpk as f64).max(2.0);
+        let gain = |k: f64| (-0.5 * (k / kc).powi(2)).exp();
+        let mut g2 = 0.0;
+        for (k, (o, &b)) in self.spec_tmp.iter_mut().zip(st.bins.iter()).enumerate() {
+            let g = if k <= params.tilt_harmonics { 0.0 } else { gain(k as f64) };
+            *o = b * g;
+            let w = if k == 0 || (n % 2 == 0 && k == n / 2) { 1.0 } else { 2.0 };
+            g2 += w * g * g;
+        }
+        self.spec_tmp[0].im = 0.0;
+        if n % 2 == 0 {
+            self.spec_tmp[n / 2].im = 0.0;
+        }
+        let Some(c2r) = self.c2r.as_ref() else { return m };
+        if c2r.process_with_scratch(&mut self.spec_tmp, &mut self.z, &mut self.scratch).is_err() {
+            return m;
+        }
+        for v in self.z.iter_mut() {
+            *v /= nf;
+        }
+        let noise_var_z = st.noise_var * g2 / nf;
+        let k_hat = match params.peak_estimator {
+            PeakEstimator::MaximumLikelihood => refine_peak_ml(&self.z, coarse, params.ml_iterations),
+            _ => coarse,
+        };
+        let k_hat = if k_hat.is_finite() { k_hat.clamp(lo as f64 - 0.5, hi as f64 + 0.5) } else { kpk as f64 };
+        m.fft_wavenumber = Some(k_hat);
+        m.fft_wavelength_m = Some(c / k_hat);
+        let fa = 2.0 * dtft(&self.z, k_hat).norm() / (nf * gain(k_hat));
+        m.fourier_amplitude_m = Some(finite_or_zero(fa * scale));
+
+        // Crests.
+        let hyst = params.crest_hysteresis_sigmas * noise_var_z.sqrt();
+        let crests = detect_crests(&self.z, hyst, params.crest_min_relative_height);
+        let dx = c / nf;
+        m.crest_positions_m = crests.iter().map(|cr| (cr.position * dx).rem_euclid(c)).collect();
+        m.crest_heights_m = crests.iter().map(|cr| finite_or_zero(cr.height * scale)).collect();
+        let count = crests.len();
+        if count > 0 {
+            m.ripple_count = Some(count as u32);
+            m.amplitude_m = Some(m.crest_heights_m.iter().sum::<f64>() / count as f64);
+        }
+        m.mean_crest_spacing_m = mean_spacing(&m.crest_positions_m, c);
+        m.crest_patch = crest_gap_patch(&m.crest_positions_m, c);
+
+        // Patch by windowed energy.
+        let window = (params.patch_window_wavelengths * nf / k_hat).round().max(1.0) as usize;
+        if let Some(ep) = envelope_patch(
+            &self.z,
+            window,
+            noise_var_z,
+            params.patch_threshold_fraction,
+            params.patch_noise_factor,
+            params.patch_full_coverage,
+            &mut self.env,
+        ) {
+            m.energy_peak_position_m = Some(ep.peak_index as f64 * dx);
+            m.patch = ep.extent.map(|(s, l)| Patch { start_m: (s * dx).rem_euclid(c), length_m: l * dx });
+        }
+        m.wavelength_m = if m.patch.is_some() {
+            m.mean_crest_spacing_m.or(m.fft_wavelength_m)
+        } else if count > 0 {
+            Some(c / count as f64)
+        } else {
+            m.fft_wavelength_m
+        };
+        m
+    }
+
+    /// Cross-correlation drift between two profiles (see [`crate::drift_xcorr`]).
+    pub fn drift_xcorr(
+        &mut self,
+        prev: &Profile<'_>,
+        next: &Profile<'_>,
+        expected_wavelength_m: f64,
+        params: &AnalysisParams,
+    ) -> Option<f64> {
+        let mut a = SpectrumState::default();
+        let mut b = SpectrumState::default();
+        self.spectrum_into(prev, params, &mut a);
+        self.spectrum_into(next, params, &mut b);
+        self.drift_between(&a, &b, expected_wavelength_m, params)
+    }
+
+    pub(crate) fn drift_between(
+        &mut self,
+        a: &SpectrumState,
+        b: &SpectrumState,
+        expected_wavelength_m: f64,
+        params: &AnalysisParams,
+    ) -> Option<f64> {
+        if !a.valid || !b.valid || a.n != b.n {
+            return None;
+        }
+        let c = a.circumference_m;
+        if !((b.circumference_m - c).abs() <= 1e-9 * c) || !(expected_wavelength_m > 0.0) || !expected_wavelength_m.is_finite() {
+            return None;
+        }
+        let (lo, hi) = a.band?;
+        let n = a.n;
+        self.ensure(n);
+        let nf = n as f64;
+        let gate = params.drift_bin_snr_gate.max(0.0);
+        self.cross.clear();
+        for v in self.spec_tmp.iter_mut() {
+            *v = Complex64::new(0.0, 0.0);
+        }
+        for k in lo..=hi {
+            let (x, y) = (a.bins[k], b.bins[k]);
+            if x.norm_sqr() > gate * nf * a.noise_var && y.norm_sqr() > gate * nf * b.noise_var {
+                let cr = x.conj() * y;
+                self.cross.push((k, cr));
+                self.spec_tmp[k] = cr;
+            }
+        }
+        if self.cross.is_empty() {
+            return None;
+        }
+        let c2r = self.c2r.as_ref()?;
+        c2r.process_with_scratch(&mut self.spec_tmp, &mut self.z, &mut self.scratch).ok()?;
+        let dx = c / nf;
+        let max_lag = (0.5 * expected_wavelength_m / dx).floor().max(1.0) as usize;
+        let tau = refine_xcorr(&self.cross, &self.z, max_lag, params.drift_subsample)?;
+        let d = tau * dx;
+        d.is_finite().then_some(d)
+    }
+}
+
+fn finite_or_zero(v: f64) -> f64 {
+    if v.is_finite() { v } else { 0.0 }
+}
+
+fn mean_spacing(crests_m: &[f64], c: f64) -> Option<f64> {
+    let k = crests_m.len();
+    if k < 2 {
+        return None;
+    }
+    let gaps: Vec<f64> = (0..k)
+        .map(|i| if i + 1 < k { crests_m[i + 1] - crests_m[i] } else { crests_m[0] + c - crests_m[i] })
+        .collect();
+    let mut sorted = gaps.clone();
+    sorted.sort_by(f64::total_cmp);
+    let med = sorted[(k - 1) / 2];
+    let kept: Vec<f64> = gaps.into_iter().filter(|g| *g <= 1.5 * med).collect();
+    if kept.is_empty() {
+        return None;
+    }
+    let s = kept.iter().sum::<f64>() / kept.len() as f64;
+    s.is_finite().then_some(s)
+}

@@ -1,0 +1,265 @@
+//! Ripple metrics and events on periodic bed profiles.
+//!
+//! Input is one rotation's bed profile: heights (metres) sampled evenly on
+//! the periodic track, sample `i` at `x = i C / N` ([`Profile`]). Everything
+//! is SI; nothing here panics on any input (empty, constant, NaN, huge):
+//! undefined metrics are `None`, and [`RotationMetrics::input_ok`] says
+//! whether the profile was usable.
+//!
+//! Per rotation ([`analyze_rotation`], or [`RotationAnalyzer`] which keeps
+//! the FFT plans and scratch buffers between rotations):
+//!
+//! | metric | fast method | robust method |
+//! | --- | --- | --- |
+//! | pattern present | largest ripple-band bin against the noise floor, false-alarm probability `pattern_false_alarm` per rotation ([`spectrum::peak_tail_score`]) | — |
+//! | count / wavenumber | real FFT + interpolated peak ([`PeakEstimator`]: maximum likelihood by default, Candan, Quinn 2) → `fft_wavenumber` | circular crest detection with hysteresis and prominence pruning ([`crests`]) → `ripple_count` |
+//! | amplitude | Fourier amplitude of the dominant component (`fourier_amplitude_m`, a sinusoid's semi-amplitude) | mean crest height above the two adjacent troughs (`amplitude_m`, peak-to-trough) |
+//! | wavelength | `C / fft_wavenumber` | `C / ripple_count`, local crest spacing |
+//! | patch | windowed band energy ([`patch`]) | gaps between crests |
+//! | drift | band-limited circular cross-correlation, Newton sub-sample refinement ([`drift_xcorr`]) | crest tracking, median displacement ([`drift_tracking`]) |
+//!
+//! Across rotations ([`analyze_session`]): drift (m per rotation, m/s),
+//! growth rate, onset by CUSUM with a computed false-alarm rate
+//! ([`events`]), coarsening table. Across sessions ([`sweep`]): critical
+//! speed with uncertainty, Froude number, scaled wavelength. Cramer-Rao
+//! bounds for wavenumber and shift: [`bounds`]. Synthetic profiles with
+//! known truth: [`synthetic`]. Benchmark and failure map: [`bench`].
+//!
+//! **Tolerances** (verified by the tests in `tests/`, derived from the
+//! bounds): for a sinusoid at 20 dB per-bin SNR, the RMS wavenumber error of
+//! the ML estimator and the RMS drift error of the cross-correlation are
+//! within 1.5x the square root of the CRB; crest counts are exact for
+//! asymmetric ripples with flat troughs when every crest is at least
+//! ~8 noise sigmas (after the low-pass) high; patch edges to within half a
+//! wavelength; merges to within one rotation; CUSUM false alarms on pure
+//! noise at the stated rate within sampling error.
+//!
+//! Amplitude conventions: `amplitude_m` is a crest's height above the mean
+//! of its two troughs (for a sinusoid `2A`); `fourier_amplitude_m` is the
+//! amplitude of the dominant Fourier component (for a sinusoid `A`). They
+//! differ for asymmetric ripples, which is the point of reporting both.
+
+pub mod bench;
+pub mod bounds;
+pub mod crests;
+pub mod drift;
+pub mod events;
+pub mod patch;
+pub mod spectrum;
+pub mod sweep;
+pub mod synthetic;
+
+mod analyzer;
+mod session;
+
+pub use analyzer::RotationAnalyzer;
+pub use drift::{CrestMatching, SubsampleMethod, drift_tracking};
+pub use events::{CoarseningEvent, CoarseningKind};
+pub use patch::Patch;
+pub use session::{Onset, RotationRecord, SessionAnalysis, analyze_session};
+pub use spectrum::PeakEstimator;
+pub use sweep::{CriticalSpeed, fit_critical_speed, froude_number, scaled_wavelength};
+
+/// One rotation's bed profile on the periodic track.
+#[derive(Debug, Clone, Copy)]
+pub struct Profile<'a> {
+    /// Bed heights, metres; sample `i` at `x = i * circumference_m / len`.
+    pub heights_m: &'a [f64],
+    /// Track length of one rotation, metres.
+    pub circumference_m: f64,
+}
+
+impl<'a> Profile<'a> {
+    /// A profile from heights and circumference.
+    pub fn new(heights_m: &'a [f64], circumference_m: f64) -> Self {
+        Self { heights_m, circumference_m }
+    }
+
+    /// Sample spacing, metres (NaN-free only for a valid profile).
+    pub fn dx_m(&self) -> f64 {
+        self.circumference_m / self.heights_m.len().max(1) as f64
+    }
+}
+
+/// Analysis settings. Every default is stated on its field; `Default`
+/// gives exactly those.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AnalysisParams {
+    /// Number of once-per-rotation harmonics removed as table run-out
+    /// (bins `1..=tilt_harmonics`, plus the mean). Default `2`.
+    pub tilt_harmonics: usize,
+    /// Shortest ripple wavelength searched, metres. Default `0.02` (the
+    /// paper's ripples are 50-500 mm).
+    pub min_wavelength_m: f64,
+    /// Longest ripple wavelength searched, metres. Default `f64::INFINITY`
+    /// (then only the tilt harmonics bound the band from below).
+    pub max_wavelength_m: f64,
+    /// Fewest samples per wavelength searched. Default `4.0`.
+    pub min_samples_per_wavelength: f64,
+    /// Probability that a white-noise profile is declared a pattern, per
+    /// rotation. Default `1e-3`.
+    pub pattern_false_alarm: f64,
+    /// Peak estimator for `fft_wavenumber`. Default
+    /// [`PeakEstimator::MaximumLikelihood`].
+    pub peak_estimator: PeakEstimator,
+    /// Newton iterations of the ML estimator. Default `3`.
+    pub ml_iterations: u32,
+    /// Gaussian low-pass before crest detection: its 1-sigma cutoff in
+    /// multiples of the dominant wavenumber. Default `4.0` (keeps the
+    /// asymmetric shape, removes most noise).
+    pub crest_lowpass_harmonics: f64,
+    /// Crest hysteresis, in noise sigmas of the low-passed profile.
+    /// Default `4.0`.
+    pub crest_hysteresis_sigmas: f64,
+    /// Crests lower than this fraction of the highest are pruned.
+    /// Default `0.25`.
+    pub crest_min_relative_height: f64,
+    /// Envelope window for patch detection, in dominant wavelengths.
+    /// Default `1.0`.
+    pub patch_window_wavelengths: f64,
+    /// Envelope threshold as a fraction of its maximum. Default `0.25`
+    /// (half the largest local amplitude).
+    pub patch_threshold_fraction: f64,
+    /// The envelope threshold is at least this many times the noise power
+    /// of the low-passed profile. Default `4.0`.
+    pub patch_noise_factor: f64,
+    /// A run covering at least this fraction of the track is "the whole
+    /// track" (no patch). Default `0.9`.
+    pub patch_full_coverage: f64,
+    /// Cross-correlation keeps only bins whose power exceeds this many
+    /// times the noise power per bin in both rotations. Default `4.0`.
+    pub drift_bin_snr_gate: f64,
+    /// Sub-sample refinement of the cross-correlation. Default
+    /// [`SubsampleMethod::Newton`].
+    pub drift_subsample: SubsampleMethod,
+    /// Crest-tracking gate, in wavelengths. Default `0.4`.
+    pub tracking_gate_wavelengths: f64,
+    /// CUSUM false alarms per noise-only rotation. Default `1e-3`.
+    pub onset_false_alarm_per_rotation: f64,
+    /// CUSUM reference subtracted from each Exp(1)-under-noise score.
+    /// Default `2.0`.
+    pub onset_cusum_reference: f64,
+    /// A new crest count is an event only when held this many patterned
+    /// rotations. Default `2`.
+    pub coarsening_persistence: u32,
+}
+
+impl Default for AnalysisParams {
+    fn default() -> Self {
+        Self {
+            tilt_harmonics: 2,
+            min_wavelength_m: 0.02,
+            max_wavelength_m: f64::INFINITY,
+            min_samples_per_wavelength: 4.0,
+            pattern_false_alarm: 1e-3,
+            peak_estimator: PeakEstimator::MaximumLikelihood,
+            ml_iterations: 3,
+            crest_lowpass_harmonics: 4.0,
+            crest_hysteresis_sigmas: 4.0,
+            crest_min_relative_height: 0.25,
+            patch_window_wavelengths: 1.0,
+            patch_threshold_fraction: 0.25,
+            patch_noise_factor: 4.0,
+            patch_full_coverage: 0.9,
+            drift_bin_snr_gate: 4.0,
+            drift_subsample: SubsampleMethod::Newton,
+            tracking_gate_wavelengths: 0.4,
+            onset_false_alarm_per_rotation: 1e-3,
+            onset_cusum_reference: 2.0,
+            coarsening_persistence: 2,
+        }
+    }
+}
+
+/// Metrics of one rotation. Metres and cycles per circumference.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct RotationMetrics {
+    /// The profile was usable (>= 16 samples, finite, positive circumference).
+    pub input_ok: bool,
+    /// A ripple pattern stands above the noise floor (false-alarm
+    /// probability `pattern_false_alarm` per rotation).
+    pub pattern: bool,
+    /// Detection score `-ln P0(max band bin >= observed)`, Exp(1) under noise; 0 if unusable.
+    pub detection_score: f64,
+    /// Largest band-bin power over the noise power per bin.
+    pub peak_power_ratio: f64,
+    /// Ripple-band DFT bins searched, inclusive, when any.
+    pub band: Option<(u32, u32)>,
+    /// Number of crests (robust method) when a pattern is present.
+    pub ripple_count: Option<u32>,
+    /// Dominant wavenumber, cycles per circumference, fractional (fast method).
+    pub fft_wavenumber: Option<f64>,
+    /// Wavelength: `C / ripple_count` when the pattern covers the track,
+    /// the mean crest spacing when it is a patch.
+    pub wavelength_m: Option<f64>,
+    /// `C / fft_wavenumber`.
+    pub fft_wavelength_m: Option<f64>,
+    /// Mean spacing of consecutive crests, gaps longer than 1.5x the median
+    /// gap excluded (flat stretches outside a patch, vanished ripples).
+    pub mean_crest_spacing_m: Option<f64>,
+    /// Mean crest height above the mean of its two adjacent troughs.
+    pub amplitude_m: Option<f64>,
+    /// Amplitude of the dominant Fourier component (semi-amplitude).
+    pub fourier_amplitude_m: Option<f64>,
+    /// Crest positions, metres, increasing, in `[0, C)`.
+    pub crest_positions_m: Vec<f64>,
+    /// Height of each crest above its adjacent troughs, metres.
+    pub crest_heights_m: Vec<f64>,
+    /// Patch from the windowed band energy, when it does not cover the track.
+    pub patch: Option<Patch>,
+    /// Patch from the gaps between crests, when one gap stands out.
+    pub crest_patch: Option<Patch>,
+    /// Where the local ripple energy is largest, metres.
+    pub energy_peak_position_m: Option<f64>,
+    /// Robust per-sample white-noise standard deviation, metres (0 if unusable).
+    pub noise_floor_m: f64,
+}
+
+/// Metrics of one rotation with a fresh analyzer (allocates FFT plans;
+/// use [`RotationAnalyzer`] for many rotations).
+pub fn analyze_rotation(p: &Profile<'_>, params: &AnalysisParams) -> RotationMetrics {
+    RotationAnalyzer::new().analyze(p, params)
+}
+
+/// Drift between two rotations by band-limited cross-correlation, metres
+/// per rotation, forward positive, searched within `+-expected_wavelength_m / 2`.
+/// `None` when either profile is unusable, they differ in length or
+/// circumference, or no ripple-band bin is significant in both.
+pub fn drift_xcorr(prev: &Profile<'_>, next: &Profile<'_>, expected_wavelength_m: f64, params: &AnalysisParams) -> Option<f64> {
+    RotationAnalyzer::new().drift_xcorr(prev, next, expected_wavelength_m, params)
+}
+
+/// Fraction of samples where the wheel is airborne: wheel bottom more than
+/// `contact_tolerance_m` above the bed under it. Pairs with a non-finite
+/// value are skipped; `None` when no valid pair remains.
+pub fn airborne_fraction(wheel_z_m: &[f64], bed_under_wheel_m: &[f64], contact_tolerance_m: f64) -> Option<f64> {
+    let tol = if contact_tolerance_m.is_finite() { contact_tolerance_m } else { 0.0 };
+    let (mut air, mut total) = (0usize, 0usize);
+    for (&w, &b) in wheel_z_m.iter().zip(bed_under_wheel_m) {
+        if w.is_finite() && b.is_finite() {
+            total += 1;
+            if w - b > tol {
+                air += 1;
+            }
+        }
+    }
+    (total > 0).then(|| air as f64 / total as f64)
+}
+
+/// Fraction of samples flagged as not in contact. `None` for an empty slice.
+pub fn airborne_fraction_from_contact(in_contact: &[bool]) -> Option<f64> {
+    (!in_contact.is_empty()).then(|| in_contact.iter().filter(|c| !**c).count() as f64 / in_contact.len() as f64)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn airborne() {
+        assert_eq!(airborne_fraction(&[0.0, 1.0, 2.0, f64::NAN], &[0.0, 0.0, 0.0, 0.0], 0.5), Some(2.0 / 3.0));
+        assert_eq!(airborne_fraction(&[], &[], 0.1), None);
+        assert_eq!(airborne_fraction_from_contact(&[true, false, true, true]), Some(0.25));
+        assert_eq!(airborne_fraction_from_contact(&[]), None);
+    }
+}

@@ -1,0 +1,151 @@
+//! A whole session: per-rotation metrics, drift, growth, onset and the
+//! coarsening table. Rotations are analysed in the order given; drift and
+//! growth compare each rotation with the one before it in that order.
+
+use crate::analyzer::{RotationAnalyzer, SpectrumState};
+use crate::drift::drift_tracking;
+use crate::events::{CoarseningEvent, CountObservation, Cusum, coarsening_events};
+use crate::{AnalysisParams, Profile, RotationMetrics};
+
+/// One rotation of a session with everything that compares it with the
+/// previous one.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RotationRecord {
+    /// Rotation number as given.
+    pub rotation: u32,
+    /// Per-rotation metrics.
+    pub metrics: RotationMetrics,
+    /// Drift since the previous rotation by cross-correlation, metres per
+    /// rotation (divided by the rotation-number gap), forward positive.
+    pub drift_m_per_rotation: Option<f64>,
+    /// Drift since the previous rotation by crest tracking, metres per rotation.
+    pub drift_tracking_m_per_rotation: Option<f64>,
+    /// Cross-correlation drift over the rotation period, m/s (needs a
+    /// finite positive period).
+    pub drift_m_s: Option<f64>,
+    /// `ln(A_r / A_{r-1})` per rotation from the Fourier amplitude.
+    pub growth_rate_per_rotation: Option<f64>,
+    /// CUSUM statistic after this rotation.
+    pub cusum: f64,
+}
+
+/// Pattern onset.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Onset {
+    /// Estimated start of the change: first rotation after the CUSUM last sat at zero.
+    pub rotation: u32,
+    /// Rotation at which the CUSUM crossed its threshold.
+    pub alarm_rotation: u32,
+    /// Where the local ripple energy is largest at the alarm rotation, metres.
+    pub position_m: Option<f64>,
+    /// First rotation whose single-rotation detector fired (`pattern`).
+    pub first_pattern_rotation: Option<u32>,
+    /// CUSUM threshold used.
+    pub threshold: f64,
+    /// Stated false-alarm rate per noise-only rotation.
+    pub false_alarm_per_rotation: f64,
+}
+
+/// Result of [`analyze_session`].
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct SessionAnalysis {
+    /// One record per input rotation, same order.
+    pub rotations: Vec<RotationRecord>,
+    /// First onset, if the CUSUM alarmed.
+    pub onset: Option<Onset>,
+    /// Coarsening table.
+    pub coarsening: Vec<CoarseningEvent>,
+}
+
+/// Analyse a session given as `(rotation number, profile, period_s)`, the
+/// period NaN when unknown.
+pub fn analyze_session(rotations: &[(u32, Profile<'_>, f64)], params: &AnalysisParams) -> SessionAnalysis {
+    let mut an = RotationAnalyzer::new();
+    let mut prev_state = SpectrumState::default();
+    let mut cur_state = SpectrumState::default();
+    let mut cusum = Cusum::new(params.onset_cusum_reference, params.onset_false_alarm_per_rotation);
+    let mut out = SessionAnalysis::default();
+    let mut first_pattern = None;
+    for (idx, (rot, prof, period)) in rotations.iter().enumerate() {
+        let metrics = an.analyze_with_state(prof, params, &mut cur_state);
+        let mut rec = RotationRecord {
+            rotation: *rot,
+            drift_m_per_rotation: None,
+            drift_tracking_m_per_rotation: None,
+            drift_m_s: None,
+            growth_rate_per_rotation: None,
+            cusum: 0.0,
+            metrics,
+        };
+        if first_pattern.is_none() && rec.metrics.pattern {
+            first_pattern = Some(*rot);
+        }
+        if let Some(prev) = idx.checked_sub(1).and_then(|i| out.rotations.get(i)) {
+            let gap = rot.checked_sub(prev.rotation).filter(|g| *g > 0).map(f64::from);
+            if let Some(gap) = gap {
+                let m = &rec.metrics;
+                let pm = &prev.metrics;
+                if m.pattern && pm.pattern {
+                    let wl = pm.wavelength_m.or(pm.fft_wavelength_m).or(m.wavelength_m);
+                    if let Some(wl) = wl {
+                        rec.drift_m_per_rotation = an.drift_between(&prev_state, &cur_state, wl, params).map(|d| d / gap);
+                        rec.drift_tracking_m_per_rotation = drift_tracking(
+                            &pm.crest_positions_m,
+                            &m.crest_positions_m,
+                            prof.circumference_m,
+                            params.tracking_gate_wavelengths * wl,
+                        )
+                        .map(|t| t.drift_m / gap);
+                    }
+                }
+                if let (Some(a), Some(b)) = (pm.fourier_amplitude_m, m.fourier_amplitude_m)
+                    && a > 0.0
+                    && b > 0.0
+                {
+                    let g = (b / a).ln() / gap;
+                    rec.growth_rate_per_rotation = g.is_finite().then_some(g);
+                }
+            }
+        }
+        if let Some(d) = rec.drift_m_per_rotation
+            && *period > 0.0
+            && period.is_finite()
+        {
+            rec.drift_m_s = Some(d / period);
+        }
+        if let Some(c) = cusum.as_mut() {
+            let alarm = c.push(rec.metrics.detection_score);
+            rec.cusum = c.statistic.min(1e300);
+            if alarm && out.onset.is_none() {
+                let start = rotations.get(c.change_start).map_or(*rot, |r| r.0);
+                out.onset = Some(Onset {
+                    rotation: start.min(*rot),
+                    alarm_rotation: *rot,
+                    position_m: rec.metrics.energy_peak_position_m,
+                    first_pattern_rotation: None,
+                    threshold: c.threshold,
+                    false_alarm_per_rotation: params.onset_false_alarm_per_rotation,
+                });
+            }
+        }
+        out.rotations.push(rec);
+        std::mem::swap(&mut prev_state, &mut cur_state);
+    }
+    if let Some(o) = out.onset.as_mut() {
+        o.first_pattern_rotation = first_pattern;
+    }
+    let obs: Vec<CountObservation<'_>> = out
+        .rotations
+        .iter()
+        .zip(rotations)
+        .map(|(r, (_, p, _))| CountObservation {
+            rotation: r.rotation,
+            count: if r.metrics.pattern { r.metrics.ripple_count } else { None },
+            crests_m: &r.metrics.crest_positions_m,
+            circumference_m: p.circumference_m,
+            wavelength_m: r.metrics.wavelength_m,
+        })
+        .collect();
+    out.coarsening = coarsening_events(&obs, params.coarsening_persistence, params.tracking_gate_wavelengths);
+    out
+}
