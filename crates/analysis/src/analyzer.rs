@@ -31,6 +31,7 @@ const NOISE_FLOOR_REL: f64 = 1e-12;
 pub(crate) struct SpectrumState {
     pub bins: Vec<Complex64>,
     pub noise_var: f64,
+    pub noise_dof: f64,
     pub n: usize,
     pub circumference_m: f64,
     pub band: Option<(usize, usize)>,
@@ -46,6 +47,7 @@ pub struct RotationAnalyzer {
     fft_in: Vec<f64>,
     y: Vec<f64>,
     z: Vec<f64>,
+    zh: Vec<f64>,
     spec_tmp: Vec<Complex64>,
     scratch: Vec<Complex64>,
     real_scratch: Vec<f64>,
@@ -77,6 +79,7 @@ impl RotationAnalyzer {
             fft_in: Vec::new(),
             y: Vec::new(),
             z: Vec::new(),
+            zh: Vec::new(),
             spec_tmp: Vec::new(),
             scratch: Vec::new(),
             real_scratch: Vec::new(),
@@ -97,6 +100,7 @@ impl RotationAnalyzer {
         self.fft_in = vec![0.0; n];
         self.y = vec![0.0; n];
         self.z = vec![0.0; n];
+        self.zh = vec![0.0; n];
         self.spec_tmp = vec![Complex64::new(0.0, 0.0); n / 2 + 1];
         self.r2c = Some(r2c);
         self.c2r = Some(c2r);
@@ -143,9 +147,11 @@ impl RotationAnalyzer {
             params.min_samples_per_wavelength,
         );
         let k_hi = out.band.map_or(n / 4, |b| b.1);
-        let nv = noise_var_from_spectrum(&out.bins, n, k_hi, &mut self.real_scratch)
-            .unwrap_or_else(|| noise_var_from_differences(&self.y, &mut self.real_scratch));
+        // Fallback dof: the MAD is ~37% efficient for a Gaussian.
+        let (nv, dof) = noise_var_from_spectrum(&out.bins, n, k_hi, &mut self.real_scratch)
+            .unwrap_or_else(|| (noise_var_from_differences(&self.y, &mut self.real_scratch), 0.3 * n as f64));
         out.noise_var = nv.max(NOISE_FLOOR_REL * NOISE_FLOOR_REL);
+        out.noise_dof = dof;
         out.valid = true;
         scale
     }
@@ -181,7 +187,7 @@ impl RotationAnalyzer {
             .unwrap_or((lo, 0.0));
         let t = pmax / (nf * st.noise_var);
         m.peak_power_ratio = finite_or_zero(t);
-        m.detection_score = peak_tail_score(t, hi - lo + 1);
+        m.detection_score = peak_tail_score(t, hi - lo + 1, st.noise_dof);
         m.pattern = m.detection_score > -params.pattern_false_alarm.clamp(1e-300, 1.0).ln();
         if !m.pattern {
             return m;
@@ -228,7 +234,56 @@ impl RotationAnalyzer {
         let crests = detect_crests(&self.z, hyst, params.crest_min_relative_height);
         let dx = c / nf;
         m.crest_positions_m = crests.iter().map(|cr| (cr.position * dx).rem_euclid(c)).collect();
-        m.crest_heights_m = crests.iter().map(|cr| finite_or_zero(cr.height * scale)).collect();
+        // Heights on a sharper profile: the detection low-pass rounds steep crests.
+        let kh = if params.crest_height_smoothing_m > 0.0 {
+            (c / (2.0 * std::f64::consts::PI * params.crest_height_smoothing_m)).max(kc)
+        } else {
+            f64::INFINITY
+        };
+        let gain_h = |k: f64| if kh.is_finite() { (-0.5 * (k / kh).powi(2)).exp() } else { 1.0 };
+        for (k, (o, &b)) in self.spec_tmp.iter_mut().zip(st.bins.iter()).enumerate() {
+            *o = if k <= params.tilt_harmonics { Complex64::new(0.0, 0.0) } else { b * gain_h(k as f64) };
+        }
+        self.spec_tmp[0].im = 0.0;
+        if n % 2 == 0 {
+            self.spec_tmp[n / 2].im = 0.0;
+        }
+        let heights_ok = c2r.process_with_scratch(&mut self.spec_tmp, &mut self.zh, &mut self.scratch).is_ok();
+        // Search half-width: two standard deviations of the detection kernel.
+        let w = (2.0 * nf / (2.0 * std::f64::consts::PI * kc)).ceil().max(1.0) as i64;
+        let zh = &self.zh;
+        let at = |i: i64| zh[i.rem_euclid(n as i64) as usize] / nf;
+        // Follow the sharper profile uphill from each crest (downhill from
+        // each trough) to its local extremum, at most `w` samples away.
+        let climb = |start: usize, up: bool| -> f64 {
+            let sgn = if up { 1.0 } else { -1.0 };
+            let mut i = start as i64;
+            let mut v = at(i);
+            for _ in 0..w {
+                let (l, r) = (at(i - 1), at(i + 1));
+                if sgn * (r - v) > 0.0 && sgn * (r - l) >= 0.0 {
+                    i += 1;
+                    v = r;
+                } else if sgn * (l - v) > 0.0 {
+                    i -= 1;
+                    v = l;
+                } else {
+                    break;
+                }
+            }
+            v
+        };
+        m.crest_heights_m = crests
+            .iter()
+            .map(|cr| {
+                let h = if heights_ok {
+                    climb(cr.index, true) - 0.5 * (climb(cr.left_trough, false) + climb(cr.right_trough, false))
+                } else {
+                    cr.height
+                };
+                finite_or_zero(h * scale)
+            })
+            .collect();
         let count = crests.len();
         if count > 0 {
             m.ripple_count = Some(count as u32);

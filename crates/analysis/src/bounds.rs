@@ -28,23 +28,26 @@ pub fn noise_sigma_for_snr_per_bin(amplitude_m: f64, n_samples: usize, snr_db: f
 /// CRB on the variance of the frequency of a real sinusoid of amplitude
 /// `amplitude` in white noise (`sigma` per sample), unknown amplitude and
 /// phase, in (cycles per sample)^2 (Kay, Fundamentals of Statistical Signal
-/// Processing I, eq. 3.41, divided by (2 pi)^2):
-/// `var(f) >= 12 sigma^2 / ((2 pi)^2 A^2 N (N^2 - 1))`.
+/// Processing I, eq. 3.41, `12 / ((2 pi)^2 eta N (N^2 - 1))` with the SNR
+/// `eta = A^2 / (2 sigma^2)`):
+/// `var(f) >= 24 sigma^2 / ((2 pi)^2 A^2 N (N^2 - 1))`.
 ///
 /// (For a complex exponential of amplitude `A` in complex noise of total
-/// variance `sigma^2` the constant is 6 instead of 12; a real sinusoid
-/// splits its power between the two conjugate lines, hence 12.)
+/// variance `sigma^2` the constant is 6 instead of 24: the real sinusoid
+/// has half its power, `A^2/2`, against noise `sigma^2`.) Derivation: the
+/// Fisher information of `omega` is `(A^2 / (2 sigma^2)) sum n^2` less its
+/// projection on the phase, `(A^2 / (2 sigma^2)) N (N^2 - 1) / 12`.
 pub fn crb_frequency_var_cycles_per_sample(amplitude: f64, sigma: f64, n_samples: usize) -> f64 {
     let n = n_samples as f64;
     if n < 2.0 {
         return f64::INFINITY;
     }
-    12.0 * sigma * sigma / ((2.0 * PI).powi(2) * amplitude * amplitude * n * (n * n - 1.0))
+    24.0 * sigma * sigma / ((2.0 * PI).powi(2) * amplitude * amplitude * n * (n * n - 1.0))
 }
 
 /// The same bound in the unit the analysis reports, cycles per
 /// circumference (`k = f N`, so the variance scales by `N^2`).
-/// For large `N` this is `3 / (4 pi^2 snr_per_bin)`.
+/// For large `N` this is `3 / (2 pi^2 snr_per_bin)`.
 pub fn crb_wavenumber_var(amplitude_m: f64, noise_sigma_m: f64, n_samples: usize) -> f64 {
     let n = n_samples as f64;
     crb_frequency_var_cycles_per_sample(amplitude_m, noise_sigma_m, n_samples) * n * n
@@ -100,11 +103,11 @@ mod tests {
 
     #[test]
     fn wavenumber_crb_large_n_limit() {
-        // 3 / (4 pi^2 snr) for large N, independent of N at fixed per-bin SNR.
+        // 3 / (2 pi^2 snr) for large N, independent of N at fixed per-bin SNR.
         for &n in &[1024usize, 4096] {
             let sigma = noise_sigma_for_snr_per_bin(1.0, n, 20.0);
             let v = crb_wavenumber_var(1.0, sigma, n);
-            let limit = 3.0 / (4.0 * PI * PI * 100.0);
+            let limit = 3.0 / (2.0 * PI * PI * 100.0);
             assert!((v / limit - 1.0).abs() < 1e-3, "n {n}: {v} vs {limit}");
         }
     }

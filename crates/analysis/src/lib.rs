@@ -108,6 +108,11 @@ pub struct AnalysisParams {
     /// multiples of the dominant wavenumber. Default `4.0` (keeps the
     /// asymmetric shape, removes most noise).
     pub crest_lowpass_harmonics: f64,
+    /// Gaussian smoothing (kernel standard deviation, metres) of the
+    /// profile on which crest and trough heights are measured, once the
+    /// crests are found on the smoother detection profile. Default `0.002`
+    /// (keeps a 30 degree lee face of a few-mm ripple sharp).
+    pub crest_height_smoothing_m: f64,
     /// Crest hysteresis, in noise sigmas of the low-passed profile.
     /// Default `4.0`.
     pub crest_hysteresis_sigmas: f64,
@@ -117,7 +122,7 @@ pub struct AnalysisParams {
     /// Envelope window for patch detection, in dominant wavelengths.
     /// Default `1.0`.
     pub patch_window_wavelengths: f64,
-    /// Envelope threshold as a fraction of its maximum. Default `0.25`
+    /// Envelope threshold as a fraction of its 90th percentile. Default `0.25`
     /// (half the largest local amplitude).
     pub patch_threshold_fraction: f64,
     /// The envelope threshold is at least this many times the noise power
@@ -155,6 +160,7 @@ impl Default for AnalysisParams {
             peak_estimator: PeakEstimator::MaximumLikelihood,
             ml_iterations: 3,
             crest_lowpass_harmonics: 4.0,
+            crest_height_smoothing_m: 0.002,
             crest_hysteresis_sigmas: 4.0,
             crest_min_relative_height: 0.25,
             patch_window_wavelengths: 1.0,

@@ -8,7 +8,8 @@
 //!   tilt-free, low-passed profile is squared and averaged over a circular
 //!   window of one dominant wavelength, so a periodic pattern gives a flat
 //!   envelope whatever the ripple shape. The patch is the longest circular
-//!   run above `max(fraction * max_envelope, noise_factor * noise_power)`.
+//!   run above `max(fraction * p90_envelope, noise_factor * noise_power)`
+//!   (the 90th percentile, robust to one tall ripple).
 //!   A moving average of width `w` crosses `f` times an interior plateau
 //!   `(1/2 - f) w` outside a sharp edge, so both ends are pulled in by that
 //!   much; the edges are then good to about a quarter wavelength.
@@ -73,7 +74,12 @@ pub(crate) fn envelope_patch(
         .copied()
         .enumerate()
         .max_by(|a, b| a.1.total_cmp(&b.1))?;
-    let thr = (fraction * max_e).max(noise_factor * noise_power);
+    // Reference level: the 90th percentile, so one tall ripple does not
+    // push its smaller neighbours out of the pattern.
+    let mut sorted = env.clone();
+    let q = (9 * n) / 10;
+    let (_, p90, _) = sorted.select_nth_unstable_by(q.min(n - 1), f64::total_cmp);
+    let thr = (fraction * *p90).max(noise_factor * noise_power);
     if !(max_e > thr) {
         return Some(EnvelopePatch { extent: None, peak_index });
     }
