@@ -204,11 +204,11 @@ impl RotationAnalyzer {
         for (k, (o, &b)) in self.spec_tmp.iter_mut().zip(st.bins.iter()).enumerate() {
             let g = if k <= params.tilt_harmonics { 0.0 } else { gain(k as f64) };
             *o = b * g;
-            let w = if k == 0 || (n % 2 == 0 && k == n / 2) { 1.0 } else { 2.0 };
+            let w = if k == 0 || (n.is_multiple_of(2) && k == n / 2) { 1.0 } else { 2.0 };
             g2 += w * g * g;
         }
         self.spec_tmp[0].im = 0.0;
-        if n % 2 == 0 {
+        if n.is_multiple_of(2) {
             self.spec_tmp[n / 2].im = 0.0;
         }
         let Some(c2r) = self.c2r.as_ref() else { return m };
@@ -245,7 +245,7 @@ impl RotationAnalyzer {
             *o = if k <= params.tilt_harmonics { Complex64::new(0.0, 0.0) } else { b * gain_h(k as f64) };
         }
         self.spec_tmp[0].im = 0.0;
-        if n % 2 == 0 {
+        if n.is_multiple_of(2) {
             self.spec_tmp[n / 2].im = 0.0;
         }
         let heights_ok = c2r.process_with_scratch(&mut self.spec_tmp, &mut self.zh, &mut self.scratch).is_ok();

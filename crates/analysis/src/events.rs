@@ -87,7 +87,8 @@ pub fn cusum_arl0(kappa: f64, h: f64) -> f64 {
 /// The CUSUM threshold `h` whose in-control ARL is `1 / false_alarm_per_rotation`.
 /// Returns `None` for a rate outside `(0, 1)`.
 pub fn cusum_threshold(kappa: f64, false_alarm_per_rotation: f64) -> Option<f64> {
-    if !(false_alarm_per_rotation > 0.0 && false_alarm_per_rotation < 1.0) || !(kappa > 0.0) {
+    let rate_ok = false_alarm_per_rotation > 0.0 && false_alarm_per_rotation < 1.0;
+    if !rate_ok || !(kappa > 0.0) {
         return None;
     }
     let target = 1.0 / false_alarm_per_rotation;
@@ -201,11 +202,7 @@ pub fn coarsening_events(obs: &[CountObservation<'_>], persistence: u32, gate_wa
     for i in 0..seq.len() {
         let Some(c) = seq[i].count else { continue };
         match stable {
-            None => {
-                if held(i, c) {
-                    stable = Some(c);
-                }
-            }
+            None if held(i, c) => stable = Some(c),
             Some(s) if s != c && held(i, c) => {
                 let position_m = if i > 0 { event_position(seq[i - 1], seq[i], c < s, gate_wavelengths) } else { None };
                 out.push(CoarseningEvent {

@@ -39,6 +39,10 @@
 //! amplitude of the dominant Fourier component (for a sinusoid `A`). They
 //! differ for asymmetric ripples, which is the point of reporting both.
 
+// `!(x > 0.0)` is deliberate throughout: it is true for NaN, which is how
+// invalid input is rejected without panicking.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod bench;
 pub mod bounds;
 pub mod crests;

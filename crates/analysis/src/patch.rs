@@ -63,8 +63,8 @@ pub(crate) fn envelope_patch(
     env.resize(n, 0.0);
     let half = w / 2;
     let mut acc: f64 = (0..w).map(|j| z[(j + n - half) % n].powi(2)).sum();
-    for i in 0..n {
-        env[i] = acc / w as f64;
+    for (i, e) in env.iter_mut().enumerate() {
+        *e = acc / w as f64;
         let out = (i + n - half) % n;
         let inn = (i + n - half + w) % n;
         acc += z[inn] * z[inn] - z[out] * z[out];

@@ -101,9 +101,9 @@ pub fn fit_critical_speed(points: &[(f64, f64)]) -> Option<CriticalSpeed> {
     for &(v, _) in &pts {
         let u = (v - vc).max(0.0);
         let j = [1.0, u, if v > vc { -slope } else { 0.0 }];
-        for r in 0..3 {
-            for c in 0..3 {
-                jtj[r][c] += j[r] * j[c];
+        for (row, jr) in jtj.iter_mut().zip(j) {
+            for (cell, jc) in row.iter_mut().zip(j) {
+                *cell += jr * jc;
             }
         }
     }
@@ -130,11 +130,11 @@ fn invert3(m: &[[f64; 3]; 3]) -> Option<[[f64; 3]; 3]> {
         return None;
     }
     let mut r = [[0.0; 3]; 3];
-    for i in 0..3 {
-        for j in 0..3 {
+    for (i, row) in r.iter_mut().enumerate() {
+        for (j, out) in row.iter_mut().enumerate() {
             let (a0, a1) = ((j + 1) % 3, (j + 2) % 3);
             let (b0, b1) = ((i + 1) % 3, (i + 2) % 3);
-            r[i][j] = (m[a0][b0] * m[a1][b1] - m[a0][b1] * m[a1][b0]) / det;
+            *out = (m[a0][b0] * m[a1][b1] - m[a0][b1] * m[a1][b0]) / det;
         }
     }
     Some(r)
@@ -144,7 +144,7 @@ fn invert3(m: &[[f64; 3]; 3]) -> Option<[[f64; 3]; 3]> {
 /// the 2D bed density (3D density times wheel width, kg/m) and `m` the wheel
 /// mass (kg). `None` for non-positive `g`, `rho` or `m`.
 pub fn froude_number(speed_m_s: f64, g_m_s2: f64, rho_kg_per_m: f64, wheel_mass_kg: f64) -> Option<f64> {
-    if !(g_m_s2 > 0.0 && rho_kg_per_m > 0.0 && wheel_mass_kg > 0.0) || !speed_m_s.is_finite() {
+    if !(g_m_s2 > 0.0 && rho_kg_per_m > 0.0 && wheel_mass_kg > 0.0 && speed_m_s.is_finite()) {
         return None;
     }
     let f = speed_m_s * speed_m_s / g_m_s2 * (rho_kg_per_m / wheel_mass_kg).sqrt();
@@ -165,6 +165,7 @@ mod tests {
     use super::*;
 
     #[test]
+    #[allow(clippy::needless_range_loop)]
     fn invert3_identity_and_known() {
         let m = [[2.0, 1.0, 0.0], [1.0, 3.0, 1.0], [0.0, 1.0, 4.0]];
         let i = invert3(&m).unwrap();
