@@ -48,6 +48,8 @@ pub struct RotationAnalyzer {
     y: Vec<f64>,
     z: Vec<f64>,
     zh: Vec<f64>,
+    zb: Vec<f64>,
+    zspec: Vec<Complex64>,
     spec_tmp: Vec<Complex64>,
     scratch: Vec<Complex64>,
     real_scratch: Vec<f64>,
@@ -80,6 +82,8 @@ impl RotationAnalyzer {
             y: Vec::new(),
             z: Vec::new(),
             zh: Vec::new(),
+            zb: Vec::new(),
+            zspec: Vec::new(),
             spec_tmp: Vec::new(),
             scratch: Vec::new(),
             real_scratch: Vec::new(),
@@ -101,6 +105,7 @@ impl RotationAnalyzer {
         self.y = vec![0.0; n];
         self.z = vec![0.0; n];
         self.zh = vec![0.0; n];
+        self.zb = vec![0.0; n];
         self.spec_tmp = vec![Complex64::new(0.0, 0.0); n / 2 + 1];
         self.r2c = Some(r2c);
         self.c2r = Some(c2r);
@@ -233,7 +238,6 @@ impl RotationAnalyzer {
         let hyst = params.crest_hysteresis_sigmas * noise_var_z.sqrt();
         let crests = detect_crests(&self.z, hyst, params.crest_min_relative_height);
         let dx = c / nf;
-        m.crest_positions_m = crests.iter().map(|cr| (cr.position * dx).rem_euclid(c)).collect();
         // Heights on a sharper profile: the detection low-pass rounds steep crests.
         let kh = if params.crest_height_smoothing_m > 0.0 {
             (c / (2.0 * std::f64::consts::PI * params.crest_height_smoothing_m)).max(kc)
@@ -253,36 +257,42 @@ impl RotationAnalyzer {
         let w = (2.0 * nf / (2.0 * std::f64::consts::PI * kc)).ceil().max(1.0) as i64;
         let zh = &self.zh;
         let at = |i: i64| zh[i.rem_euclid(n as i64) as usize] / nf;
-        // Follow the sharper profile uphill from each crest (downhill from
-        // each trough) to its local extremum, at most `w` samples away.
-        let climb = |start: usize, up: bool| -> f64 {
-            let sgn = if up { 1.0 } else { -1.0 };
-            let mut i = start as i64;
-            let mut v = at(i);
-            for _ in 0..w {
-                let (l, r) = (at(i - 1), at(i + 1));
-                if sgn * (r - v) > 0.0 && sgn * (r - l) >= 0.0 {
-                    i += 1;
-                    v = r;
-                } else if sgn * (l - v) > 0.0 {
-                    i -= 1;
-                    v = l;
-                } else {
-                    break;
-                }
-            }
-            v
+        // The crest on the sharper profile: its maximum within `w` samples
+        // of the detected crest (the detection low-pass moves the crest of
+        // an asymmetric ripple by up to about a kernel width).
+        let top_in_window = |c0: usize| -> i64 {
+            (-w..=w).map(|d| c0 as i64 + d).max_by(|&a, &b| at(a).total_cmp(&at(b))).unwrap_or(c0 as i64)
         };
+        // Trough level: the sharper profile averaged over a quarter of the
+        // window around the detected trough (troughs are flat or rounded).
+        let wq = (w / 4).max(1);
+        let floor = |t: usize| -> f64 { (-wq..=wq).map(|d| at(t as i64 + d)).sum::<f64>() / (2 * wq + 1) as f64 };
         m.crest_heights_m = crests
             .iter()
             .map(|cr| {
                 let h = if heights_ok {
-                    climb(cr.index, true) - 0.5 * (climb(cr.left_trough, false) + climb(cr.right_trough, false))
+                    at(top_in_window(cr.index)) - 0.5 * (floor(cr.left_trough) + floor(cr.right_trough))
                 } else {
                     cr.height
                 };
                 finite_or_zero(h * scale)
             })
+            .collect();
+        // Sub-sample crest positions: Newton on the continuous band-limited
+        // detection profile (its spectrum is known), from the parabolic
+        // estimate, so the position has no sub-sample-phase error that would
+        // leak into crest-tracking drift. (On the sharper profile the
+        // rounded top of a ripple is flat within the noise over millimetres,
+        // which makes positions noisier, not better.)
+        let k_top = ((3.0 * kc).ceil() as usize).min(n / 2 - 1);
+        self.zspec.clear();
+        self.zspec.extend(
+            (0..=k_top).map(|k| if k <= params.tilt_harmonics { Complex64::new(0.0, 0.0) } else { st.bins[k] * gain(k as f64) }),
+        );
+        let zspec = &self.zspec;
+        m.crest_positions_m = crests
+            .iter()
+            .map(|cr| (refine_crest(zspec, params.tilt_harmonics + 1, n, cr.position) * dx).rem_euclid(c))
             .collect();
         let count = crests.len();
         if count > 0 {
@@ -292,12 +302,29 @@ impl RotationAnalyzer {
         m.mean_crest_spacing_m = mean_spacing(&m.crest_positions_m, c);
         m.crest_patch = crest_gap_patch(&m.crest_positions_m, c);
 
-        // Patch by windowed energy.
+        // Patch by windowed energy of the profile band-passed around the
+        // dominant wavenumber (Gaussian in k, standard deviation a quarter of
+        // it): the fundamental alone locates the pattern, and the narrow band
+        // keeps the noise out of the envelope at low SNR.
+        let bw = (0.25 * k_hat).max(2.0);
+        let mut gb2 = 0.0;
+        for (k, (o, &b)) in self.spec_tmp.iter_mut().zip(st.bins.iter()).enumerate() {
+            let g = if k <= params.tilt_harmonics { 0.0 } else { (-0.5 * ((k as f64 - k_hat) / bw).powi(2)).exp() };
+            *o = b * (g / nf);
+            let wgt = if k == 0 || (n.is_multiple_of(2) && k == n / 2) { 1.0 } else { 2.0 };
+            gb2 += wgt * g * g;
+        }
+        self.spec_tmp[0].im = 0.0;
+        if n.is_multiple_of(2) {
+            self.spec_tmp[n / 2].im = 0.0;
+        }
+        let band_ok = c2r.process_with_scratch(&mut self.spec_tmp, &mut self.zb, &mut self.scratch).is_ok();
+        let noise_var_b = st.noise_var * gb2 / nf;
         let window = (params.patch_window_wavelengths * nf / k_hat).round().max(1.0) as usize;
-        if let Some(ep) = envelope_patch(
-            &self.z,
+        if band_ok && let Some(ep) = envelope_patch(
+            &self.zb,
             window,
-            noise_var_z,
+            noise_var_b,
             params.patch_threshold_fraction,
             params.patch_noise_factor,
             params.patch_full_coverage,
@@ -373,6 +400,37 @@ impl RotationAnalyzer {
         let d = tau * dx;
         d.is_finite().then_some(d)
     }
+}
+
+/// Two Newton steps towards the maximum of the band-limited periodic
+/// signal with half-spectrum `zs` (bins `k_from..zs.len()`), from `x0`
+/// samples. Falls back to `x0` if the curvature is not that of a maximum
+/// or the result moves more than one sample.
+fn refine_crest(zs: &[Complex64], k_from: usize, n: usize, x0: f64) -> f64 {
+    let nf = n as f64;
+    let mut x = x0;
+    for _ in 0..2 {
+        let a = 2.0 * std::f64::consts::PI * x / nf;
+        let step = Complex64::new(a.cos(), a.sin());
+        let mut ph = Complex64::new(0.0, a * k_from as f64).exp();
+        let (mut d1, mut d2) = (0.0, 0.0);
+        for (k, zk) in zs.iter().enumerate().skip(k_from) {
+            let w = 2.0 * std::f64::consts::PI * k as f64 / nf;
+            let e = *zk * ph;
+            d1 -= w * e.im;
+            d2 -= w * w * e.re;
+            ph *= step;
+        }
+        if !(d2 < 0.0) {
+            return x0;
+        }
+        let dx = -d1 / d2;
+        if !dx.is_finite() || dx.abs() > 1.0 {
+            return x0;
+        }
+        x += dx;
+    }
+    if (x - x0).abs() <= 1.0 { x } else { x0 }
 }
 
 fn finite_or_zero(v: f64) -> f64 {

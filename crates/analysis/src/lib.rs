@@ -114,7 +114,7 @@ pub struct AnalysisParams {
     pub crest_lowpass_harmonics: f64,
     /// Gaussian smoothing (kernel standard deviation, metres) of the
     /// profile on which crest and trough heights are measured, once the
-    /// crests are found on the smoother detection profile. Default `0.002`
+    /// crests are found on the smoother detection profile. Default `0.003`
     /// (keeps a 30 degree lee face of a few-mm ripple sharp).
     pub crest_height_smoothing_m: f64,
     /// Crest hysteresis, in noise sigmas of the low-passed profile.
@@ -164,7 +164,7 @@ impl Default for AnalysisParams {
             peak_estimator: PeakEstimator::MaximumLikelihood,
             ml_iterations: 3,
             crest_lowpass_harmonics: 4.0,
-            crest_height_smoothing_m: 0.002,
+            crest_height_smoothing_m: 0.003,
             crest_hysteresis_sigmas: 4.0,
             crest_min_relative_height: 0.25,
             patch_window_wavelengths: 1.0,

@@ -36,7 +36,8 @@ pub struct Onset {
     pub rotation: u32,
     /// Rotation at which the CUSUM crossed its threshold.
     pub alarm_rotation: u32,
-    /// Where the local ripple energy is largest at the alarm rotation, metres.
+    /// Where the local ripple energy is largest at the alarm rotation (or
+    /// the first later rotation with a pattern), metres.
     pub position_m: Option<f64>,
     /// First rotation whose single-rotation detector fired (`pattern`).
     pub first_pattern_rotation: Option<u32>,
@@ -133,6 +134,15 @@ pub fn analyze_session(rotations: &[(u32, Profile<'_>, f64)], params: &AnalysisP
     }
     if let Some(o) = out.onset.as_mut() {
         o.first_pattern_rotation = first_pattern;
+        // The CUSUM can alarm before any single rotation is a pattern; the
+        // position is then taken from the first later rotation that has one.
+        if o.position_m.is_none() {
+            o.position_m = out
+                .rotations
+                .iter()
+                .filter(|r| r.rotation >= o.alarm_rotation)
+                .find_map(|r| r.metrics.energy_peak_position_m);
+        }
     }
     let obs: Vec<CountObservation<'_>> = out
         .rotations
