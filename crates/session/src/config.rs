@@ -8,7 +8,7 @@
 //! | ---------- | -------------------------------------------------- |
 //! | `physical` | `table`, `wheel`, `arm`, `profiler`, `trigger`, `ports` |
 //! | `emulated` | `table`, `wheel`, `arm`, `profiler`, `trigger`, `emulator` |
-//! | `dem`      | `wheel`, `dem`                                     |
+//! | `dem`      | `dem` (its wheel is sized relative to the grains, so no `wheel`) |
 //! | `reduced`  | `table`, `wheel`, `reduced`                        |
 //!
 //! Unknown keys are errors, and every error names the file, line, column
@@ -60,7 +60,7 @@ pub struct RigConfig {
     #[serde(default)]
     pub description: String,
     pub table: Option<TableConfig>,
-    pub wheel: WheelConfig,
+    pub wheel: Option<WheelConfig>,
     pub arm: Option<ArmConfig>,
     pub profiler: Option<ProfilerConfig>,
     pub trigger: Option<TriggerConfig>,
@@ -109,8 +109,8 @@ pub enum WheelShape {
     Square,
 }
 
-/// The wheel (for DEM scenes, its size and density may instead be given
-/// relative to the grains in `[dem]`).
+/// The wheel of a rig or of the reduced model (a DEM scene sizes its wheel
+/// relative to the grains, in `[dem]`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct WheelConfig {
@@ -371,6 +371,9 @@ pub struct DemConfig {
     /// Wheel 2D density over grain 2D density. Default: 0.2.
     #[serde(default = "default_wheel_density", deserialize_with = "positive")]
     pub wheel_density_ratio: f64,
+    /// Default: `disk`.
+    #[serde(default)]
+    pub wheel_shape: WheelShape,
     /// Imposed horizontal wheel speed.
     #[serde(deserialize_with = "non_negative")]
     pub wheel_speed_m_s: f64,
@@ -472,12 +475,18 @@ fn default_passes() -> u32 {
 // --- range checks that run inside deserialisation, so that the TOML
 // parser attaches the line of the offending value to the error.
 
-fn checked<'de, D: Deserializer<'de>>(d: D, ok: fn(f64) -> bool, what: &str) -> Result<f64, D::Error> {
+fn checked<'de, D: Deserializer<'de>>(
+    d: D,
+    ok: fn(f64) -> bool,
+    what: &str,
+) -> Result<f64, D::Error> {
     let v = f64::deserialize(d)?;
     if ok(v) {
         Ok(v)
     } else {
-        Err(serde::de::Error::custom(format!("{v} is out of range: must be {what}")))
+        Err(serde::de::Error::custom(format!(
+            "{v} is out of range: must be {what}"
+        )))
     }
 }
 
@@ -512,7 +521,8 @@ impl RigConfig {
 
     /// Parses and checks rig-file text; `path` is only used in errors.
     pub fn parse(text: &str, path: &Path) -> Result<Self> {
-        let config: RigConfig = toml::from_str(text).map_err(|e| Error::from_toml(path, text, &e))?;
+        let config: RigConfig =
+            toml::from_str(text).map_err(|e| Error::from_toml(path, text, &e))?;
         config.check(text, path)?;
         Ok(config)
     }
@@ -522,6 +532,7 @@ impl RigConfig {
         let required: &[(&str, bool)] = match self.kind {
             RigKind::Physical => &[
                 ("table", self.table.is_some()),
+                ("wheel", self.wheel.is_some()),
                 ("arm", self.arm.is_some()),
                 ("profiler", self.profiler.is_some()),
                 ("trigger", self.trigger.is_some()),
@@ -529,13 +540,18 @@ impl RigConfig {
             ],
             RigKind::Emulated => &[
                 ("table", self.table.is_some()),
+                ("wheel", self.wheel.is_some()),
                 ("arm", self.arm.is_some()),
                 ("profiler", self.profiler.is_some()),
                 ("trigger", self.trigger.is_some()),
                 ("emulator", self.emulator.is_some()),
             ],
             RigKind::Dem => &[("dem", self.dem.is_some())],
-            RigKind::Reduced => &[("table", self.table.is_some()), ("reduced", self.reduced.is_some())],
+            RigKind::Reduced => &[
+                ("table", self.table.is_some()),
+                ("wheel", self.wheel.is_some()),
+                ("reduced", self.reduced.is_some()),
+            ],
         };
         if let Some((section, _)) = required.iter().find(|(_, present)| !present) {
             return Err(semantic_error(
@@ -543,6 +559,14 @@ impl RigConfig {
                 text,
                 "kind",
                 format!("kind `{}` needs a [{section}] section", self.kind.as_str()),
+            ));
+        }
+        if self.kind == RigKind::Dem && self.wheel.is_some() {
+            return Err(semantic_error(
+                path,
+                text,
+                "kind",
+                "a DEM scene sizes its wheel by [dem] wheel_diameter_ratio and wheel_density_ratio; remove [wheel]".into(),
             ));
         }
         if let Some(table) = &self.table
@@ -565,7 +589,10 @@ impl RigConfig {
                 path,
                 text,
                 "adc_rate_hz",
-                format!("{} Hz is out of range: the arm ADC runs at 1 to 5 kHz", emulator.adc_rate_hz),
+                format!(
+                    "{} Hz is out of range: the arm ADC runs at 1 to 5 kHz",
+                    emulator.adc_rate_hz
+                ),
             ));
         }
         Ok(())
@@ -644,7 +671,7 @@ width_m = 0.02
         let r = c.reduced.as_ref().unwrap();
         assert_eq!(r.cells, 4096);
         assert_eq!(r.passes, 200);
-        assert_eq!(c.wheel.shape, WheelShape::Disk);
+        assert_eq!(c.wheel.as_ref().unwrap().shape, WheelShape::Disk);
         let circ = c.circumference_m().unwrap();
         assert!((circ - 2.0 * std::f64::consts::PI * 0.45).abs() < 1e-12);
     }
@@ -653,7 +680,9 @@ width_m = 0.02
     fn unknown_key_names_line_and_key() {
         let text = MINIMAL_REDUCED.replace("width_m = 0.02", "width_m = 0.02\ncolour = \"red\"");
         match err(&text) {
-            Error::Toml { line, key, message, .. } => {
+            Error::Toml {
+                line, key, message, ..
+            } => {
                 assert_eq!(line, 14);
                 assert_eq!(key.as_deref(), Some("colour"));
                 assert!(message.contains("unknown field"), "{message}");

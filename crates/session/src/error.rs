@@ -83,7 +83,11 @@ impl Error {
 
     /// Turns a `toml` error into one that names the file, the line and
     /// column (1-based) and, where it can be read off the source, the key.
-    pub(crate) fn from_toml(path: impl Into<PathBuf>, source_text: &str, err: &toml::de::Error) -> Self {
+    pub(crate) fn from_toml(
+        path: impl Into<PathBuf>,
+        source_text: &str,
+        err: &toml::de::Error,
+    ) -> Self {
         let (line, column, key) = match err.span() {
             Some(span) => {
                 let (line, column) = line_column(source_text, span.start);

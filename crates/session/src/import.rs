@@ -136,11 +136,16 @@ struct FileSamples {
 
 /// Reads every file and builds the rotations, checking everything.
 pub fn read_files(files: &[PathBuf], opts: &ImportOptions) -> Result<Imported> {
-    let first = files.first().ok_or_else(|| Error::invalid(".", "no input files given"))?;
+    let first = files
+        .first()
+        .ok_or_else(|| Error::invalid(".", "no input files given"))?;
     if let Some(c) = opts.circumference_m
         && !(c.is_finite() && c > 0.0)
     {
-        return Err(Error::invalid(first, format!("--circumference-m {c} must be a finite number > 0")));
+        return Err(Error::invalid(
+            first,
+            format!("--circumference-m {c} must be a finite number > 0"),
+        ));
     }
     if opts.x_unit.is_angle() && opts.circumference_m.is_none() {
         return Err(Error::invalid(
@@ -148,20 +153,33 @@ pub fn read_files(files: &[PathBuf], opts: &ImportOptions) -> Result<Imported> {
             "positions given as angles need --circumference-m: the track length cannot be inferred from angles",
         ));
     }
-    let read: Vec<FileSamples> = files.iter().map(|f| read_file(f, opts)).collect::<Result<_>>()?;
+    let read: Vec<FileSamples> = files
+        .iter()
+        .map(|f| read_file(f, opts))
+        .collect::<Result<_>>()?;
 
     // Group samples into rotations: (number, file index, samples).
     let mut groups: Vec<(u32, usize, Vec<&Sample>)> = Vec::new();
     let without_rotation = read.iter().filter(|f| !f.has_rotation).count();
     if let Some(numbers) = &opts.rotations {
         if without_rotation != read.len() {
-            let f = read.iter().find(|f| f.has_rotation).map_or(first.as_path(), |f| &f.path);
-            return Err(Error::invalid(f, "has a rotation column, so --rotations cannot number it"));
+            let f = read
+                .iter()
+                .find(|f| f.has_rotation)
+                .map_or(first.as_path(), |f| &f.path);
+            return Err(Error::invalid(
+                f,
+                "has a rotation column, so --rotations cannot number it",
+            ));
         }
         if numbers.len() != read.len() {
             return Err(Error::invalid(
                 first,
-                format!("--rotations names {} rotations for {} files", numbers.len(), read.len()),
+                format!(
+                    "--rotations names {} rotations for {} files",
+                    numbers.len(),
+                    read.len()
+                ),
             ));
         }
     }
@@ -193,7 +211,9 @@ pub fn read_files(files: &[PathBuf], opts: &ImportOptions) -> Result<Imported> {
             return Err(Error::BadRow {
                 path: read[*fb].path.clone(),
                 line: members[0].line,
-                message: format!("rotation {b} comes after rotation {a}: rotations must be in increasing order, each in one block"),
+                message: format!(
+                    "rotation {b} comes after rotation {a}: rotations must be in increasing order, each in one block"
+                ),
             });
         }
     }
@@ -203,7 +223,10 @@ pub fn read_files(files: &[PathBuf], opts: &ImportOptions) -> Result<Imported> {
         Some(c) => c,
         None => {
             let (c, n, dx) = infer_circumference(&groups, &read)?;
-            let (c, dx) = (inferred_in_m(c, opts.x_unit), inferred_in_m(dx, opts.x_unit));
+            let (c, dx) = (
+                inferred_in_m(c, opts.x_unit),
+                inferred_in_m(dx, opts.x_unit),
+            );
             notes.push(format!(
                 "circumference {c:.6} m inferred from {n} evenly spaced positions {:.4} mm apart (give --circumference-m to set it)",
                 dx * 1e3
@@ -277,7 +300,10 @@ fn build_rotation(
 
 /// The circumference implied by evenly spaced positions: N samples a
 /// spacing dx apart cover N dx. Every rotation must agree.
-fn infer_circumference(groups: &[(u32, usize, Vec<&Sample>)], read: &[FileSamples]) -> Result<(f64, usize, f64)> {
+fn infer_circumference(
+    groups: &[(u32, usize, Vec<&Sample>)],
+    read: &[FileSamples],
+) -> Result<(f64, usize, f64)> {
     let mut found: Option<(f64, usize, f64)> = None;
     for (n, fi, members) in groups {
         let path = &read[*fi].path;
@@ -286,14 +312,20 @@ fn infer_circumference(groups: &[(u32, usize, Vec<&Sample>)], read: &[FileSample
         if xs.len() < 3 {
             return Err(Error::invalid(
                 path,
-                format!("rotation {n} has {} samples, too few to infer the circumference; give --circumference-m", xs.len()),
+                format!(
+                    "rotation {n} has {} samples, too few to infer the circumference; give --circumference-m",
+                    xs.len()
+                ),
             ));
         }
         let span = xs[xs.len() - 1].0 - xs[0].0;
         let dx = span / (xs.len() - 1) as f64;
         // Positions printed with a few digits are not exactly even.
         let tolerance = 1e-3 * dx;
-        if let Some(w) = xs.windows(2).find(|w| ((w[1].0 - w[0].0) - dx).abs() > tolerance) {
+        if let Some(w) = xs
+            .windows(2)
+            .find(|w| ((w[1].0 - w[0].0) - dx).abs() > tolerance)
+        {
             return Err(Error::BadRow {
                 path: path.clone(),
                 line: w[1].1,
@@ -309,7 +341,9 @@ fn infer_circumference(groups: &[(u32, usize, Vec<&Sample>)], read: &[FileSample
             Some((c, _, _)) if (c - c_native).abs() > 1e-6 * c => {
                 return Err(Error::invalid(
                     path,
-                    format!("rotation {n} implies a circumference of {c_native} but an earlier one {c}; give --circumference-m"),
+                    format!(
+                        "rotation {n} implies a circumference of {c_native} but an earlier one {c}; give --circumference-m"
+                    ),
                 ));
             }
             Some(_) => {}
@@ -337,8 +371,15 @@ fn read_file(path: &Path, opts: &ImportOptions) -> Result<FileSamples> {
     let table = if is_parquet {
         parquet_table(path)?
     } else {
-        let text = String::from_utf8(bytes)
-            .map_err(|e| Error::invalid(path, format!("is not UTF-8 text (byte {}); is it a Parquet file?", e.utf8_error().valid_up_to())))?;
+        let text = String::from_utf8(bytes).map_err(|e| {
+            Error::invalid(
+                path,
+                format!(
+                    "is not UTF-8 text (byte {}); is it a Parquet file?",
+                    e.utf8_error().valid_up_to()
+                ),
+            )
+        })?;
         text_table(path, &text)?
     };
     table.samples(path, opts)
@@ -367,9 +408,16 @@ fn text_table(path: &Path, text: &str) -> Result<RawTable> {
         .map(|(i, l)| (i + 1, l.trim_end_matches('\r')))
         .filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
     let Some((first_line, first)) = lines.next() else {
-        return Err(Error::invalid(path, "is empty (no header and no data rows)"));
+        return Err(Error::invalid(
+            path,
+            "is empty (no header and no data rows)",
+        ));
     };
-    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
     let delimiter = match ext.as_str() {
         "csv" => Delimiter::Char(','),
         "tsv" | "tab" => Delimiter::Char('\t'),
@@ -440,7 +488,11 @@ fn split_quoted(line: &str, delimiter: char) -> std::result::Result<Vec<String>,
 fn parquet_table(path: &Path) -> Result<RawTable> {
     use polars::prelude::*;
     let frame = crate::tables::read_table(path)?;
-    let header: Vec<String> = frame.get_column_names().iter().map(|n| n.to_string()).collect();
+    let header: Vec<String> = frame
+        .get_column_names()
+        .iter()
+        .map(|n| n.to_string())
+        .collect();
     let mut columns = Vec::with_capacity(header.len());
     for c in frame.columns() {
         // Non-numeric columns come through as text so that choosing one
@@ -468,25 +520,36 @@ fn parquet_table(path: &Path) -> Result<RawTable> {
 
 impl RawTable {
     fn resolve(&self, path: &Path, col: &ColumnRef, flag: &str) -> Result<usize> {
-        let width = self.header.as_ref().map_or_else(|| self.rows.first().map_or(0, |r| r.1.len()), Vec::len);
+        let width = self
+            .header
+            .as_ref()
+            .map_or_else(|| self.rows.first().map_or(0, |r| r.1.len()), Vec::len);
         match col {
             ColumnRef::Index(i) if *i < width => Ok(*i),
             ColumnRef::Index(i) => Err(Error::invalid(
                 path,
-                format!("{flag} {i}: the file has {width} columns (indices 0 to {})", width.saturating_sub(1)),
+                format!(
+                    "{flag} {i}: the file has {width} columns (indices 0 to {})",
+                    width.saturating_sub(1)
+                ),
             )),
             ColumnRef::Name(name) => {
                 let Some(header) = &self.header else {
                     return Err(Error::invalid(
                         path,
-                        format!("has no header line, so column `{name}` cannot be found; choose columns by 0-based index with {flag}"),
+                        format!(
+                            "has no header line, so column `{name}` cannot be found; choose columns by 0-based index with {flag}"
+                        ),
                     ));
                 };
                 header.iter().position(|h| h == name).ok_or_else(|| {
                     let names: Vec<String> = header.iter().map(|h| format!("`{h}`")).collect();
                     Error::invalid(
                         path,
-                        format!("has no column `{name}` (its columns: {}); choose one with {flag}", names.join(", ")),
+                        format!(
+                            "has no column `{name}` (its columns: {}); choose one with {flag}",
+                            names.join(", ")
+                        ),
                     )
                 })
             }
@@ -508,7 +571,11 @@ impl RawTable {
         let bad = |line: usize, message: String| Error::BadRow {
             path: path.to_path_buf(),
             line,
-            message: if unit == "row" { format!("row {line}: {message}") } else { message },
+            message: if unit == "row" {
+                format!("row {line}: {message}")
+            } else {
+                message
+            },
         };
         let column_name = |i: usize| match &self.header {
             Some(hd) => format!("`{}`", hd[i]),
@@ -518,14 +585,26 @@ impl RawTable {
         for (line, cells) in &self.rows {
             let expected = width.unwrap_or_else(|| self.rows[0].1.len());
             if cells.len() != expected {
-                return Err(bad(*line, format!("has {} fields, expected {expected}", cells.len())));
+                return Err(bad(
+                    *line,
+                    format!("has {} fields, expected {expected}", cells.len()),
+                ));
             }
             let number = |i: usize| -> Result<f64> {
                 let cell = cells[i].trim();
                 match cell.parse::<f64>() {
                     Ok(v) if v.is_finite() => Ok(v),
-                    Ok(v) => Err(bad(*line, format!("column {} is {v}, not a finite number", column_name(i)))),
-                    Err(_) => Err(bad(*line, format!("column {}: cannot read {cell:?} as a number", column_name(i)))),
+                    Ok(v) => Err(bad(
+                        *line,
+                        format!("column {} is {v}, not a finite number", column_name(i)),
+                    )),
+                    Err(_) => Err(bad(
+                        *line,
+                        format!(
+                            "column {}: cannot read {cell:?} as a number",
+                            column_name(i)
+                        ),
+                    )),
                 }
             };
             let height = number(h)?;
@@ -535,7 +614,10 @@ impl RawTable {
                     if v < 0.0 || v.fract() != 0.0 || v > f64::from(u32::MAX) {
                         return Err(bad(
                             *line,
-                            format!("column {}: rotation {v} is not a whole number >= 0", column_name(r)),
+                            format!(
+                                "column {}: rotation {v} is not a whole number >= 0",
+                                column_name(r)
+                            ),
                         ));
                     }
                     Some(v as u32)
@@ -564,21 +646,37 @@ impl RawTable {
 /// existing session directory there is replaced; anything else in the way
 /// is an error. Nothing is written at `out` unless the whole import
 /// succeeds.
-pub fn import(files: &[PathBuf], opts: &ImportOptions, out: &Path, replace: bool) -> Result<(SessionMeta, Imported)> {
+pub fn import(
+    files: &[PathBuf],
+    opts: &ImportOptions,
+    out: &Path,
+    replace: bool,
+) -> Result<(SessionMeta, Imported)> {
     let imported = read_files(files, opts)?;
     if out.exists() {
         if !replace {
-            return Err(Error::state(out, "already exists; choose another output directory or pass --force"));
+            return Err(Error::state(
+                out,
+                "already exists; choose another output directory or pass --force",
+            ));
         }
         if !out.join(META_FILE).is_file() {
-            return Err(Error::state(out, "exists and is not a session directory; not replacing it"));
+            return Err(Error::state(
+                out,
+                "exists and is not a session directory; not replacing it",
+            ));
         }
     }
-    let parent = out.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let parent = out
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
     std::fs::create_dir_all(parent).map_err(|e| Error::io(parent, e))?;
     let staging = parent.join(format!(
         ".{}.importing-{}",
-        out.file_name().and_then(|n| n.to_str()).unwrap_or("session"),
+        out.file_name()
+            .and_then(|n| n.to_str())
+            .unwrap_or("session"),
         std::process::id()
     ));
     let result = write_staged(&staging, files, opts, &imported);
@@ -596,13 +694,21 @@ pub fn import(files: &[PathBuf], opts: &ImportOptions, out: &Path, replace: bool
     Ok((meta, imported))
 }
 
-fn write_staged(staging: &Path, files: &[PathBuf], opts: &ImportOptions, imported: &Imported) -> Result<SessionMeta> {
+fn write_staged(
+    staging: &Path,
+    files: &[PathBuf],
+    opts: &ImportOptions,
+    imported: &Imported,
+) -> Result<SessionMeta> {
     if staging.exists() {
         std::fs::remove_dir_all(staging).map_err(|e| Error::io(staging, e))?;
     }
     let names: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
     let mut description = toml::Table::new();
-    description.insert("files".into(), toml::Value::Array(names.iter().cloned().map(Into::into).collect()));
+    description.insert(
+        "files".into(),
+        toml::Value::Array(names.iter().cloned().map(Into::into).collect()),
+    );
     let col = |c: &ColumnRef| match c {
         ColumnRef::Name(n) => toml::Value::String(n.clone()),
         ColumnRef::Index(i) => toml::Value::Integer(*i as i64),
@@ -612,8 +718,14 @@ fn write_staged(staging: &Path, files: &[PathBuf], opts: &ImportOptions, importe
     }
     description.insert("x_col".into(), col(&opts.x_col));
     description.insert("height_col".into(), col(&opts.height_col));
-    description.insert("x_unit".into(), format!("{:?}", opts.x_unit).to_lowercase().into());
-    description.insert("height_unit".into(), format!("{:?}", opts.height_unit).to_lowercase().into());
+    description.insert(
+        "x_unit".into(),
+        format!("{:?}", opts.x_unit).to_lowercase().into(),
+    );
+    description.insert(
+        "height_unit".into(),
+        format!("{:?}", opts.height_unit).to_lowercase().into(),
+    );
     let source = Source {
         kind: SourceKind::Import,
         name: names.join(", "),

@@ -231,11 +231,15 @@ impl Cursor<'_> {
     }
 
     fn u32(&mut self) -> Option<u32> {
-        self.take(4).and_then(|b| b.try_into().ok()).map(u32::from_le_bytes)
+        self.take(4)
+            .and_then(|b| b.try_into().ok())
+            .map(u32::from_le_bytes)
     }
 
     fn f64(&mut self) -> Option<f64> {
-        self.take(8).and_then(|b| b.try_into().ok()).map(f64::from_le_bytes)
+        self.take(8)
+            .and_then(|b| b.try_into().ok())
+            .map(f64::from_le_bytes)
     }
 
     fn f64s(&mut self, n: usize) -> Option<Vec<f64>> {
@@ -324,7 +328,10 @@ mod tests {
     fn records_round_trip() {
         let entries = vec![
             Entry::Rotation(rotation(0, 10)),
-            Entry::Event(crate::meta::Event::now(crate::meta::EventKind::Info, "hello \"quoted\" ü")),
+            Entry::Event(crate::meta::Event::now(
+                crate::meta::EventKind::Info,
+                "hello \"quoted\" ü",
+            )),
             Entry::Rotation(rotation(1, 0)),
         ];
         let got = decode(&journal(&entries)).unwrap();
@@ -368,7 +375,11 @@ mod tests {
 
     #[test]
     fn foreign_and_short_files_are_errors() {
-        assert!(decode(b"PAR1....").unwrap_err().contains("not a washboard journal"));
+        assert!(
+            decode(b"PAR1....")
+                .unwrap_err()
+                .contains("not a washboard journal")
+        );
         assert!(decode(b"WBJ").unwrap_err().contains("shorter"));
         assert!(decode(b"WBJRNL\x09\x00").unwrap_err().contains("version 9"));
     }

@@ -19,10 +19,13 @@ pub mod journal;
 pub mod meta;
 pub mod rotation;
 pub mod store;
+pub mod summary;
 pub mod tables;
 
 pub use config::{RigConfig, RigKind};
 pub use error::{Error, Result};
-pub use meta::{Event, EventKind, RunParameters, SessionMeta, Source, SourceKind, Status};
+pub use meta::{
+    Event, EventKind, RunParameters, SessionMeta, Source, SourceKind, Status, TableDigest,
+};
 pub use rotation::{BedProfile, Rotation, WheelTrack};
 pub use store::{Recovery, Session, SessionWriter, recover};

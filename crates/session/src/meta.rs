@@ -1,6 +1,7 @@
 //! `session.toml`: what a session is, where it came from and what happened
 //! while it was recorded.
 
+use std::collections::BTreeMap;
 use std::path::Path;
 
 use chrono::{DateTime, SecondsFormat, Utc};
@@ -161,6 +162,20 @@ pub struct SessionMeta {
     pub run: RunParameters,
     #[serde(default)]
     pub events: Vec<Event>,
+    /// Size and CRC-32 of each Parquet table, written on close, so that a
+    /// damaged or altered table is named on reading instead of yielding
+    /// wrong numbers.
+    #[serde(default)]
+    pub tables: BTreeMap<String, TableDigest>,
+}
+
+/// Fingerprint of one table file.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TableDigest {
+    pub bytes: u64,
+    /// CRC-32 (IEEE) of the file, as 8 hex digits.
+    pub crc32: String,
 }
 
 impl SessionMeta {
@@ -175,11 +190,13 @@ impl SessionMeta {
             source,
             run,
             events: Vec::new(),
+            tables: BTreeMap::new(),
         }
     }
 
     pub fn parse(text: &str, path: &Path) -> Result<Self> {
-        let meta: SessionMeta = toml::from_str(text).map_err(|e| Error::from_toml(path, text, &e))?;
+        let meta: SessionMeta =
+            toml::from_str(text).map_err(|e| Error::from_toml(path, text, &e))?;
         if meta.format != FORMAT_VERSION {
             return Err(Error::invalid(
                 path,
@@ -190,7 +207,10 @@ impl SessionMeta {
             ));
         }
         if !(meta.run.circumference_m.is_finite() && meta.run.circumference_m > 0.0) {
-            return Err(Error::invalid(path, "run.circumference_m must be a finite number > 0"));
+            return Err(Error::invalid(
+                path,
+                "run.circumference_m must be a finite number > 0",
+            ));
         }
         Ok(meta)
     }
@@ -250,7 +270,9 @@ mod tests {
             },
         );
         // Stored to the microsecond.
-        meta.created = DateTime::parse_from_rfc3339("2026-12-13T17:00:01.123456Z").unwrap().into();
+        meta.created = DateTime::parse_from_rfc3339("2026-12-13T17:00:01.123456Z")
+            .unwrap()
+            .into();
         meta.events.push(Event {
             t: meta.created,
             kind: EventKind::Gap,
@@ -258,7 +280,10 @@ mod tests {
             message: "arm port gone for 1.2 s".into(),
         });
         let text = meta.to_toml();
-        assert!(text.contains("created = \"2026-12-13T17:00:01.123456Z\""), "{text}");
+        assert!(
+            text.contains("created = \"2026-12-13T17:00:01.123456Z\""),
+            "{text}"
+        );
         let back = SessionMeta::parse(&text, Path::new("session.toml")).unwrap();
         assert_eq!(back, meta);
     }

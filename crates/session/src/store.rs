@@ -44,13 +44,22 @@ impl SessionWriter {
         if !(run.circumference_m.is_finite() && run.circumference_m > 0.0) {
             return Err(Error::invalid(
                 dir,
-                format!("circumference {} m must be a finite number > 0", run.circumference_m),
+                format!(
+                    "circumference {} m must be a finite number > 0",
+                    run.circumference_m
+                ),
             ));
         }
         if dir.exists() {
-            let empty = fs::read_dir(dir).map_err(|e| Error::io(dir, e))?.next().is_none();
+            let empty = fs::read_dir(dir)
+                .map_err(|e| Error::io(dir, e))?
+                .next()
+                .is_none();
             if !empty {
-                return Err(Error::state(dir, "already exists and is not empty; choose a new session directory"));
+                return Err(Error::state(
+                    dir,
+                    "already exists and is not empty; choose a new session directory",
+                ));
             }
         }
         fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
@@ -96,7 +105,9 @@ impl SessionWriter {
     /// numbers must increase.
     pub fn append(&mut self, rotation: &Rotation) -> Result<()> {
         let journal_path = self.dir.join(journal::FILE_NAME);
-        rotation.check().map_err(|m| Error::invalid(&journal_path, m))?;
+        rotation
+            .check()
+            .map_err(|m| Error::invalid(&journal_path, m))?;
         if let Some(last) = self.last_rotation
             && rotation.rotation <= last
         {
@@ -151,7 +162,10 @@ pub fn recover(dir: &Path) -> Result<Recovery> {
     if meta.status != Status::Recording {
         return Err(Error::state(
             dir,
-            format!("session is {}, not recording: there is nothing to recover", meta.status.as_str()),
+            format!(
+                "session is {}, not recording: there is nothing to recover",
+                meta.status.as_str()
+            ),
         ));
     }
     let journal_path = dir.join(journal::FILE_NAME);
@@ -184,16 +198,22 @@ fn finalize(dir: &Path, status: Status, _lock: File) -> Result<Recovery> {
         };
         extra_events.push(Event::now(
             EventKind::TornTail,
-            format!("journal: {} bytes at offset {} discarded: {what}", d.len, d.offset),
+            format!(
+                "journal: {} bytes at offset {} discarded: {what}",
+                d.len, d.offset
+            ),
         ));
     }
     if status == Status::Recovered {
         extra_events.push(Event::now(
             EventKind::Recovered,
-            format!("recovered {} complete rotations from the journal", rotations.len()),
+            format!(
+                "recovered {} complete rotations from the journal",
+                rotations.len()
+            ),
         ));
     }
-    tables::write_all(dir, &rotations)?;
+    meta.tables = tables::write_all(dir, &rotations)?;
     meta.events.extend(events);
     meta.events.extend(extra_events);
     meta.status = status;
@@ -229,15 +249,24 @@ fn read_journal(path: &Path) -> Result<JournalParts> {
 fn read_meta(dir: &Path) -> Result<SessionMeta> {
     let path = dir.join(META_FILE);
     if !dir.is_dir() {
-        return Err(Error::state(dir, "is not a directory (a session is a directory)"));
+        return Err(Error::state(
+            dir,
+            "is not a directory (a session is a directory)",
+        ));
     }
     let text = match fs::read_to_string(&path) {
         Ok(text) => text,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-            return Err(Error::state(dir, format!("not a session directory: it has no {META_FILE}")));
+            return Err(Error::state(
+                dir,
+                format!("not a session directory: it has no {META_FILE}"),
+            ));
         }
         Err(e) if e.kind() == std::io::ErrorKind::InvalidData => {
-            return Err(Error::invalid(&path, "is not UTF-8 text (not a session.toml)"));
+            return Err(Error::invalid(
+                &path,
+                "is not UTF-8 text (not a session.toml)",
+            ));
         }
         Err(e) => return Err(Error::io(&path, e)),
     };
@@ -265,7 +294,7 @@ impl Session {
             meta.events.extend(events);
             (rotations, damage)
         } else {
-            (tables::read_all(dir)?, Vec::new())
+            (tables::read_all(dir, &meta.tables)?, Vec::new())
         };
         Ok(Session {
             dir: dir.to_path_buf(),

@@ -10,6 +10,7 @@
 //! `?` marks nullable columns. Rows are in rotation order, then in order
 //! along the track (profiles) or in time (wheel).
 
+use std::collections::BTreeMap;
 use std::fs::File;
 use std::path::Path;
 
@@ -17,6 +18,7 @@ use polars::prelude::*;
 
 use crate::error::{Error, Result};
 use crate::fsutil;
+use crate::meta::TableDigest;
 use crate::rotation::{BedProfile, Rotation, WheelTrack};
 
 pub const ROTATIONS: &str = "rotations.parquet";
@@ -25,37 +27,62 @@ pub const WHEEL: &str = "wheel.parquet";
 
 /// Writes the three tables of `rotations` into `dir`, each atomically
 /// (temporary file, fsync, rename).
-pub(crate) fn write_all(dir: &Path, rotations: &[Rotation]) -> Result<()> {
+/// Returns each file's digest, for `session.toml`.
+pub(crate) fn write_all(
+    dir: &Path,
+    rotations: &[Rotation],
+) -> Result<BTreeMap<String, TableDigest>> {
     let n_profile: usize = rotations.iter().map(|r| r.profile.x_m.len()).sum();
     let n_wheel: usize = rotations.iter().map(|r| r.wheel.len()).sum();
 
     let rotation_table = DataFrame::new(
         rotations.len(),
         vec![
-            Column::new("rotation".into(), rotations.iter().map(|r| r.rotation).collect::<Vec<u32>>()),
+            Column::new(
+                "rotation".into(),
+                rotations.iter().map(|r| r.rotation).collect::<Vec<u32>>(),
+            ),
             Column::new(
                 "start_t_s".into(),
-                rotations.iter().map(|r| r.start_t_s).collect::<Vec<Option<f64>>>(),
+                rotations
+                    .iter()
+                    .map(|r| r.start_t_s)
+                    .collect::<Vec<Option<f64>>>(),
             ),
             Column::new(
                 "period_s".into(),
-                rotations.iter().map(|r| r.period_s).collect::<Vec<Option<f64>>>(),
+                rotations
+                    .iter()
+                    .map(|r| r.period_s)
+                    .collect::<Vec<Option<f64>>>(),
             ),
             Column::new(
                 "speed_m_s".into(),
-                rotations.iter().map(|r| r.speed_m_s).collect::<Vec<Option<f64>>>(),
+                rotations
+                    .iter()
+                    .map(|r| r.speed_m_s)
+                    .collect::<Vec<Option<f64>>>(),
             ),
             Column::new(
                 "profile_samples".into(),
-                rotations.iter().map(|r| r.profile.x_m.len() as u32).collect::<Vec<u32>>(),
+                rotations
+                    .iter()
+                    .map(|r| r.profile.x_m.len() as u32)
+                    .collect::<Vec<u32>>(),
             ),
             Column::new(
                 "wheel_samples".into(),
-                rotations.iter().map(|r| r.wheel.len() as u32).collect::<Vec<u32>>(),
+                rotations
+                    .iter()
+                    .map(|r| r.wheel.len() as u32)
+                    .collect::<Vec<u32>>(),
             ),
             Column::new(
                 "dropped_samples".into(),
-                rotations.iter().map(|r| r.dropped_samples).collect::<Vec<u32>>(),
+                rotations
+                    .iter()
+                    .map(|r| r.dropped_samples)
+                    .collect::<Vec<u32>>(),
             ),
         ],
     );
@@ -64,9 +91,15 @@ pub(crate) fn write_all(dir: &Path, rotations: &[Rotation]) -> Result<()> {
     let profile_table = DataFrame::new(
         n_profile,
         vec![
-            Column::new("rotation".into(), repeat_numbers(rotations, |r| r.profile.x_m.len())),
+            Column::new(
+                "rotation".into(),
+                repeat_numbers(rotations, |r| r.profile.x_m.len()),
+            ),
             Column::new("x_m".into(), flatten(rotations, |r| &r.profile.x_m)),
-            Column::new("height_m".into(), flatten(rotations, |r| &r.profile.height_m)),
+            Column::new(
+                "height_m".into(),
+                flatten(rotations, |r| &r.profile.height_m),
+            ),
         ],
     );
     write_table(dir, PROFILES, profile_table)?;
@@ -74,7 +107,10 @@ pub(crate) fn write_all(dir: &Path, rotations: &[Rotation]) -> Result<()> {
     let wheel_table = DataFrame::new(
         n_wheel,
         vec![
-            Column::new("rotation".into(), repeat_numbers(rotations, |r| r.wheel.len())),
+            Column::new(
+                "rotation".into(),
+                repeat_numbers(rotations, |r| r.wheel.len()),
+            ),
             Column::new("t_s".into(), flatten(rotations, |r| &r.wheel.t_s)),
             Column::new("x_m".into(), flatten(rotations, |r| &r.wheel.x_m)),
             Column::new("z_m".into(), flatten(rotations, |r| &r.wheel.z_m)),
@@ -87,7 +123,38 @@ pub(crate) fn write_all(dir: &Path, rotations: &[Rotation]) -> Result<()> {
             ),
         ],
     );
-    write_table(dir, WHEEL, wheel_table)
+    write_table(dir, WHEEL, wheel_table)?;
+    [ROTATIONS, PROFILES, WHEEL]
+        .iter()
+        .map(|name| Ok((name.to_string(), digest(&dir.join(name))?)))
+        .collect()
+}
+
+/// Size and CRC-32 of a file.
+fn digest(path: &Path) -> Result<TableDigest> {
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    Ok(TableDigest {
+        bytes: bytes.len() as u64,
+        crc32: format!("{:08x}", crc32fast::hash(&bytes)),
+    })
+}
+
+/// Checks a table against the digest `session.toml` recorded for it.
+fn verify(path: &Path, expected: Option<&TableDigest>) -> Result<()> {
+    let Some(expected) = expected else {
+        return Ok(());
+    };
+    let got = digest(path)?;
+    if &got != expected {
+        return Err(Error::table(
+            path,
+            format!(
+                "is damaged or was changed after the session closed: {} bytes with CRC-32 {}, session.toml recorded {} bytes with CRC-32 {}",
+                got.bytes, got.crc32, expected.bytes, expected.crc32
+            ),
+        ));
+    }
+    Ok(())
 }
 
 fn repeat_numbers(rotations: &[Rotation], len: impl Fn(&Rotation) -> usize) -> Vec<u32> {
@@ -98,7 +165,10 @@ fn repeat_numbers(rotations: &[Rotation], len: impl Fn(&Rotation) -> usize) -> V
 }
 
 fn flatten(rotations: &[Rotation], column: impl Fn(&Rotation) -> &Vec<f64>) -> Vec<f64> {
-    rotations.iter().flat_map(|r| column(r).iter().copied()).collect()
+    rotations
+        .iter()
+        .flat_map(|r| column(r).iter().copied())
+        .collect()
 }
 
 fn write_table(dir: &Path, name: &str, frame: PolarsResult<DataFrame>) -> Result<()> {
@@ -115,7 +185,13 @@ fn write_table(dir: &Path, name: &str, frame: PolarsResult<DataFrame>) -> Result
 
 /// Reads the three tables back into rotations, checking that they fit
 /// together.
-pub(crate) fn read_all(dir: &Path) -> Result<Vec<Rotation>> {
+pub(crate) fn read_all(
+    dir: &Path,
+    digests: &BTreeMap<String, TableDigest>,
+) -> Result<Vec<Rotation>> {
+    for name in [ROTATIONS, PROFILES, WHEEL] {
+        verify(&dir.join(name), digests.get(name))?;
+    }
     let path = dir.join(ROTATIONS);
     let table = read_table(&path)?;
     let numbers = u32_column(&table, "rotation", &path)?;
@@ -180,23 +256,79 @@ pub(crate) fn read_all(dir: &Path) -> Result<Vec<Rotation>> {
 }
 
 /// The `len` rows from `at`, which must all belong to rotation `n`.
-fn rows_of(numbers: &[u32], at: usize, len: usize, n: u32, path: &Path) -> Result<std::ops::Range<usize>> {
+fn rows_of(
+    numbers: &[u32],
+    at: usize,
+    len: usize,
+    n: u32,
+    path: &Path,
+) -> Result<std::ops::Range<usize>> {
     let range = at..at + len;
     match numbers.get(range.clone()) {
         Some(rows) if rows.iter().all(|&r| r == n) => Ok(range),
         _ => Err(Error::table(
             path,
-            format!("rows {at}..{} should all be rotation {n}, as {ROTATIONS} says; they are not", at + len),
+            format!(
+                "rows {at}..{} should all be rotation {n}, as {ROTATIONS} says; they are not",
+                at + len
+            ),
         )),
     }
 }
 
 /// Reads one Parquet file whole.
+///
+/// The Parquet decoder panics on some corrupted footers instead of
+/// returning an error; a file from outside must not bring the program
+/// down, so such a panic becomes an error naming the file.
 pub fn read_table(path: &Path) -> Result<DataFrame> {
     let file = File::open(path).map_err(|e| Error::io(path, e))?;
-    ParquetReader::new(file)
-        .finish()
-        .map_err(|e| Error::table(path, format!("not a readable Parquet table: {e}")))
+    let result = quiet_panics::catch(move || ParquetReader::new(file).finish());
+    match result {
+        Ok(Ok(frame)) => Ok(frame),
+        Ok(Err(e)) => Err(Error::table(
+            path,
+            format!("not a readable Parquet table: {e}"),
+        )),
+        Err(panic) => Err(Error::table(
+            path,
+            format!("not a readable Parquet table: the decoder failed ({panic})"),
+        )),
+    }
+}
+
+/// Runs a closure, turning a panic into an `Err` with its message, and
+/// keeping the default hook from printing it (the caller reports it).
+mod quiet_panics {
+    use std::cell::Cell;
+    use std::panic::{self, AssertUnwindSafe};
+    use std::sync::Once;
+
+    thread_local! {
+        static QUIET: Cell<bool> = const { Cell::new(false) };
+    }
+
+    pub fn catch<T>(f: impl FnOnce() -> T) -> Result<T, String> {
+        static HOOK: Once = Once::new();
+        HOOK.call_once(|| {
+            let previous = panic::take_hook();
+            panic::set_hook(Box::new(move |info| {
+                if !QUIET.with(Cell::get) {
+                    previous(info);
+                }
+            }));
+        });
+        QUIET.with(|q| q.set(true));
+        let result = panic::catch_unwind(AssertUnwindSafe(f));
+        QUIET.with(|q| q.set(false));
+        result.map_err(|payload| {
+            payload
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| payload.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "unknown panic".to_string())
+        })
+    }
 }
 
 fn column<'a>(frame: &'a DataFrame, name: &str, path: &Path) -> Result<&'a Column> {
@@ -216,12 +348,19 @@ fn no_nulls<T>(values: Vec<Option<T>>, path: &Path, name: &str) -> Result<Vec<T>
     let n = values.len();
     let out: Vec<T> = values.into_iter().flatten().collect();
     if out.len() != n {
-        return Err(Error::table(path, format!("column `{name}` has {} nulls", n - out.len())));
+        return Err(Error::table(
+            path,
+            format!("column `{name}` has {} nulls", n - out.len()),
+        ));
     }
     Ok(out)
 }
 
-pub(crate) fn optional_f64_column(frame: &DataFrame, name: &str, path: &Path) -> Result<Vec<Option<f64>>> {
+pub(crate) fn optional_f64_column(
+    frame: &DataFrame,
+    name: &str,
+    path: &Path,
+) -> Result<Vec<Option<f64>>> {
     let c = column(frame, name, path)?;
     let values = c.f64().map_err(|_| wrong_type(path, name, c, "f64"))?;
     Ok(values.iter().collect())

@@ -1,0 +1,301 @@
+//! Write -> read round trips, recovery after truncation at any byte, and
+//! errors on damaged or foreign files.
+#![allow(clippy::unwrap_used)]
+
+mod common;
+
+use std::fs;
+use std::path::Path;
+
+use common::{assert_bitwise_eq, rotation, run, source};
+use washboard_session::{Event, EventKind, Session, SessionWriter, Status, recover};
+
+fn write_session(dir: &Path, rotations: &[washboard_session::Rotation], status: Status) {
+    let mut w = SessionWriter::create(dir, source(), run()).unwrap();
+    w.log(Event::now(EventKind::Gap, "arm port gone for 1.2 s").at_rotation(1))
+        .unwrap();
+    for r in rotations {
+        w.append(r).unwrap();
+    }
+    w.log(Event::now(EventKind::Reconnect, "arm port back"))
+        .unwrap();
+    w.finish(status).unwrap();
+}
+
+#[test]
+fn write_then_read_preserves_every_value_and_type() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("s");
+    let rotations: Vec<_> = [0, 1, 2, 3, 5, 8, 13]
+        .iter()
+        .map(|&n| rotation(n, 64 + n as usize))
+        .collect();
+    write_session(&dir, &rotations, Status::Complete);
+
+    let s = Session::open(&dir).unwrap();
+    assert_eq!(s.meta.status, Status::Complete);
+    assert_eq!(s.meta.source, source());
+    assert_eq!(s.meta.run, run());
+    assert_eq!(s.meta.events.len(), 2);
+    assert_eq!(s.meta.events[0].kind, EventKind::Gap);
+    assert_eq!(s.meta.events[0].rotation, Some(1));
+    assert_eq!(s.rotations.len(), rotations.len());
+    for (a, b) in rotations.iter().zip(&s.rotations) {
+        assert_bitwise_eq(a, b);
+    }
+    // The journal is gone once the tables are written.
+    assert!(!dir.join("journal.wbj").exists());
+    for t in ["rotations.parquet", "profiles.parquet", "wheel.parquet"] {
+        assert!(dir.join(t).is_file(), "{t}");
+    }
+}
+
+#[test]
+fn tables_have_the_documented_columns_and_types() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("s");
+    write_session(&dir, &[rotation(0, 8), rotation(1, 8)], Status::Aborted);
+    let expect: &[(&str, &[(&str, &str)])] = &[
+        (
+            "rotations.parquet",
+            &[
+                ("rotation", "u32"),
+                ("start_t_s", "f64"),
+                ("period_s", "f64"),
+                ("speed_m_s", "f64"),
+                ("profile_samples", "u32"),
+                ("wheel_samples", "u32"),
+                ("dropped_samples", "u32"),
+            ],
+        ),
+        (
+            "profiles.parquet",
+            &[("rotation", "u32"), ("x_m", "f64"), ("height_m", "f64")],
+        ),
+        (
+            "wheel.parquet",
+            &[
+                ("rotation", "u32"),
+                ("t_s", "f64"),
+                ("x_m", "f64"),
+                ("z_m", "f64"),
+                ("in_contact", "bool"),
+            ],
+        ),
+    ];
+    for (file, columns) in expect {
+        let frame = washboard_session::tables::read_table(&dir.join(file)).unwrap();
+        let got: Vec<(String, String)> = frame
+            .columns()
+            .iter()
+            .map(|c| (c.name().to_string(), c.dtype().to_string()))
+            .collect();
+        let want: Vec<(String, String)> = columns
+            .iter()
+            .map(|(n, t)| (n.to_string(), t.to_string()))
+            .collect();
+        assert_eq!(got, want, "{file}");
+    }
+    assert_eq!(Session::open(&dir).unwrap().meta.status, Status::Aborted);
+}
+
+#[test]
+fn a_live_session_reads_from_its_journal_and_recovery_is_refused_while_locked() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("s");
+    let mut w = SessionWriter::create(&dir, source(), run()).unwrap();
+    w.append(&rotation(0, 16)).unwrap();
+    w.append(&rotation(1, 16)).unwrap();
+    let live = Session::open(&dir).unwrap();
+    assert_eq!(live.meta.status, Status::Recording);
+    assert_eq!(live.rotations.len(), 2);
+    let e = recover(&dir).unwrap_err().to_string();
+    assert!(e.contains("live writer"), "{e}");
+    w.finish(Status::Complete).unwrap();
+    assert!(
+        recover(&dir)
+            .unwrap_err()
+            .to_string()
+            .contains("nothing to recover")
+    );
+}
+
+#[test]
+fn writer_refuses_bad_rotations_without_touching_the_journal() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("s");
+    let mut w = SessionWriter::create(&dir, source(), run()).unwrap();
+    w.append(&rotation(3, 16)).unwrap();
+    let size = fs::metadata(dir.join("journal.wbj")).unwrap().len();
+    let e = w.append(&rotation(3, 16)).unwrap_err().to_string();
+    assert!(e.contains("must increase"), "{e}");
+    let mut bad = rotation(4, 16);
+    bad.profile.height_m[5] = f64::NAN;
+    let e = w.append(&bad).unwrap_err().to_string();
+    assert!(e.contains("height_m[5]"), "{e}");
+    assert_eq!(fs::metadata(dir.join("journal.wbj")).unwrap().len(), size);
+    drop(w);
+    assert_eq!(recover(&dir).unwrap().rotations, 1);
+}
+
+#[test]
+fn recovery_after_truncation_at_many_bytes_keeps_exactly_the_whole_rotations() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("live");
+    let rotations: Vec<_> = (0..5).map(|n| rotation(n, 40)).collect();
+    let mut w = SessionWriter::create(&dir, source(), run()).unwrap();
+    let mut ends = vec![fs::metadata(dir.join("journal.wbj")).unwrap().len()];
+    for r in &rotations {
+        w.append(r).unwrap();
+        ends.push(fs::metadata(dir.join("journal.wbj")).unwrap().len());
+    }
+    drop(w); // the writer "dies": status stays recording
+    let journal = fs::read(dir.join("journal.wbj")).unwrap();
+    let meta = fs::read(dir.join("session.toml")).unwrap();
+    // Every record boundary, every byte around it, and a stride in between.
+    let mut cuts: Vec<u64> = (8..journal.len() as u64).step_by(97).collect();
+    for &e in &ends {
+        cuts.extend([e.saturating_sub(1), e, e + 1]);
+    }
+    cuts.retain(|&c| c >= 8 && c <= journal.len() as u64);
+    for cut in cuts {
+        let d = tmp.path().join(format!("cut{cut}"));
+        fs::create_dir(&d).unwrap();
+        fs::write(d.join("session.toml"), &meta).unwrap();
+        fs::write(d.join("journal.wbj"), &journal[..cut as usize]).unwrap();
+        let report = recover(&d).unwrap();
+        let whole = ends.iter().filter(|&&e| e <= cut).count() - 1;
+        assert_eq!(report.rotations, whole, "cut at byte {cut}");
+        let torn = !ends.contains(&cut);
+        assert_eq!(report.damage.len(), usize::from(torn), "cut at byte {cut}");
+        let s = Session::open(&d).unwrap();
+        assert_eq!(s.meta.status, Status::Recovered);
+        assert_eq!(
+            s.meta.events.iter().any(|e| e.kind == EventKind::TornTail),
+            torn,
+            "cut at byte {cut}"
+        );
+        for (a, b) in rotations.iter().zip(&s.rotations) {
+            assert_bitwise_eq(a, b);
+        }
+        fs::remove_dir_all(&d).unwrap();
+    }
+}
+
+fn error_of(dir: &Path) -> String {
+    format!("{}", Session::open(dir).unwrap_err())
+}
+
+#[test]
+fn damaged_and_foreign_files_give_errors_that_name_the_file() {
+    let tmp = tempfile::tempdir().unwrap();
+    let good = tmp.path().join("good");
+    write_session(&good, &[rotation(0, 32), rotation(1, 32)], Status::Complete);
+    let copy = |name: &str| {
+        let d = tmp.path().join(name);
+        fs::create_dir(&d).unwrap();
+        for entry in fs::read_dir(&good).unwrap() {
+            let entry = entry.unwrap();
+            fs::copy(entry.path(), d.join(entry.file_name())).unwrap();
+        }
+        d
+    };
+
+    // A truncated Parquet table.
+    let d = copy("truncated");
+    let p = d.join("profiles.parquet");
+    let bytes = fs::read(&p).unwrap();
+    for cut in [0, 4, bytes.len() / 2, bytes.len() - 1] {
+        fs::write(&p, &bytes[..cut]).unwrap();
+        let e = error_of(&d);
+        assert!(e.contains("profiles.parquet"), "cut {cut}: {e}");
+    }
+
+    // Corrupted bytes in the middle of a table: an error or (if the
+    // damage hits padding) the same data, never a panic.
+    let d = copy("corrupt");
+    let p = d.join("wheel.parquet");
+    let bytes = fs::read(&p).unwrap();
+    for i in (0..bytes.len()).step_by(7) {
+        let mut b = bytes.clone();
+        b[i] ^= 0xff;
+        fs::write(&p, &b).unwrap();
+        if let Err(e) = Session::open(&d) {
+            assert!(e.to_string().contains("wheel.parquet"), "byte {i}: {e}");
+        }
+    }
+
+    // The Parquet decoder itself, on corrupted bytes (digests aside): an
+    // error naming the file or the same table, never a panic.
+    let bytes = fs::read(good.join("wheel.parquet")).unwrap();
+    let scratch = tmp.path().join("scratch.parquet");
+    for i in (0..bytes.len()).step_by(3) {
+        let mut b = bytes.clone();
+        b[i] = b[i].wrapping_add(0x55);
+        fs::write(&scratch, &b).unwrap();
+        if let Err(e) = washboard_session::tables::read_table(&scratch) {
+            assert!(e.to_string().contains("scratch.parquet"), "byte {i}: {e}");
+        }
+    }
+
+    // A foreign file in place of a table.
+    let d = copy("foreign");
+    fs::write(d.join("rotations.parquet"), b"rotation,x_m\n1,2\n").unwrap();
+    assert!(error_of(&d).contains("rotations.parquet"));
+
+    // A Parquet file with other columns, in a session.toml without
+    // digests (as another tool might write it).
+    let d = copy("wrong-columns");
+    fs::copy(good.join("profiles.parquet"), d.join("wheel.parquet")).unwrap();
+    let meta = fs::read_to_string(d.join("session.toml")).unwrap();
+    let without_digests = &meta[..meta.find("[tables.").unwrap()];
+    fs::write(d.join("session.toml"), without_digests).unwrap();
+    let e = error_of(&d);
+    assert!(e.contains("wheel.parquet") && e.contains("t_s"), "{e}");
+
+    // A missing table.
+    let d = copy("missing");
+    fs::remove_file(d.join("rotations.parquet")).unwrap();
+    assert!(error_of(&d).contains("rotations.parquet"));
+
+    // session.toml damaged: binary, truncated, unknown key.
+    let d = copy("meta");
+    let meta = fs::read_to_string(good.join("session.toml")).unwrap();
+    fs::write(d.join("session.toml"), [0xff, 0xfe, 0x00, 0x01]).unwrap();
+    assert!(error_of(&d).contains("session.toml"));
+    fs::write(d.join("session.toml"), &meta[..meta.len() / 3]).unwrap();
+    assert!(error_of(&d).contains("session.toml"));
+    fs::write(d.join("session.toml"), format!("colour = \"red\"\n{meta}")).unwrap();
+    let e = error_of(&d);
+    assert!(e.contains("session.toml:1:") && e.contains("colour"), "{e}");
+
+    // A journal with a foreign header.
+    let live = tmp.path().join("live");
+    let w = SessionWriter::create(&live, source(), run()).unwrap();
+    drop(w);
+    fs::write(live.join("journal.wbj"), b"PAR1 not a journal").unwrap();
+    assert!(error_of(&live).contains("journal.wbj"));
+    assert!(
+        recover(&live)
+            .unwrap_err()
+            .to_string()
+            .contains("journal.wbj")
+    );
+
+    // Not a session at all.
+    assert!(error_of(tmp.path()).contains("no session.toml"));
+}
+
+#[test]
+fn creating_over_a_non_empty_directory_is_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    fs::write(tmp.path().join("precious.txt"), "data").unwrap();
+    let e = SessionWriter::create(tmp.path(), source(), run())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("not empty"), "{e}");
+    assert_eq!(
+        fs::read_to_string(tmp.path().join("precious.txt")).unwrap(),
+        "data"
+    );
+}
