@@ -12,8 +12,8 @@ use crate::crests::detect_crests;
 use crate::drift::refine_xcorr;
 use crate::patch::{Patch, crest_gap_patch, envelope_patch};
 use crate::spectrum::{
-    PeakEstimator, candan_offset, dtft, noise_var_from_differences, noise_var_from_spectrum, peak_tail_score,
-    quinn2_offset, refine_peak_ml, ripple_band,
+    PeakEstimator, candan_offset, dtft, noise_var_from_differences, noise_var_from_spectrum,
+    peak_tail_score, quinn2_offset, refine_peak_ml, ripple_band,
 };
 use crate::{AnalysisParams, Profile, RotationMetrics};
 use realfft::num_complex::Complex64;
@@ -60,7 +60,9 @@ pub struct RotationAnalyzer {
 
 impl std::fmt::Debug for RotationAnalyzer {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("RotationAnalyzer").field("n", &self.n).finish_non_exhaustive()
+        f.debug_struct("RotationAnalyzer")
+            .field("n", &self.n)
+            .finish_non_exhaustive()
     }
 }
 
@@ -114,7 +116,12 @@ impl RotationAnalyzer {
 
     /// Forward transform of `p` into `out` (normalised by `max |h|`, mean and
     /// tilt removed). Returns the state; `valid` false if unusable.
-    fn spectrum_into(&mut self, p: &Profile<'_>, params: &AnalysisParams, out: &mut SpectrumState) -> f64 {
+    fn spectrum_into(
+        &mut self,
+        p: &Profile<'_>,
+        params: &AnalysisParams,
+        out: &mut SpectrumState,
+    ) -> f64 {
         let h = p.heights_m;
         let n = h.len();
         out.valid = false;
@@ -122,7 +129,10 @@ impl RotationAnalyzer {
         out.circumference_m = p.circumference_m;
         out.band = None;
         out.noise_var = 0.0;
-        if n < MIN_SAMPLES || !(p.circumference_m > 0.0 && p.circumference_m.is_finite()) || h.iter().any(|v| !v.is_finite()) {
+        if n < MIN_SAMPLES
+            || !(p.circumference_m > 0.0 && p.circumference_m.is_finite())
+            || h.iter().any(|v| !v.is_finite())
+        {
             return 0.0;
         }
         self.ensure(n);
@@ -136,8 +146,13 @@ impl RotationAnalyzer {
         }
         self.fft_in.copy_from_slice(&self.y);
         out.bins.resize(n / 2 + 1, Complex64::new(0.0, 0.0));
-        let Some(r2c) = self.r2c.as_ref() else { return 0.0 };
-        if r2c.process_with_scratch(&mut self.fft_in, &mut out.bins, &mut self.scratch).is_err() {
+        let Some(r2c) = self.r2c.as_ref() else {
+            return 0.0;
+        };
+        if r2c
+            .process_with_scratch(&mut self.fft_in, &mut out.bins, &mut self.scratch)
+            .is_err()
+        {
             return 0.0;
         }
         for b in out.bins.iter_mut().take(params.tilt_harmonics + 1) {
@@ -154,7 +169,12 @@ impl RotationAnalyzer {
         let k_hi = out.band.map_or(n / 4, |b| b.1);
         // Fallback dof: the MAD is ~37% efficient for a Gaussian.
         let (nv, dof) = noise_var_from_spectrum(&out.bins, n, k_hi, &mut self.real_scratch)
-            .unwrap_or_else(|| (noise_var_from_differences(&self.y, &mut self.real_scratch), 0.3 * n as f64));
+            .unwrap_or_else(|| {
+                (
+                    noise_var_from_differences(&self.y, &mut self.real_scratch),
+                    0.3 * n as f64,
+                )
+            });
         out.noise_var = nv.max(NOISE_FLOOR_REL * NOISE_FLOOR_REL);
         out.noise_dof = dof;
         out.valid = true;
@@ -169,7 +189,12 @@ impl RotationAnalyzer {
         m
     }
 
-    pub(crate) fn analyze_with_state(&mut self, p: &Profile<'_>, params: &AnalysisParams, st: &mut SpectrumState) -> RotationMetrics {
+    pub(crate) fn analyze_with_state(
+        &mut self,
+        p: &Profile<'_>,
+        params: &AnalysisParams,
+        st: &mut SpectrumState,
+    ) -> RotationMetrics {
         let mut m = RotationMetrics::default();
         let scale = self.spectrum_into(p, params, st);
         if !st.valid {
@@ -207,17 +232,30 @@ impl RotationAnalyzer {
         let gain = |k: f64| (-0.5 * (k / kc).powi(2)).exp();
         let mut g2 = 0.0;
         for (k, (o, &b)) in self.spec_tmp.iter_mut().zip(st.bins.iter()).enumerate() {
-            let g = if k <= params.tilt_harmonics { 0.0 } else { gain(k as f64) };
+            let g = if k <= params.tilt_harmonics {
+                0.0
+            } else {
+                gain(k as f64)
+            };
             *o = b * g;
-            let w = if k == 0 || (n.is_multiple_of(2) && k == n / 2) { 1.0 } else { 2.0 };
+            let w = if k == 0 || (n.is_multiple_of(2) && k == n / 2) {
+                1.0
+            } else {
+                2.0
+            };
             g2 += w * g * g;
         }
         self.spec_tmp[0].im = 0.0;
         if n.is_multiple_of(2) {
             self.spec_tmp[n / 2].im = 0.0;
         }
-        let Some(c2r) = self.c2r.as_ref() else { return m };
-        if c2r.process_with_scratch(&mut self.spec_tmp, &mut self.z, &mut self.scratch).is_err() {
+        let Some(c2r) = self.c2r.as_ref() else {
+            return m;
+        };
+        if c2r
+            .process_with_scratch(&mut self.spec_tmp, &mut self.z, &mut self.scratch)
+            .is_err()
+        {
             return m;
         }
         for v in self.z.iter_mut() {
@@ -225,10 +263,16 @@ impl RotationAnalyzer {
         }
         let noise_var_z = st.noise_var * g2 / nf;
         let k_hat = match params.peak_estimator {
-            PeakEstimator::MaximumLikelihood => refine_peak_ml(&self.z, coarse, params.ml_iterations),
+            PeakEstimator::MaximumLikelihood => {
+                refine_peak_ml(&self.z, coarse, params.ml_iterations)
+            }
             _ => coarse,
         };
-        let k_hat = if k_hat.is_finite() { k_hat.clamp(lo as f64 - 0.5, hi as f64 + 0.5) } else { kpk as f64 };
+        let k_hat = if k_hat.is_finite() {
+            k_hat.clamp(lo as f64 - 0.5, hi as f64 + 0.5)
+        } else {
+            kpk as f64
+        };
         m.fft_wavenumber = Some(k_hat);
         m.fft_wavelength_m = Some(c / k_hat);
         let fa = 2.0 * dtft(&self.z, k_hat).norm() / (nf * gain(k_hat));
@@ -244,34 +288,54 @@ impl RotationAnalyzer {
         } else {
             f64::INFINITY
         };
-        let gain_h = |k: f64| if kh.is_finite() { (-0.5 * (k / kh).powi(2)).exp() } else { 1.0 };
+        let gain_h = |k: f64| {
+            if kh.is_finite() {
+                (-0.5 * (k / kh).powi(2)).exp()
+            } else {
+                1.0
+            }
+        };
         for (k, (o, &b)) in self.spec_tmp.iter_mut().zip(st.bins.iter()).enumerate() {
-            *o = if k <= params.tilt_harmonics { Complex64::new(0.0, 0.0) } else { b * gain_h(k as f64) };
+            *o = if k <= params.tilt_harmonics {
+                Complex64::new(0.0, 0.0)
+            } else {
+                b * gain_h(k as f64)
+            };
         }
         self.spec_tmp[0].im = 0.0;
         if n.is_multiple_of(2) {
             self.spec_tmp[n / 2].im = 0.0;
         }
-        let heights_ok = c2r.process_with_scratch(&mut self.spec_tmp, &mut self.zh, &mut self.scratch).is_ok();
+        let heights_ok = c2r
+            .process_with_scratch(&mut self.spec_tmp, &mut self.zh, &mut self.scratch)
+            .is_ok();
         // Search half-width: two standard deviations of the detection kernel.
-        let w = (2.0 * nf / (2.0 * std::f64::consts::PI * kc)).ceil().max(1.0) as i64;
+        let w = (2.0 * nf / (2.0 * std::f64::consts::PI * kc))
+            .ceil()
+            .max(1.0) as i64;
         let zh = &self.zh;
         let at = |i: i64| zh[i.rem_euclid(n as i64) as usize] / nf;
         // The crest on the sharper profile: its maximum within `w` samples
         // of the detected crest (the detection low-pass moves the crest of
         // an asymmetric ripple by up to about a kernel width).
         let top_in_window = |c0: usize| -> i64 {
-            (-w..=w).map(|d| c0 as i64 + d).max_by(|&a, &b| at(a).total_cmp(&at(b))).unwrap_or(c0 as i64)
+            (-w..=w)
+                .map(|d| c0 as i64 + d)
+                .max_by(|&a, &b| at(a).total_cmp(&at(b)))
+                .unwrap_or(c0 as i64)
         };
         // Trough level: the sharper profile averaged over a quarter of the
         // window around the detected trough (troughs are flat or rounded).
         let wq = (w / 4).max(1);
-        let floor = |t: usize| -> f64 { (-wq..=wq).map(|d| at(t as i64 + d)).sum::<f64>() / (2 * wq + 1) as f64 };
+        let floor = |t: usize| -> f64 {
+            (-wq..=wq).map(|d| at(t as i64 + d)).sum::<f64>() / (2 * wq + 1) as f64
+        };
         m.crest_heights_m = crests
             .iter()
             .map(|cr| {
                 let h = if heights_ok {
-                    at(top_in_window(cr.index)) - 0.5 * (floor(cr.left_trough) + floor(cr.right_trough))
+                    at(top_in_window(cr.index))
+                        - 0.5 * (floor(cr.left_trough) + floor(cr.right_trough))
                 } else {
                     cr.height
                 };
@@ -286,13 +350,19 @@ impl RotationAnalyzer {
         // which makes positions noisier, not better.)
         let k_top = ((3.0 * kc).ceil() as usize).min(n / 2 - 1);
         self.zspec.clear();
-        self.zspec.extend(
-            (0..=k_top).map(|k| if k <= params.tilt_harmonics { Complex64::new(0.0, 0.0) } else { st.bins[k] * gain(k as f64) }),
-        );
+        self.zspec.extend((0..=k_top).map(|k| {
+            if k <= params.tilt_harmonics {
+                Complex64::new(0.0, 0.0)
+            } else {
+                st.bins[k] * gain(k as f64)
+            }
+        }));
         let zspec = &self.zspec;
         m.crest_positions_m = crests
             .iter()
-            .map(|cr| (refine_crest(zspec, params.tilt_harmonics + 1, n, cr.position) * dx).rem_euclid(c))
+            .map(|cr| {
+                (refine_crest(zspec, params.tilt_harmonics + 1, n, cr.position) * dx).rem_euclid(c)
+            })
             .collect();
         let count = crests.len();
         if count > 0 {
@@ -309,29 +379,46 @@ impl RotationAnalyzer {
         let bw = (0.25 * k_hat).max(2.0);
         let mut gb2 = 0.0;
         for (k, (o, &b)) in self.spec_tmp.iter_mut().zip(st.bins.iter()).enumerate() {
-            let g = if k <= params.tilt_harmonics { 0.0 } else { (-0.5 * ((k as f64 - k_hat) / bw).powi(2)).exp() };
+            let g = if k <= params.tilt_harmonics {
+                0.0
+            } else {
+                (-0.5 * ((k as f64 - k_hat) / bw).powi(2)).exp()
+            };
             *o = b * (g / nf);
-            let wgt = if k == 0 || (n.is_multiple_of(2) && k == n / 2) { 1.0 } else { 2.0 };
+            let wgt = if k == 0 || (n.is_multiple_of(2) && k == n / 2) {
+                1.0
+            } else {
+                2.0
+            };
             gb2 += wgt * g * g;
         }
         self.spec_tmp[0].im = 0.0;
         if n.is_multiple_of(2) {
             self.spec_tmp[n / 2].im = 0.0;
         }
-        let band_ok = c2r.process_with_scratch(&mut self.spec_tmp, &mut self.zb, &mut self.scratch).is_ok();
+        let band_ok = c2r
+            .process_with_scratch(&mut self.spec_tmp, &mut self.zb, &mut self.scratch)
+            .is_ok();
         let noise_var_b = st.noise_var * gb2 / nf;
-        let window = (params.patch_window_wavelengths * nf / k_hat).round().max(1.0) as usize;
-        if band_ok && let Some(ep) = envelope_patch(
-            &self.zb,
-            window,
-            noise_var_b,
-            params.patch_threshold_fraction,
-            params.patch_noise_factor,
-            params.patch_full_coverage,
-            &mut self.env,
-        ) {
+        let window = (params.patch_window_wavelengths * nf / k_hat)
+            .round()
+            .max(1.0) as usize;
+        if band_ok
+            && let Some(ep) = envelope_patch(
+                &self.zb,
+                window,
+                noise_var_b,
+                params.patch_threshold_fraction,
+                params.patch_noise_factor,
+                params.patch_full_coverage,
+                &mut self.env,
+            )
+        {
             m.energy_peak_position_m = Some(ep.peak_index as f64 * dx);
-            m.patch = ep.extent.map(|(s, l)| Patch { start_m: (s * dx).rem_euclid(c), length_m: l * dx });
+            m.patch = ep.extent.map(|(s, l)| Patch {
+                start_m: (s * dx).rem_euclid(c),
+                length_m: l * dx,
+            });
         }
         m.wavelength_m = if m.patch.is_some() {
             m.mean_crest_spacing_m.or(m.fft_wavelength_m)
@@ -369,7 +456,10 @@ impl RotationAnalyzer {
             return None;
         }
         let c = a.circumference_m;
-        if !((b.circumference_m - c).abs() <= 1e-9 * c) || !(expected_wavelength_m > 0.0) || !expected_wavelength_m.is_finite() {
+        if !((b.circumference_m - c).abs() <= 1e-9 * c)
+            || !(expected_wavelength_m > 0.0)
+            || !expected_wavelength_m.is_finite()
+        {
             return None;
         }
         let (lo, hi) = a.band?;
@@ -393,7 +483,8 @@ impl RotationAnalyzer {
             return None;
         }
         let c2r = self.c2r.as_ref()?;
-        c2r.process_with_scratch(&mut self.spec_tmp, &mut self.z, &mut self.scratch).ok()?;
+        c2r.process_with_scratch(&mut self.spec_tmp, &mut self.z, &mut self.scratch)
+            .ok()?;
         let dx = c / nf;
         let max_lag = (0.5 * expected_wavelength_m / dx).floor().max(1.0) as usize;
         let tau = refine_xcorr(&self.cross, &self.z, max_lag, params.drift_subsample)?;
@@ -443,7 +534,13 @@ fn mean_spacing(crests_m: &[f64], c: f64) -> Option<f64> {
         return None;
     }
     let gaps: Vec<f64> = (0..k)
-        .map(|i| if i + 1 < k { crests_m[i + 1] - crests_m[i] } else { crests_m[0] + c - crests_m[i] })
+        .map(|i| {
+            if i + 1 < k {
+                crests_m[i + 1] - crests_m[i]
+            } else {
+                crests_m[0] + c - crests_m[i]
+            }
+        })
         .collect();
     let mut sorted = gaps.clone();
     sorted.sort_by(f64::total_cmp);

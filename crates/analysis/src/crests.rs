@@ -86,7 +86,9 @@ pub fn detect_crests(z: &[f64], hysteresis: f64, min_relative_height: f64) -> Ve
         if k == 0 {
             break;
         }
-        let hs: Vec<f64> = (0..k).map(|i| height(crests[i], troughs[i], troughs[(i + 1) % k])).collect();
+        let hs: Vec<f64> = (0..k)
+            .map(|i| height(crests[i], troughs[i], troughs[(i + 1) % k]))
+            .collect();
         let max_h = hs.iter().copied().fold(f64::MIN, f64::max);
         let (imin, hmin) = hs
             .iter()
@@ -142,10 +144,18 @@ fn subsample_peak(z: &[f64], i: usize) -> f64 {
     let n = z.len();
     let (a, b, c) = (z[(i + n - 1) % n], z[i], z[(i + 1) % n]);
     let den = a - 2.0 * b + c;
-    let d = if den < 0.0 { (0.5 * (a - c) / den).clamp(-0.5, 0.5) } else { 0.0 };
+    let d = if den < 0.0 {
+        (0.5 * (a - c) / den).clamp(-0.5, 0.5)
+    } else {
+        0.0
+    };
     let p = i as f64 + d;
     let p = p.rem_euclid(n as f64);
-    if p.is_finite() && p < n as f64 { p } else { i as f64 }
+    if p.is_finite() && p < n as f64 {
+        p
+    } else {
+        i as f64
+    }
 }
 
 #[cfg(test)]
@@ -157,7 +167,9 @@ mod tests {
     fn counts_sinusoid_crests() {
         let n = 500;
         for k in [1usize, 2, 7, 13] {
-            let z: Vec<f64> = (0..n).map(|i| (2.0 * PI * (k * i) as f64 / n as f64 + 0.3).sin()).collect();
+            let z: Vec<f64> = (0..n)
+                .map(|i| (2.0 * PI * (k * i) as f64 / n as f64 + 0.3).sin())
+                .collect();
             let c = detect_crests(&z, 0.5, 0.2);
             assert_eq!(c.len(), k, "k {k}");
             // sampling can miss the true extremum by half a sample of phase

@@ -41,7 +41,12 @@ pub enum SubsampleMethod {
 /// `cross` holds `conj(X_k) Y_k` on the retained bins (zero elsewhere),
 /// `r` the inverse transform of `cross` (N samples), `max_lag` the search
 /// half-width in samples. Returns the shift in (fractional) samples.
-pub(crate) fn refine_xcorr(cross: &[(usize, Complex64)], r: &[f64], max_lag: usize, method: SubsampleMethod) -> Option<f64> {
+pub(crate) fn refine_xcorr(
+    cross: &[(usize, Complex64)],
+    r: &[f64],
+    max_lag: usize,
+    method: SubsampleMethod,
+) -> Option<f64> {
     let n = r.len();
     if n < 3 || cross.is_empty() {
         return None;
@@ -65,7 +70,11 @@ pub(crate) fn refine_xcorr(cross: &[(usize, Complex64)], r: &[f64], max_lag: usi
         SubsampleMethod::Parabolic => {
             let (a, b, c) = (r[idx(best - 1)], r[idx(best)], r[idx(best + 1)]);
             let den = a - 2.0 * b + c;
-            let d = if den < 0.0 { (0.5 * (a - c) / den).clamp(-0.5, 0.5) } else { 0.0 };
+            let d = if den < 0.0 {
+                (0.5 * (a - c) / den).clamp(-0.5, 0.5)
+            } else {
+                0.0
+            };
             best as f64 + d
         }
         SubsampleMethod::Newton => {
@@ -124,7 +133,9 @@ fn mutual_nn(prev: &[f64], next: &[f64], c: f64, shift: f64, gate: f64) -> Vec<(
     };
     let mut pairs = Vec::new();
     for (i, &x) in prev.iter().enumerate() {
-        let Some((j, d)) = nearest(x, next, shift) else { continue };
+        let Some((j, d)) = nearest(x, next, shift) else {
+            continue;
+        };
         if d > gate {
             continue;
         }
@@ -144,33 +155,57 @@ fn median(v: &mut [f64]) -> Option<f64> {
     }
     v.sort_by(f64::total_cmp);
     let m = v.len() / 2;
-    Some(if v.len() % 2 == 1 { v[m] } else { 0.5 * (v[m - 1] + v[m]) })
+    Some(if v.len() % 2 == 1 {
+        v[m]
+    } else {
+        0.5 * (v[m - 1] + v[m])
+    })
 }
 
 /// Pair crests (metres, any order) of two successive rotations and
 /// estimate the drift as the median displacement. `gate_m` is the largest
 /// displacement accepted in the first pass (a fraction of a wavelength).
 /// `None` when either list is empty, the inputs are not finite, or nothing pairs.
-pub fn drift_tracking(prev_crests_m: &[f64], next_crests_m: &[f64], circumference_m: f64, gate_m: f64) -> Option<CrestMatching> {
+pub fn drift_tracking(
+    prev_crests_m: &[f64],
+    next_crests_m: &[f64],
+    circumference_m: f64,
+    gate_m: f64,
+) -> Option<CrestMatching> {
     if prev_crests_m.is_empty()
         || next_crests_m.is_empty()
         || !(circumference_m > 0.0 && circumference_m.is_finite())
         || !(gate_m > 0.0)
-        || prev_crests_m.iter().chain(next_crests_m).any(|x| !x.is_finite())
+        || prev_crests_m
+            .iter()
+            .chain(next_crests_m)
+            .any(|x| !x.is_finite())
     {
         return None;
     }
     let c = circumference_m;
     let disp = |pairs: &[(usize, usize)]| -> Vec<f64> {
-        pairs.iter().map(|&(i, j)| wrap(next_crests_m[j] - prev_crests_m[i], c)).collect()
+        pairs
+            .iter()
+            .map(|&(i, j)| wrap(next_crests_m[j] - prev_crests_m[i], c))
+            .collect()
     };
     let first = mutual_nn(prev_crests_m, next_crests_m, c, 0.0, gate_m);
     let d0 = median(&mut disp(&first))?;
     let pairs = mutual_nn(prev_crests_m, next_crests_m, c, d0, 0.5 * gate_m);
     let drift = median(&mut disp(&pairs))?;
-    let unmatched_prev = (0..prev_crests_m.len()).filter(|i| !pairs.iter().any(|p| p.0 == *i)).collect();
-    let unmatched_next = (0..next_crests_m.len()).filter(|j| !pairs.iter().any(|p| p.1 == *j)).collect();
-    Some(CrestMatching { drift_m: drift, pairs, unmatched_prev, unmatched_next })
+    let unmatched_prev = (0..prev_crests_m.len())
+        .filter(|i| !pairs.iter().any(|p| p.0 == *i))
+        .collect();
+    let unmatched_next = (0..next_crests_m.len())
+        .filter(|j| !pairs.iter().any(|p| p.1 == *j))
+        .collect();
+    Some(CrestMatching {
+        drift_m: drift,
+        pairs,
+        unmatched_prev,
+        unmatched_next,
+    })
 }
 
 #[cfg(test)]
@@ -201,7 +236,9 @@ mod tests {
         let d = 3.3;
         let ph = -2.0 * PI * k as f64 * d / n as f64;
         let cross = vec![(k, Complex64::new(ph.cos(), ph.sin()))];
-        let r: Vec<f64> = (0..n).map(|m| (2.0 * PI * k as f64 * (m as f64 - d) / n as f64).cos()).collect();
+        let r: Vec<f64> = (0..n)
+            .map(|m| (2.0 * PI * k as f64 * (m as f64 - d) / n as f64).cos())
+            .collect();
         let t = refine_xcorr(&cross, &r, 16, SubsampleMethod::Newton).unwrap();
         assert!((t - d).abs() < 1e-9, "{t}");
         let t = refine_xcorr(&cross, &r, 16, SubsampleMethod::Parabolic).unwrap();

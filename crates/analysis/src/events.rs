@@ -28,12 +28,12 @@ fn exp_cdf(x: f64) -> f64 {
 
 /// In-control average run length of the CUSUM with Exp(1) increments,
 /// reference `kappa` and threshold `h`, from a start at zero (Brook-Evans
-/// with 120 cells; accurate to about 1% for the thresholds used here).
+/// with 80 cells; checked against Monte Carlo in the tests).
 pub fn cusum_arl0(kappa: f64, h: f64) -> f64 {
     if !(h > 0.0) || !kappa.is_finite() {
         return 1.0;
     }
-    let m = 120usize;
+    let m = 80usize;
     let w = h / m as f64;
     let dim = m + 1;
     // A = I - R, row-major; b = 1.
@@ -85,8 +85,28 @@ pub fn cusum_arl0(kappa: f64, h: f64) -> f64 {
 }
 
 /// The CUSUM threshold `h` whose in-control ARL is `1 / false_alarm_per_rotation`.
-/// Returns `None` for a rate outside `(0, 1)`.
+/// Returns `None` for a rate outside `(0, 1)`. Results are cached per
+/// `(kappa, rate)` for the process, since every session asks for the same one.
 pub fn cusum_threshold(kappa: f64, false_alarm_per_rotation: f64) -> Option<f64> {
+    use std::sync::Mutex;
+    static CACHE: Mutex<Vec<(u64, u64, Option<f64>)>> = Mutex::new(Vec::new());
+    let key = (kappa.to_bits(), false_alarm_per_rotation.to_bits());
+    if let Ok(c) = CACHE.lock()
+        && let Some(&(_, _, h)) = c.iter().find(|e| (e.0, e.1) == key)
+    {
+        return h;
+    }
+    let h = cusum_threshold_uncached(kappa, false_alarm_per_rotation);
+    if let Ok(mut c) = CACHE.lock() {
+        if c.len() > 64 {
+            c.clear();
+        }
+        c.push((key.0, key.1, h));
+    }
+    h
+}
+
+fn cusum_threshold_uncached(kappa: f64, false_alarm_per_rotation: f64) -> Option<f64> {
     let rate_ok = false_alarm_per_rotation > 0.0 && false_alarm_per_rotation < 1.0;
     if !rate_ok || !(kappa > 0.0) {
         return None;
@@ -99,9 +119,13 @@ pub fn cusum_threshold(kappa: f64, false_alarm_per_rotation: f64) -> Option<f64>
             return None;
         }
     }
-    for _ in 0..40 {
+    for _ in 0..30 {
         let mid = 0.5 * (lo + hi);
-        if cusum_arl0(kappa, mid) < target { lo = mid } else { hi = mid }
+        if cusum_arl0(kappa, mid) < target {
+            lo = mid
+        } else {
+            hi = mid
+        }
     }
     Some(0.5 * (lo + hi))
 }
@@ -124,17 +148,32 @@ impl Cusum {
     /// A detector whose false-alarm rate per noise-only rotation is
     /// `false_alarm_per_rotation`; `None` for a rate outside `(0, 1)`.
     pub fn new(kappa: f64, false_alarm_per_rotation: f64) -> Option<Self> {
-        Some(Self::with_threshold(kappa, cusum_threshold(kappa, false_alarm_per_rotation)?))
+        Some(Self::with_threshold(
+            kappa,
+            cusum_threshold(kappa, false_alarm_per_rotation)?,
+        ))
     }
 
     /// A detector with an explicit threshold.
     pub fn with_threshold(kappa: f64, threshold: f64) -> Self {
-        Self { kappa, threshold, statistic: 0.0, change_start: 0, fed: 0 }
+        Self {
+            kappa,
+            threshold,
+            statistic: 0.0,
+            change_start: 0,
+            fed: 0,
+        }
     }
 
     /// Feed one score; returns true on alarm (the statistic is not reset).
     pub fn push(&mut self, score: f64) -> bool {
-        let s = if score.is_finite() { score } else if score > 0.0 { 1e300 } else { 0.0 };
+        let s = if score.is_finite() {
+            score
+        } else if score > 0.0 {
+            1e300
+        } else {
+            0.0
+        };
         self.statistic = (self.statistic + s - self.kappa).max(0.0);
         self.fed += 1;
         if self.statistic == 0.0 {
@@ -193,10 +232,16 @@ pub struct CountObservation<'a> {
 
 /// Coarsening table from per-rotation counts and crests. Rotations without
 /// a pattern are skipped. `gate_wavelengths` sets the crest-tracking gate.
-pub fn coarsening_events(obs: &[CountObservation<'_>], persistence: u32, gate_wavelengths: f64) -> Vec<CoarseningEvent> {
+pub fn coarsening_events(
+    obs: &[CountObservation<'_>],
+    persistence: u32,
+    gate_wavelengths: f64,
+) -> Vec<CoarseningEvent> {
     let seq: Vec<&CountObservation<'_>> = obs.iter().filter(|o| o.count.is_some()).collect();
     let p = persistence.max(1) as usize;
-    let held = |i: usize, c: u32| -> bool { i + p <= seq.len() && seq[i..i + p].iter().all(|o| o.count == Some(c)) };
+    let held = |i: usize, c: u32| -> bool {
+        i + p <= seq.len() && seq[i..i + p].iter().all(|o| o.count == Some(c))
+    };
     let mut out = Vec::new();
     let mut stable: Option<u32> = None;
     for i in 0..seq.len() {
@@ -204,12 +249,20 @@ pub fn coarsening_events(obs: &[CountObservation<'_>], persistence: u32, gate_wa
         match stable {
             None if held(i, c) => stable = Some(c),
             Some(s) if s != c && held(i, c) => {
-                let position_m = if i > 0 { event_position(seq[i - 1], seq[i], c < s, gate_wavelengths) } else { None };
+                let position_m = if i > 0 {
+                    event_position(seq[i - 1], seq[i], c < s, gate_wavelengths)
+                } else {
+                    None
+                };
                 out.push(CoarseningEvent {
                     rotation: seq[i].rotation,
                     count_before: s,
                     count_after: c,
-                    kind: if c < s { CoarseningKind::Merge } else { CoarseningKind::Split },
+                    kind: if c < s {
+                        CoarseningKind::Merge
+                    } else {
+                        CoarseningKind::Split
+                    },
                     position_m,
                 });
                 stable = Some(c);
@@ -220,7 +273,12 @@ pub fn coarsening_events(obs: &[CountObservation<'_>], persistence: u32, gate_wa
     out
 }
 
-fn event_position(prev: &CountObservation<'_>, next: &CountObservation<'_>, merge: bool, gate_wavelengths: f64) -> Option<f64> {
+fn event_position(
+    prev: &CountObservation<'_>,
+    next: &CountObservation<'_>,
+    merge: bool,
+    gate_wavelengths: f64,
+) -> Option<f64> {
     let c = next.circumference_m;
     let wl = prev.wavelength_m.or(next.wavelength_m)?;
     let m = crate::drift::drift_tracking(prev.crests_m, next.crests_m, c, gate_wavelengths * wl)?;

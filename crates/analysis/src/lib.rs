@@ -76,7 +76,10 @@ pub struct Profile<'a> {
 impl<'a> Profile<'a> {
     /// A profile from heights and circumference.
     pub fn new(heights_m: &'a [f64], circumference_m: f64) -> Self {
-        Self { heights_m, circumference_m }
+        Self {
+            heights_m,
+            circumference_m,
+        }
     }
 
     /// Sample spacing, metres (NaN-free only for a valid profile).
@@ -235,15 +238,28 @@ pub fn analyze_rotation(p: &Profile<'_>, params: &AnalysisParams) -> RotationMet
 /// per rotation, forward positive, searched within `+-expected_wavelength_m / 2`.
 /// `None` when either profile is unusable, they differ in length or
 /// circumference, or no ripple-band bin is significant in both.
-pub fn drift_xcorr(prev: &Profile<'_>, next: &Profile<'_>, expected_wavelength_m: f64, params: &AnalysisParams) -> Option<f64> {
+pub fn drift_xcorr(
+    prev: &Profile<'_>,
+    next: &Profile<'_>,
+    expected_wavelength_m: f64,
+    params: &AnalysisParams,
+) -> Option<f64> {
     RotationAnalyzer::new().drift_xcorr(prev, next, expected_wavelength_m, params)
 }
 
 /// Fraction of samples where the wheel is airborne: wheel bottom more than
 /// `contact_tolerance_m` above the bed under it. Pairs with a non-finite
 /// value are skipped; `None` when no valid pair remains.
-pub fn airborne_fraction(wheel_z_m: &[f64], bed_under_wheel_m: &[f64], contact_tolerance_m: f64) -> Option<f64> {
-    let tol = if contact_tolerance_m.is_finite() { contact_tolerance_m } else { 0.0 };
+pub fn airborne_fraction(
+    wheel_z_m: &[f64],
+    bed_under_wheel_m: &[f64],
+    contact_tolerance_m: f64,
+) -> Option<f64> {
+    let tol = if contact_tolerance_m.is_finite() {
+        contact_tolerance_m
+    } else {
+        0.0
+    };
     let (mut air, mut total) = (0usize, 0usize);
     for (&w, &b) in wheel_z_m.iter().zip(bed_under_wheel_m) {
         if w.is_finite() && b.is_finite() {
@@ -258,7 +274,8 @@ pub fn airborne_fraction(wheel_z_m: &[f64], bed_under_wheel_m: &[f64], contact_t
 
 /// Fraction of samples flagged as not in contact. `None` for an empty slice.
 pub fn airborne_fraction_from_contact(in_contact: &[bool]) -> Option<f64> {
-    (!in_contact.is_empty()).then(|| in_contact.iter().filter(|c| !**c).count() as f64 / in_contact.len() as f64)
+    (!in_contact.is_empty())
+        .then(|| in_contact.iter().filter(|c| !**c).count() as f64 / in_contact.len() as f64)
 }
 
 #[cfg(test)]
@@ -267,9 +284,15 @@ mod tests {
 
     #[test]
     fn airborne() {
-        assert_eq!(airborne_fraction(&[0.0, 1.0, 2.0, f64::NAN], &[0.0, 0.0, 0.0, 0.0], 0.5), Some(2.0 / 3.0));
+        assert_eq!(
+            airborne_fraction(&[0.0, 1.0, 2.0, f64::NAN], &[0.0, 0.0, 0.0, 0.0], 0.5),
+            Some(2.0 / 3.0)
+        );
         assert_eq!(airborne_fraction(&[], &[], 0.1), None);
-        assert_eq!(airborne_fraction_from_contact(&[true, false, true, true]), Some(0.25));
+        assert_eq!(
+            airborne_fraction_from_contact(&[true, false, true, true]),
+            Some(0.25)
+        );
         assert_eq!(airborne_fraction_from_contact(&[]), None);
     }
 }

@@ -81,10 +81,16 @@ pub(crate) fn envelope_patch(
     let (_, p90, _) = sorted.select_nth_unstable_by(q.min(n - 1), f64::total_cmp);
     let thr = (fraction * *p90).max(noise_factor * noise_power);
     if !(max_e > thr) {
-        return Some(EnvelopePatch { extent: None, peak_index });
+        return Some(EnvelopePatch {
+            extent: None,
+            peak_index,
+        });
     }
     let Some(below) = (0..n).find(|&i| env[i] <= thr) else {
-        return Some(EnvelopePatch { extent: None, peak_index });
+        return Some(EnvelopePatch {
+            extent: None,
+            peak_index,
+        });
     };
     // Longest circular run above the threshold, scanning from a sample below it.
     let (mut best_start, mut best_len) = (0usize, 0usize);
@@ -104,12 +110,18 @@ pub(crate) fn envelope_patch(
         }
     }
     if best_len as f64 >= full_coverage * n as f64 {
-        return Some(EnvelopePatch { extent: None, peak_index });
+        return Some(EnvelopePatch {
+            extent: None,
+            peak_index,
+        });
     }
     let shrink = ((0.5 - fraction).max(0.0) * w as f64).min(0.5 * best_len as f64);
     let start = (best_start as f64 + shrink).rem_euclid(n as f64);
     let len = best_len as f64 - 2.0 * shrink;
-    Some(EnvelopePatch { extent: Some((start, len.max(0.0))), peak_index })
+    Some(EnvelopePatch {
+        extent: Some((start, len.max(0.0))),
+        peak_index,
+    })
 }
 
 /// Crest-gap patch from sorted crest positions (metres) on a track of
@@ -121,7 +133,11 @@ pub fn crest_gap_patch(crests_m: &[f64], circumference_m: f64) -> Option<Patch> 
     }
     let mut gaps: Vec<(f64, usize)> = (0..k)
         .map(|i| {
-            let next = if i + 1 < k { crests_m[i + 1] } else { crests_m[0] + circumference_m };
+            let next = if i + 1 < k {
+                crests_m[i + 1]
+            } else {
+                crests_m[0] + circumference_m
+            };
             (next - crests_m[i], i)
         })
         .collect();
@@ -136,7 +152,10 @@ pub fn crest_gap_patch(crests_m: &[f64], circumference_m: f64) -> Option<Patch> 
     let first = crests_m[(imax + 1) % k];
     let start = (first - 0.5 * gref).rem_euclid(circumference_m);
     let length = (circumference_m - gmax + gref).clamp(0.0, circumference_m);
-    Some(Patch { start_m: start, length_m: length })
+    Some(Patch {
+        start_m: start,
+        length_m: length,
+    })
 }
 
 #[cfg(test)]
@@ -151,7 +170,13 @@ mod tests {
         // come back within a quarter wavelength (12.5 samples).
         let n = 1000;
         let z: Vec<f64> = (0..n)
-            .map(|i| if (300..600).contains(&i) { (2.0 * PI * i as f64 / 50.0).sin() } else { 0.0 })
+            .map(|i| {
+                if (300..600).contains(&i) {
+                    (2.0 * PI * i as f64 / 50.0).sin()
+                } else {
+                    0.0
+                }
+            })
             .collect();
         let mut env = Vec::new();
         let p = envelope_patch(&z, 50, 0.0, 0.25, 4.0, 0.9, &mut env).unwrap();
@@ -159,7 +184,12 @@ mod tests {
         assert!((s - 300.0).abs() < 12.5, "start {s}");
         assert!((l - 300.0).abs() < 25.0, "length {l}");
         let full: Vec<f64> = (0..n).map(|i| (2.0 * PI * i as f64 / 50.0).sin()).collect();
-        assert_eq!(envelope_patch(&full, 50, 0.0, 0.25, 4.0, 0.9, &mut env).unwrap().extent, None);
+        assert_eq!(
+            envelope_patch(&full, 50, 0.0, 0.25, 4.0, 0.9, &mut env)
+                .unwrap()
+                .extent,
+            None
+        );
     }
 
     #[test]

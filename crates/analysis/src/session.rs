@@ -60,11 +60,17 @@ pub struct SessionAnalysis {
 
 /// Analyse a session given as `(rotation number, profile, period_s)`, the
 /// period NaN when unknown.
-pub fn analyze_session(rotations: &[(u32, Profile<'_>, f64)], params: &AnalysisParams) -> SessionAnalysis {
+pub fn analyze_session(
+    rotations: &[(u32, Profile<'_>, f64)],
+    params: &AnalysisParams,
+) -> SessionAnalysis {
     let mut an = RotationAnalyzer::new();
     let mut prev_state = SpectrumState::default();
     let mut cur_state = SpectrumState::default();
-    let mut cusum = Cusum::new(params.onset_cusum_reference, params.onset_false_alarm_per_rotation);
+    let mut cusum = Cusum::new(
+        params.onset_cusum_reference,
+        params.onset_false_alarm_per_rotation,
+    );
     let mut out = SessionAnalysis::default();
     let mut first_pattern = None;
     for (idx, (rot, prof, period)) in rotations.iter().enumerate() {
@@ -82,14 +88,19 @@ pub fn analyze_session(rotations: &[(u32, Profile<'_>, f64)], params: &AnalysisP
             first_pattern = Some(*rot);
         }
         if let Some(prev) = idx.checked_sub(1).and_then(|i| out.rotations.get(i)) {
-            let gap = rot.checked_sub(prev.rotation).filter(|g| *g > 0).map(f64::from);
+            let gap = rot
+                .checked_sub(prev.rotation)
+                .filter(|g| *g > 0)
+                .map(f64::from);
             if let Some(gap) = gap {
                 let m = &rec.metrics;
                 let pm = &prev.metrics;
                 if m.pattern && pm.pattern {
                     let wl = pm.wavelength_m.or(pm.fft_wavelength_m).or(m.wavelength_m);
                     if let Some(wl) = wl {
-                        rec.drift_m_per_rotation = an.drift_between(&prev_state, &cur_state, wl, params).map(|d| d / gap);
+                        rec.drift_m_per_rotation = an
+                            .drift_between(&prev_state, &cur_state, wl, params)
+                            .map(|d| d / gap);
                         rec.drift_tracking_m_per_rotation = drift_tracking(
                             &pm.crest_positions_m,
                             &m.crest_positions_m,
@@ -150,12 +161,20 @@ pub fn analyze_session(rotations: &[(u32, Profile<'_>, f64)], params: &AnalysisP
         .zip(rotations)
         .map(|(r, (_, p, _))| CountObservation {
             rotation: r.rotation,
-            count: if r.metrics.pattern { r.metrics.ripple_count } else { None },
+            count: if r.metrics.pattern {
+                r.metrics.ripple_count
+            } else {
+                None
+            },
             crests_m: &r.metrics.crest_positions_m,
             circumference_m: p.circumference_m,
             wavelength_m: r.metrics.wavelength_m,
         })
         .collect();
-    out.coarsening = coarsening_events(&obs, params.coarsening_persistence, params.tracking_gate_wavelengths);
+    out.coarsening = coarsening_events(
+        &obs,
+        params.coarsening_persistence,
+        params.tracking_gate_wavelengths,
+    );
     out
 }

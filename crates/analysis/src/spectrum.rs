@@ -137,7 +137,11 @@ pub fn peak_tail_score(t: f64, m_bins: usize, noise_dof: f64) -> f64 {
         return 0.0;
     }
     let m = m_bins as f64;
-    let ln_q = if noise_dof.is_finite() && noise_dof > 0.0 { -noise_dof * (t / noise_dof).ln_1p() } else { -t };
+    let ln_q = if noise_dof.is_finite() && noise_dof > 0.0 {
+        -noise_dof * (t / noise_dof).ln_1p()
+    } else {
+        -t
+    };
     if !(ln_q > -700.0) {
         return (-ln_q - m.ln()).clamp(0.0, 1e300);
     }
@@ -159,7 +163,11 @@ pub fn candan_offset(xm: Complex64, x0: Complex64, xp: Complex64, n_samples: usi
     let r = ((xm - xp) / den).re;
     let a = PI / n_samples as f64;
     let d = r * a.tan() / a;
-    if d.is_finite() { d.clamp(-0.5, 0.5) } else { 0.0 }
+    if d.is_finite() {
+        d.clamp(-0.5, 0.5)
+    } else {
+        0.0
+    }
 }
 
 /// Quinn's second estimator (B. G. Quinn, IEEE Trans. SP 45, 1997): the
@@ -177,7 +185,11 @@ pub fn quinn2_offset(xm: Complex64, x0: Complex64, xp: Complex64) -> f64 {
     let dp = -ap / (1.0 - ap);
     let dm = am / (1.0 - am);
     let d = (dp + dm) / 2.0 + quinn_tau(dp * dp) - quinn_tau(dm * dm);
-    if d.is_finite() { d.clamp(-0.5, 0.5) } else { 0.0 }
+    if d.is_finite() {
+        d.clamp(-0.5, 0.5)
+    } else {
+        0.0
+    }
 }
 
 fn quinn_tau(x: f64) -> f64 {
@@ -235,7 +247,11 @@ fn dirichlet(d: f64, n: usize) -> (Complex64, Complex64, Complex64) {
     let u = Complex64::new(1.0, 0.0) - e1;
     let v = Complex64::new(1.0, 0.0) - en;
     if v.norm_sqr() < 1e-24 {
-        return (Complex64::new(nf, 0.0), Complex64::new(0.0, 0.0), Complex64::new(0.0, 0.0));
+        return (
+            Complex64::new(nf, 0.0),
+            Complex64::new(0.0, 0.0),
+            Complex64::new(0.0, 0.0),
+        );
     }
     let u1 = j2pi * e1;
     let u2 = e1 * (4.0 * PI * PI);
@@ -285,7 +301,11 @@ pub fn refine_peak_ml(y: &[f64], f0: f64, iterations: u32) -> f64 {
             break;
         }
     }
-    if (f - f0).abs() > 1.0 || !f.is_finite() { f0 } else { f }
+    if (f - f0).abs() > 1.0 || !f.is_finite() {
+        f0
+    } else {
+        f
+    }
 }
 
 #[cfg(test)]
@@ -298,7 +318,9 @@ mod tests {
     }
 
     fn sinusoid(n: usize, k: f64, phase: f64) -> Vec<f64> {
-        (0..n).map(|i| (2.0 * PI * k * i as f64 / n as f64 + phase).cos()).collect()
+        (0..n)
+            .map(|i| (2.0 * PI * k * i as f64 / n as f64 + phase).cos())
+            .collect()
     }
 
     #[test]
@@ -310,7 +332,9 @@ mod tests {
         for &k in &[20.0, 20.13, 20.37, 20.5, 20.81] {
             let y = sinusoid(n, k, 0.4);
             let s = dft(&y);
-            let kk = (3..n / 2).max_by(|&a, &b| s[a].norm_sqr().total_cmp(&s[b].norm_sqr())).unwrap();
+            let kk = (3..n / 2)
+                .max_by(|&a, &b| s[a].norm_sqr().total_cmp(&s[b].norm_sqr()))
+                .unwrap();
             let c = kk as f64 + candan_offset(s[kk - 1], s[kk], s[kk + 1], n);
             let q = kk as f64 + quinn2_offset(s[kk - 1], s[kk], s[kk + 1]);
             let m = refine_peak_ml(&y, c, 4);
@@ -337,7 +361,8 @@ mod tests {
     #[test]
     fn band_limits() {
         assert_eq!(ripple_band(4, 1.0, 2, 0.01, f64::INFINITY, 4.0), None);
-        let (lo, hi) = ripple_band(4096, std::f64::consts::PI, 2, 0.02, f64::INFINITY, 4.0).unwrap();
+        let (lo, hi) =
+            ripple_band(4096, std::f64::consts::PI, 2, 0.02, f64::INFINITY, 4.0).unwrap();
         assert_eq!(lo, 3);
         assert_eq!(hi, 157);
     }

@@ -46,7 +46,10 @@ fn fit_fixed(points: &[(f64, f64)], vc: f64) -> Option<(f64, f64, f64)> {
     }
     let a = (n * suy - su * sy) / det;
     let b = (sy - a * su) / n;
-    let sse: f64 = points.iter().map(|&(v, y)| (y - b - a * (v - vc).max(0.0)).powi(2)).sum();
+    let sse: f64 = points
+        .iter()
+        .map(|&(v, y)| (y - b - a * (v - vc).max(0.0)).powi(2))
+        .sum();
     Some((b, a, sse))
 }
 
@@ -124,7 +127,8 @@ pub fn fit_critical_speed(points: &[(f64, f64)]) -> Option<CriticalSpeed> {
 }
 
 fn invert3(m: &[[f64; 3]; 3]) -> Option<[[f64; 3]; 3]> {
-    let det = m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+    let det = m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+        - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
         + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
     if !(det.abs() > 1e-300) || !det.is_finite() {
         return None;
@@ -143,7 +147,12 @@ fn invert3(m: &[[f64; 3]; 3]) -> Option<[[f64; 3]; 3]> {
 /// Froude number of the paper, `Fr = (v^2 / g) sqrt(rho / m)`, with `rho`
 /// the 2D bed density (3D density times wheel width, kg/m) and `m` the wheel
 /// mass (kg). `None` for non-positive `g`, `rho` or `m`.
-pub fn froude_number(speed_m_s: f64, g_m_s2: f64, rho_kg_per_m: f64, wheel_mass_kg: f64) -> Option<f64> {
+pub fn froude_number(
+    speed_m_s: f64,
+    g_m_s2: f64,
+    rho_kg_per_m: f64,
+    wheel_mass_kg: f64,
+) -> Option<f64> {
     if !(g_m_s2 > 0.0 && rho_kg_per_m > 0.0 && wheel_mass_kg > 0.0 && speed_m_s.is_finite()) {
         return None;
     }

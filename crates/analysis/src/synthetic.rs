@@ -34,7 +34,10 @@ pub struct SplitMix64 {
 impl SplitMix64 {
     /// A generator from a seed.
     pub fn new(seed: u64) -> Self {
-        Self { state: seed, spare: None }
+        Self {
+            state: seed,
+            spare: None,
+        }
     }
 
     /// Next 64 random bits.
@@ -91,7 +94,11 @@ pub enum Shape {
 impl Shape {
     /// Typical washboard ripple: 32 degree lee face, 40% flat, lee downstream.
     pub fn washboard() -> Self {
-        Shape::Asymmetric { lee_slope_deg: 32.0, flat_fraction: 0.4, lee_forward: true }
+        Shape::Asymmetric {
+            lee_slope_deg: 32.0,
+            flat_fraction: 0.4,
+            lee_forward: true,
+        }
     }
 }
 
@@ -211,7 +218,11 @@ fn render(cfg: &RippleConfig, ripples: &[Ripple], shift_m: f64, amp_factor: f64,
                 *o = a * v;
             }
         }
-        Shape::Asymmetric { lee_slope_deg, flat_fraction, lee_forward } => {
+        Shape::Asymmetric {
+            lee_slope_deg,
+            flat_fraction,
+            lee_forward,
+        } => {
             let lambda = c / cfg.wavenumber.round().max(1.0);
             let body = (1.0 - flat_fraction.clamp(0.0, 0.95)) * lambda;
             let tan = lee_slope_deg.clamp(1.0, 89.0).to_radians().tan();
@@ -222,7 +233,11 @@ fn render(cfg: &RippleConfig, ripples: &[Ripple], shift_m: f64, amp_factor: f64,
                 }
                 let lee = (PI * h / (2.0 * tan)).min(0.45 * body).max(dx);
                 let stoss = (body - lee).max(0.05 * lambda);
-                let (up, down) = if lee_forward { (stoss, lee) } else { (lee, stoss) };
+                let (up, down) = if lee_forward {
+                    (stoss, lee)
+                } else {
+                    (lee, stoss)
+                };
                 let crest = r.crest_m + shift_m;
                 let i0 = ((crest - up) / dx).ceil() as i64;
                 let i1 = ((crest + down) / dx).floor() as i64;
@@ -240,7 +255,13 @@ fn render(cfg: &RippleConfig, ripples: &[Ripple], shift_m: f64, amp_factor: f64,
     }
 }
 
-fn truth_for(cfg: &RippleConfig, ripples: &[Ripple], shift_m: f64, amp_factor: f64, clean: &[f64]) -> RotationTruth {
+fn truth_for(
+    cfg: &RippleConfig,
+    ripples: &[Ripple],
+    shift_m: f64,
+    amp_factor: f64,
+    clean: &[f64],
+) -> RotationTruth {
     let c = cfg.circumference_m;
     let n = clean.len();
     let (mut pos, heights): (Vec<f64>, Vec<f64>) = match cfg.shape {
@@ -248,7 +269,12 @@ fn truth_for(cfg: &RippleConfig, ripples: &[Ripple], shift_m: f64, amp_factor: f
             let k = cfg.wavenumber.round().max(1.0) as usize;
             let l = c / cfg.wavenumber;
             let a = 2.0 * cfg.amplitude_m * amp_factor;
-            ((0..k).map(|i| (cfg.phase_m + shift_m + i as f64 * l).rem_euclid(c)).collect(), vec![a; k])
+            (
+                (0..k)
+                    .map(|i| (cfg.phase_m + shift_m + i as f64 * l).rem_euclid(c))
+                    .collect(),
+                vec![a; k],
+            )
         }
         Shape::Asymmetric { .. } => ripples
             .iter()
@@ -262,9 +288,17 @@ fn truth_for(cfg: &RippleConfig, ripples: &[Ripple], shift_m: f64, amp_factor: f
     pos = order.iter().map(|&i| pos[i]).collect();
     let mean: f64 = clean.iter().sum::<f64>() / n.max(1) as f64;
     let centred: Vec<f64> = clean.iter().map(|v| v - mean).collect();
-    let fa = if n > 0 { 2.0 * dtft(&centred, cfg.wavenumber).norm() / n as f64 } else { 0.0 };
+    let fa = if n > 0 {
+        2.0 * dtft(&centred, cfg.wavenumber).norm() / n as f64
+    } else {
+        0.0
+    };
     let count = pos.len() as u32;
-    let amplitude = if count > 0 { heights.iter().sum::<f64>() / count as f64 } else { 0.0 };
+    let amplitude = if count > 0 {
+        heights.iter().sum::<f64>() / count as f64
+    } else {
+        0.0
+    };
     RotationTruth {
         count,
         wavenumber: cfg.wavenumber,
@@ -272,7 +306,10 @@ fn truth_for(cfg: &RippleConfig, ripples: &[Ripple], shift_m: f64, amp_factor: f
         crest_heights_m: heights,
         amplitude_m: amplitude,
         fourier_amplitude_m: fa,
-        patch: cfg.patch.map(|(s, l)| Patch { start_m: (s + shift_m).rem_euclid(c), length_m: l }),
+        patch: cfg.patch.map(|(s, l)| Patch {
+            start_m: (s + shift_m).rem_euclid(c),
+            length_m: l,
+        }),
         shift_m,
         noise_sigma_m: cfg.noise_sigma_m,
     }
@@ -282,7 +319,9 @@ fn add_noise_and_tilt(cfg: &RippleConfig, rng: &mut SplitMix64, out: &mut [f64])
     let n = out.len() as f64;
     for (i, o) in out.iter_mut().enumerate() {
         let ph = 2.0 * PI * i as f64 / n;
-        *o += cfg.tilt_m * (ph + 0.7).cos() + cfg.tilt2_m * (2.0 * ph + 1.9).cos() + cfg.noise_sigma_m * rng.gaussian();
+        *o += cfg.tilt_m * (ph + 0.7).cos()
+            + cfg.tilt2_m * (2.0 * ph + 1.9).cos()
+            + cfg.noise_sigma_m * rng.gaussian();
     }
 }
 
@@ -315,7 +354,9 @@ impl Growth {
         if r < self.start_rotation {
             0.0
         } else {
-            (self.initial_fraction * (self.rate_per_rotation * f64::from(r - self.start_rotation)).exp()).min(1.0)
+            (self.initial_fraction
+                * (self.rate_per_rotation * f64::from(r - self.start_rotation)).exp())
+            .min(1.0)
         }
     }
 }
@@ -370,7 +411,11 @@ pub fn generate_session(cfg: &SessionConfig) -> Vec<SyntheticRotation> {
         draw_ripples(&c, &mut rng)
     };
     let c = cfg.ripple.circumference_m;
-    let in_patch = |r: &Ripple| cfg.ripple.patch.is_none_or(|(s, l)| (r.crest_m - s).rem_euclid(c) < l);
+    let in_patch = |r: &Ripple| {
+        cfg.ripple
+            .patch
+            .is_none_or(|(s, l)| (r.crest_m - s).rem_euclid(c) < l)
+    };
     let mut out = Vec::with_capacity(cfg.rotations as usize);
     for r in 0..cfg.rotations {
         let ripples: Vec<Ripple> = all
@@ -388,7 +433,10 @@ pub fn generate_session(cfg: &SessionConfig) -> Vec<SyntheticRotation> {
                         f = f64::from(left) / f64::from(m.decay_rotations + 1);
                     }
                 }
-                Some(Ripple { crest_m: rp.crest_m, height_m: rp.height_m * f })
+                Some(Ripple {
+                    crest_m: rp.crest_m,
+                    height_m: rp.height_m * f,
+                })
             })
             .collect();
         let amp = cfg.growth.map_or(1.0, |g| g.factor(r));
@@ -403,7 +451,11 @@ pub fn generate_session(cfg: &SessionConfig) -> Vec<SyntheticRotation> {
         }
         let mut nrng = SplitMix64::new(sub_seed(cfg.seed, u64::from(r) + 1));
         add_noise_and_tilt(&cfg.ripple, &mut nrng, &mut h);
-        out.push(SyntheticRotation { rotation: r, heights_m: h, truth });
+        out.push(SyntheticRotation {
+            rotation: r,
+            heights_m: h,
+            truth,
+        });
     }
     out
 }
@@ -426,7 +478,12 @@ mod tests {
 
     #[test]
     fn asymmetric_profile_has_the_stated_shape() {
-        let cfg = RippleConfig { noise_sigma_m: 0.0, tilt_m: 0.0, tilt2_m: 0.0, ..RippleConfig::default() };
+        let cfg = RippleConfig {
+            noise_sigma_m: 0.0,
+            tilt_m: 0.0,
+            tilt2_m: 0.0,
+            ..RippleConfig::default()
+        };
         let (h, t) = generate_rotation(&cfg, 1);
         assert_eq!(t.count, 20);
         let max = h.iter().copied().fold(f64::MIN, f64::max);

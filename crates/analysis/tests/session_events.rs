@@ -5,13 +5,32 @@
 use std::f64::consts::PI;
 use washboard_analysis::bounds::noise_sigma_for_snr_per_bin;
 use washboard_analysis::events::{Cusum, cusum_threshold};
-use washboard_analysis::synthetic::{Growth, Merge, RippleConfig, SessionConfig, Shape, SplitMix64, generate_rotation, generate_session};
-use washboard_analysis::{AnalysisParams, CoarseningKind, Profile, RotationAnalyzer, analyze_session, fit_critical_speed};
+use washboard_analysis::synthetic::{
+    Growth, Merge, RippleConfig, SessionConfig, Shape, SplitMix64, generate_rotation,
+    generate_session,
+};
+use washboard_analysis::{
+    AnalysisParams, CoarseningKind, Profile, RotationAnalyzer, analyze_session, fit_critical_speed,
+};
 
-fn run(cfg: &SessionConfig, params: &AnalysisParams) -> (Vec<washboard_analysis::synthetic::SyntheticRotation>, washboard_analysis::SessionAnalysis) {
+fn run(
+    cfg: &SessionConfig,
+    params: &AnalysisParams,
+) -> (
+    Vec<washboard_analysis::synthetic::SyntheticRotation>,
+    washboard_analysis::SessionAnalysis,
+) {
     let rots = generate_session(cfg);
-    let input: Vec<(u32, Profile<'_>, f64)> =
-        rots.iter().map(|r| (r.rotation, Profile::new(&r.heights_m, cfg.ripple.circumference_m), cfg.period_s)).collect();
+    let input: Vec<(u32, Profile<'_>, f64)> = rots
+        .iter()
+        .map(|r| {
+            (
+                r.rotation,
+                Profile::new(&r.heights_m, cfg.ripple.circumference_m),
+                cfg.period_s,
+            )
+        })
+        .collect();
     let a = analyze_session(&input, params);
     (rots.clone(), a)
 }
@@ -30,13 +49,26 @@ fn run(cfg: &SessionConfig, params: &AnalysisParams) -> (Vec<washboard_analysis:
 #[test]
 fn merges_and_drift_in_a_session() {
     let cfg = SessionConfig {
-        ripple: RippleConfig { wavenumber: 14.0, spacing_jitter: 0.03, amplitude_spread: 0.1, ..RippleConfig::default() },
+        ripple: RippleConfig {
+            wavenumber: 14.0,
+            spacing_jitter: 0.03,
+            amplitude_spread: 0.1,
+            ..RippleConfig::default()
+        },
         rotations: 30,
         drift_m_per_rotation: 0.0015,
         growth: None,
         merges: vec![
-            Merge { rotation: 10, ripple: 3, decay_rotations: 2 },
-            Merge { rotation: 20, ripple: 9, decay_rotations: 2 },
+            Merge {
+                rotation: 10,
+                ripple: 3,
+                decay_rotations: 2,
+            },
+            Merge {
+                rotation: 20,
+                ripple: 9,
+                decay_rotations: 2,
+            },
         ],
         period_s: 1.6,
         seed: 42,
@@ -44,7 +76,11 @@ fn merges_and_drift_in_a_session() {
     let (rots, a) = run(&cfg, &AnalysisParams::default());
     let lambda = PI / 14.0;
     assert_eq!(a.coarsening.len(), 2, "{:?}", a.coarsening);
-    for (ev, (rot, before, after)) in a.coarsening.iter().zip([(10u32, 14u32, 13u32), (20, 13, 12)]) {
+    for (ev, (rot, before, after)) in a
+        .coarsening
+        .iter()
+        .zip([(10u32, 14u32, 13u32), (20, 13, 12)])
+    {
         assert_eq!(ev.kind, CoarseningKind::Merge);
         assert!(ev.rotation.abs_diff(rot) <= 1, "{ev:?}");
         assert_eq!((ev.count_before, ev.count_after), (before, after));
@@ -54,31 +90,55 @@ fn merges_and_drift_in_a_session() {
         let gone: Vec<f64> = prev
             .iter()
             .copied()
-            .filter(|x| next.iter().all(|y| ((y - x).rem_euclid(PI)).min(PI - (y - x).rem_euclid(PI)) > 0.3 * lambda))
+            .filter(|x| {
+                next.iter().all(|y| {
+                    ((y - x).rem_euclid(PI)).min(PI - (y - x).rem_euclid(PI)) > 0.3 * lambda
+                })
+            })
             .collect();
         assert_eq!(gone.len(), 1);
         let p = ev.position_m.unwrap();
         let d = (p - gone[0]).rem_euclid(PI);
-        assert!(d.min(PI - d) < 0.5 * lambda, "event at {p}, vanished crest at {}", gone[0]);
+        assert!(
+            d.min(PI - d) < 0.5 * lambda,
+            "event at {p}, vanished crest at {}",
+            gone[0]
+        );
     }
     for (r, t) in a.rotations.iter().zip(&rots) {
         if [9u32, 10, 11, 19, 20, 21].contains(&r.rotation) {
             continue;
         }
-        assert_eq!(r.metrics.ripple_count, Some(t.truth.count), "rotation {}", r.rotation);
+        assert_eq!(
+            r.metrics.ripple_count,
+            Some(t.truth.count),
+            "rotation {}",
+            r.rotation
+        );
     }
     let mut sum_t = 0.0;
     for r in a.rotations.iter().skip(1) {
         let d = r.drift_m_per_rotation.unwrap();
         let t = r.drift_tracking_m_per_rotation.unwrap();
         sum_t += t;
-        assert!((d - 0.0015).abs() < 2e-4, "rotation {}: xcorr {d}", r.rotation);
-        assert!((t - 0.0015).abs() < 6e-4, "rotation {}: tracking {t}", r.rotation);
+        assert!(
+            (d - 0.0015).abs() < 2e-4,
+            "rotation {}: xcorr {d}",
+            r.rotation
+        );
+        assert!(
+            (t - 0.0015).abs() < 6e-4,
+            "rotation {}: tracking {t}",
+            r.rotation
+        );
         let v = r.drift_m_s.unwrap();
         assert!((v - d / 1.6).abs() < 1e-15);
     }
     let mean_t = sum_t / (a.rotations.len() - 1) as f64;
-    assert!((mean_t - 0.0015).abs() < 1e-4, "mean tracking drift {mean_t}");
+    assert!(
+        (mean_t - 0.0015).abs() < 1e-4,
+        "mean tracking drift {mean_t}"
+    );
     assert!(a.rotations[0].drift_m_per_rotation.is_none());
 }
 
@@ -94,12 +154,21 @@ fn merges_and_drift_in_a_session() {
 /// `1/sqrt(2 rho)`, so a difference of two rotations `sqrt(1/(2 rho_1) + 1/(2 rho_2))`.
 #[test]
 fn onset_of_a_growing_patch() {
-    let ripple = RippleConfig { wavenumber: 30.0, patch: Some((2.0, 0.6)), noise_sigma_m: 0.0003, ..RippleConfig::default() };
+    let ripple = RippleConfig {
+        wavenumber: 30.0,
+        patch: Some((2.0, 0.6)),
+        noise_sigma_m: 0.0003,
+        ..RippleConfig::default()
+    };
     let cfg = SessionConfig {
         ripple,
         rotations: 60,
         drift_m_per_rotation: 0.0,
-        growth: Some(Growth { start_rotation: 30, initial_fraction: 0.02, rate_per_rotation: 0.2 }),
+        growth: Some(Growth {
+            start_rotation: 30,
+            initial_fraction: 0.02,
+            rate_per_rotation: 0.2,
+        }),
         merges: vec![],
         period_s: f64::NAN,
         seed: 7,
@@ -107,22 +176,45 @@ fn onset_of_a_growing_patch() {
     let (rots, a) = run(&cfg, &AnalysisParams::default());
     let onset = a.onset.clone().unwrap();
     let n = cfg.ripple.n_samples as f64;
-    let rho: Vec<f64> =
-        rots.iter().map(|r| r.truth.fourier_amplitude_m.powi(2) * n / (4.0 * cfg.ripple.noise_sigma_m.powi(2))).collect();
-    let first_13db = rots.iter().zip(&rho).find(|(_, s)| **s >= 10f64.powf(1.3)).unwrap().0.rotation;
+    let rho: Vec<f64> = rots
+        .iter()
+        .map(|r| r.truth.fourier_amplitude_m.powi(2) * n / (4.0 * cfg.ripple.noise_sigma_m.powi(2)))
+        .collect();
+    let first_13db = rots
+        .iter()
+        .zip(&rho)
+        .find(|(_, s)| **s >= 10f64.powf(1.3))
+        .unwrap()
+        .0
+        .rotation;
     eprintln!("{onset:?}, 13 dB at {first_13db}");
-    assert!(onset.alarm_rotation >= 30, "false alarm at {}", onset.alarm_rotation);
-    assert!(onset.alarm_rotation <= first_13db, "alarm {} after 13 dB at {first_13db}", onset.alarm_rotation);
+    assert!(
+        onset.alarm_rotation >= 30,
+        "false alarm at {}",
+        onset.alarm_rotation
+    );
+    assert!(
+        onset.alarm_rotation <= first_13db,
+        "alarm {} after 13 dB at {first_13db}",
+        onset.alarm_rotation
+    );
     assert!(onset.rotation >= 30 && onset.rotation <= onset.alarm_rotation);
     let p = onset.position_m.unwrap();
     assert!((2.0..2.6).contains(&p), "onset position {p}");
-    assert!(a.rotations.iter().all(|r| r.drift_m_s.is_none()), "no period, no m/s");
+    assert!(
+        a.rotations.iter().all(|r| r.drift_m_s.is_none()),
+        "no period, no m/s"
+    );
     let mut checked = 0;
     for r in &a.rotations[(first_13db as usize + 1)..=50] {
         let i = r.rotation as usize;
         let sd = (0.5 / rho[i] + 0.5 / rho[i - 1]).sqrt();
         let g = r.growth_rate_per_rotation.unwrap();
-        assert!((g - 0.2).abs() < 4.0 * sd, "rotation {}: growth {g}, sd {sd}", r.rotation);
+        assert!(
+            (g - 0.2).abs() < 4.0 * sd,
+            "rotation {}: growth {g}, sd {sd}",
+            r.rotation
+        );
         checked += 1;
     }
     assert!(checked >= 5);
@@ -136,8 +228,16 @@ fn onset_of_a_growing_patch() {
 #[test]
 fn false_alarm_rates_on_pure_noise() {
     let p = 0.01;
-    let params = AnalysisParams { pattern_false_alarm: p, ..AnalysisParams::default() };
-    let cfg = RippleConfig { n_samples: 512, amplitude_m: 0.0, tilt_m: 0.001, ..RippleConfig::default() };
+    let params = AnalysisParams {
+        pattern_false_alarm: p,
+        ..AnalysisParams::default()
+    };
+    let cfg = RippleConfig {
+        n_samples: 512,
+        amplitude_m: 0.0,
+        tilt_m: 0.001,
+        ..RippleConfig::default()
+    };
     let mut an = RotationAnalyzer::new();
     let mut cusum = Cusum::new(2.0, p).unwrap();
     let h = cusum_threshold(2.0, p).unwrap();
@@ -158,7 +258,10 @@ fn false_alarm_rates_on_pure_noise() {
     eprintln!("single {single}, cusum {alarms}, expected {expected}");
     for (name, k) in [("single-rotation", single), ("cusum", alarms)] {
         let r = f64::from(k) / expected;
-        assert!((0.6..=1.4).contains(&r), "{name}: {k} events, expected {expected}");
+        assert!(
+            (0.6..=1.4).contains(&r),
+            "{name}: {k} events, expected {expected}"
+        );
     }
 }
 
@@ -200,7 +303,10 @@ fn critical_speed_fit_is_calibrated() {
 /// The same rotation analysed alone and inside a session gives the same metrics.
 #[test]
 fn session_metrics_match_single_rotation() {
-    let cfg = RippleConfig { shape: Shape::washboard(), ..RippleConfig::default() };
+    let cfg = RippleConfig {
+        shape: Shape::washboard(),
+        ..RippleConfig::default()
+    };
     let (h, _) = generate_rotation(&cfg, 3);
     let p = Profile::new(&h, PI);
     let single = washboard_analysis::analyze_rotation(&p, &AnalysisParams::default());

@@ -3,7 +3,9 @@
 #![allow(clippy::unwrap_used)]
 
 use std::f64::consts::PI;
-use washboard_analysis::bounds::{crb_shift_var_sinusoid_m2, crb_wavenumber_var, noise_sigma_for_snr_per_bin};
+use washboard_analysis::bounds::{
+    crb_shift_var_sinusoid_m2, crb_wavenumber_var, noise_sigma_for_snr_per_bin,
+};
 use washboard_analysis::synthetic::{RippleConfig, Shape, generate_rotation};
 use washboard_analysis::{AnalysisParams, PeakEstimator, Profile, RotationAnalyzer, drift_xcorr};
 
@@ -11,7 +13,9 @@ fn sinusoid_cfg(n: usize, k: f64, snr_db: f64) -> RippleConfig {
     RippleConfig {
         n_samples: n,
         circumference_m: PI,
-        shape: Shape::Sinusoid { harmonics: [0.0; 4] },
+        shape: Shape::Sinusoid {
+            harmonics: [0.0; 4],
+        },
         wavenumber: k,
         amplitude_m: 0.003,
         phase_m: 0.05,
@@ -25,7 +29,10 @@ fn sinusoid_cfg(n: usize, k: f64, snr_db: f64) -> RippleConfig {
 fn rms_wavenumber_error(est: PeakEstimator, k: f64, snr_db: f64, trials: u64) -> (f64, f64) {
     let n = 1024;
     let cfg = sinusoid_cfg(n, k, snr_db);
-    let params = AnalysisParams { peak_estimator: est, ..AnalysisParams::default() };
+    let params = AnalysisParams {
+        peak_estimator: est,
+        ..AnalysisParams::default()
+    };
     let mut an = RotationAnalyzer::new();
     let mut se = 0.0;
     for seed in 0..trials {
@@ -48,7 +55,10 @@ fn rms_wavenumber_error(est: PeakEstimator, k: f64, snr_db: f64, trials: u64) ->
 fn ml_wavenumber_within_1p5_crb_at_20db() {
     for &k in &[20.0, 20.25, 20.5] {
         let (rms, crb) = rms_wavenumber_error(PeakEstimator::MaximumLikelihood, k, 20.0, 300);
-        eprintln!("ML k={k}: rms {rms:.5} sqrt(CRB) {crb:.5} ratio {:.3}", rms / crb);
+        eprintln!(
+            "ML k={k}: rms {rms:.5} sqrt(CRB) {crb:.5} ratio {:.3}",
+            rms / crb
+        );
         assert!(rms <= 1.5 * crb, "k {k}: rms {rms} > 1.5 x {crb}");
     }
 }
@@ -61,7 +71,11 @@ fn three_bin_estimators_near_crb_at_20db() {
     for &k in &[20.0, 20.25, 20.5] {
         let (rq, crb) = rms_wavenumber_error(PeakEstimator::Quinn2, k, 20.0, 300);
         let (rc, _) = rms_wavenumber_error(PeakEstimator::Candan, k, 20.0, 300);
-        eprintln!("k={k}: quinn {:.3} candan {:.3} x sqrt(CRB)", rq / crb, rc / crb);
+        eprintln!(
+            "k={k}: quinn {:.3} candan {:.3} x sqrt(CRB)",
+            rq / crb,
+            rc / crb
+        );
         assert!(rq <= 1.5 * crb, "quinn k {k}: {rq} vs {crb}");
         assert!(rc <= 2.0 * crb, "candan k {k}: {rc} vs {crb}");
     }
@@ -83,14 +97,26 @@ fn xcorr_drift_within_1p5_crb_at_20db() {
         let trials = 300;
         for seed in 0..trials {
             let (a, _) = generate_rotation(&base, 2 * seed + 1);
-            let cfg2 = RippleConfig { phase_m: base.phase_m + d, ..base.clone() };
+            let cfg2 = RippleConfig {
+                phase_m: base.phase_m + d,
+                ..base.clone()
+            };
             let (b, _) = generate_rotation(&cfg2, 2 * seed + 2);
-            let est = drift_xcorr(&Profile::new(&a, PI), &Profile::new(&b, PI), lambda, &params).unwrap();
+            let est = drift_xcorr(
+                &Profile::new(&a, PI),
+                &Profile::new(&b, PI),
+                lambda,
+                &params,
+            )
+            .unwrap();
             se += (est - d).powi(2);
         }
         let rms = (se / trials as f64).sqrt();
         let crb = crb_shift_var_sinusoid_m2(base.amplitude_m, base.noise_sigma_m, k, n, PI).sqrt();
-        eprintln!("drift d={d:.5}: rms {rms:.3e} sqrt(CRB) {crb:.3e} ratio {:.3}", rms / crb);
+        eprintln!(
+            "drift d={d:.5}: rms {rms:.3e} sqrt(CRB) {crb:.3e} ratio {:.3}",
+            rms / crb
+        );
         assert!(rms <= 1.5 * crb, "d {d}: rms {rms} vs {crb}");
     }
 }
@@ -123,7 +149,11 @@ fn washboard_count_exact() {
             let k = m.fft_wavenumber.unwrap();
             assert!((k - count).abs() < 0.5, "fft {k} vs {count}");
             let a = m.amplitude_m.unwrap();
-            assert!((a / t.amplitude_m - 1.0).abs() < 0.05, "count {count} seed {seed}: amplitude {a} vs {}", t.amplitude_m);
+            assert!(
+                (a / t.amplitude_m - 1.0).abs() < 0.05,
+                "count {count} seed {seed}: amplitude {a} vs {}",
+                t.amplitude_m
+            );
             let lambda = PI / count;
             for &x in &m.crest_positions_m {
                 let d = t
@@ -136,7 +166,12 @@ fn washboard_count_exact() {
                     .fold(f64::MAX, f64::min);
                 assert!(d < 0.1 * lambda, "crest at {x} is {d} from truth");
             }
-            assert!(m.patch.is_none() && m.crest_patch.is_none(), "{:?} {:?}", m.patch, m.crest_patch);
+            assert!(
+                m.patch.is_none() && m.crest_patch.is_none(),
+                "{:?} {:?}",
+                m.patch,
+                m.crest_patch
+            );
             let wl = m.wavelength_m.unwrap();
             assert!((wl - PI / count).abs() < 1e-12);
         }
@@ -152,7 +187,12 @@ fn washboard_count_exact() {
 fn patch_count_and_extent() {
     let params = AnalysisParams::default();
     let lambda = PI / 30.0;
-    let cfg = RippleConfig { wavenumber: 30.0, patch: Some((1.2, PI / 3.0)), phase_m: 0.03, ..RippleConfig::default() };
+    let cfg = RippleConfig {
+        wavenumber: 30.0,
+        patch: Some((1.2, PI / 3.0)),
+        phase_m: 0.03,
+        ..RippleConfig::default()
+    };
     let (h, t) = generate_rotation(&cfg, 9);
     assert_eq!(t.count, 10);
     let m = RotationAnalyzer::new().analyze(&Profile::new(&h, PI), &params);
@@ -164,9 +204,20 @@ fn patch_count_and_extent() {
     assert!((s - lambda).abs() < 0.05 * lambda, "spacing {s}");
     assert!((m.wavelength_m.unwrap() - lambda).abs() < 0.05 * lambda);
     let (ts, tl) = cfg.patch.unwrap();
-    for (name, p) in [("energy", m.patch.unwrap()), ("crests", m.crest_patch.unwrap())] {
-        assert!((p.start_m - ts).abs() < lambda, "{name} start {} vs {ts}", p.start_m);
-        assert!((p.length_m - tl).abs() < 2.0 * lambda, "{name} length {} vs {tl}", p.length_m);
+    for (name, p) in [
+        ("energy", m.patch.unwrap()),
+        ("crests", m.crest_patch.unwrap()),
+    ] {
+        assert!(
+            (p.start_m - ts).abs() < lambda,
+            "{name} start {} vs {ts}",
+            p.start_m
+        );
+        assert!(
+            (p.length_m - tl).abs() < 2.0 * lambda,
+            "{name} length {} vs {tl}",
+            p.length_m
+        );
     }
 }
 
@@ -178,11 +229,18 @@ fn noise_is_not_a_pattern() {
     let params = AnalysisParams::default();
     let mut an = RotationAnalyzer::new();
     for seed in 0..20 {
-        let cfg = RippleConfig { amplitude_m: 0.0, ..RippleConfig::default() };
+        let cfg = RippleConfig {
+            amplitude_m: 0.0,
+            ..RippleConfig::default()
+        };
         let (h, _) = generate_rotation(&cfg, seed);
         let m = an.analyze(&Profile::new(&h, PI), &params);
         assert!(!m.pattern, "seed {seed}: score {}", m.detection_score);
         assert!(m.ripple_count.is_none() && m.fft_wavenumber.is_none() && m.amplitude_m.is_none());
-        assert!((m.noise_floor_m / cfg.noise_sigma_m - 1.0).abs() < 0.1, "noise floor {}", m.noise_floor_m);
+        assert!(
+            (m.noise_floor_m / cfg.noise_sigma_m - 1.0).abs() < 0.1,
+            "noise floor {}",
+            m.noise_floor_m
+        );
     }
 }
