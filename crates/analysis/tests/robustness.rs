@@ -60,7 +60,7 @@ proptest! {
     #![proptest_config(ProptestConfig { cases: 200, ..ProptestConfig::default() })]
 
     #[test]
-    fn rotation_never_panics_or_nans(h in heights(), c in prop_oneof![Just(1e-6), Just(1.0), Just(3.14), Just(1e6)]) {
+    fn rotation_never_panics_or_nans(h in heights(), c in prop_oneof![Just(1e-6), Just(1.0), Just(2.5), Just(1e6)]) {
         let m = analyze_rotation(&Profile::new(&h, c), &AnalysisParams::default());
         assert_clean(&m, c);
         prop_assert_eq!(m.input_ok, h.len() >= 16);
