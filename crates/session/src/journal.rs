@@ -126,7 +126,7 @@ pub(crate) fn decode(bytes: &[u8]) -> Result<Contents, String> {
             bytes.len()
         ));
     }
-    if &bytes[..6] != &HEADER[..6] {
+    if bytes[..6] != HEADER[..6] {
         return Err("not a washboard journal (bad magic)".into());
     }
     if bytes[6..8] != HEADER[6..8] {
@@ -301,7 +301,7 @@ mod tests {
             rotation: n,
             start_t_s: (n != 1).then_some(f64::from(n) * 1.7),
             period_s: Some(1.7),
-            speed_m_s: (n % 2 == 0).then_some(1.66),
+            speed_m_s: n.is_multiple_of(2).then_some(1.66),
             dropped_samples: n,
             profile: BedProfile {
                 x_m: (0..samples).map(|i| i as f64 * 1e-3).collect(),

@@ -1,0 +1,343 @@
+//! End-to-end tests of the `washboard` binary: import, inspect, recover
+//! and check, run as a user would run them.
+#![allow(clippy::unwrap_used)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use washboard_session::Session;
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn fixture(name: &str) -> PathBuf {
+    root().join("fixtures").join(name)
+}
+
+fn washboard(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_washboard"))
+        .args(args)
+        .current_dir(root())
+        .output()
+        .unwrap()
+}
+
+fn ok(args: &[&str]) -> (String, String) {
+    let out = washboard(args);
+    let (stdout, stderr) = (
+        String::from_utf8(out.stdout).unwrap(),
+        String::from_utf8(out.stderr).unwrap(),
+    );
+    assert!(out.status.success(), "washboard {args:?} failed:\n{stderr}");
+    (stdout, stderr)
+}
+
+fn fails(args: &[&str]) -> String {
+    let out = washboard(args);
+    assert!(
+        !out.status.success(),
+        "washboard {args:?} should have failed"
+    );
+    assert_eq!(out.status.code(), Some(1));
+    String::from_utf8(out.stderr).unwrap()
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+#[test]
+fn import_csv_with_rotation_column_infers_the_circumference_and_says_so() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("s");
+    let (stdout, stderr) = ok(&["import", "fixtures/import/ripples.csv", "-o", s(&out)]);
+    assert!(stdout.contains("6 rotations"), "{stdout}");
+    assert!(
+        stderr.contains("inferred from 512 evenly spaced positions"),
+        "{stderr}"
+    );
+    let session = Session::open(&out).unwrap();
+    let c = 2.0 * std::f64::consts::PI * 0.48;
+    assert!((session.meta.run.circumference_m - c).abs() < 1e-6);
+    assert_eq!(session.rotations.len(), 6);
+    assert!(session.rotations.iter().all(|r| r.profile.x_m.len() == 512));
+    // The file's values arrive unchanged (m in, m out).
+    let text = std::fs::read_to_string(fixture("import/ripples.csv")).unwrap();
+    let row: Vec<f64> = text
+        .lines()
+        .nth(512 + 3)
+        .unwrap()
+        .split(',')
+        .map(|v| v.parse().unwrap())
+        .collect();
+    let r1 = &session.rotations[1];
+    assert_eq!(row[0], 1.0);
+    assert_eq!(r1.profile.x_m[2], row[1]);
+    assert_eq!(r1.profile.height_m[2], row[2]);
+}
+
+#[test]
+fn import_tsv_in_millimetres_with_non_ascii_headers_converts_units() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("mm");
+    ok(&[
+        "import",
+        "fixtures/import/profile-mm.tsv",
+        "-o",
+        s(&out),
+        "--x-col",
+        "position (mm)",
+        "--height-col",
+        "höhe (mm)",
+        "--x-unit",
+        "mm",
+        "--height-unit",
+        "mm",
+    ]);
+    let session = Session::open(&out).unwrap();
+    assert_eq!(session.rotations.len(), 1);
+    let text = std::fs::read_to_string(fixture("import/profile-mm.tsv")).unwrap();
+    let third: Vec<f64> = text
+        .lines()
+        .nth(3)
+        .unwrap()
+        .split('\t')
+        .map(|v| v.parse().unwrap())
+        .collect();
+    let r = &session.rotations[0];
+    assert!((r.profile.x_m[2] - third[0] * 1e-3).abs() < 1e-15);
+    assert!((r.profile.height_m[2] - third[1] * 1e-3).abs() < 1e-15);
+    assert!((session.meta.run.circumference_m - 2.0 * std::f64::consts::PI * 0.48).abs() < 1e-6);
+}
+
+#[test]
+fn a_bad_row_names_file_and_line_and_writes_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("bad");
+    let stderr = fails(&["import", "fixtures/import/bad-row.csv", "-o", s(&out)]);
+    assert!(
+        stderr.contains("fixtures/import/bad-row.csv:15:"),
+        "{stderr}"
+    );
+    assert!(stderr.contains("0.00x1"), "{stderr}");
+    assert!(!out.exists());
+    assert_eq!(
+        std::fs::read_dir(tmp.path()).unwrap().count(),
+        0,
+        "no staging directory left behind"
+    );
+}
+
+#[test]
+fn several_files_become_named_rotations_with_angles_converted() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("passes");
+    let c = 3.0;
+    ok(&[
+        "import",
+        "fixtures/import/pass-05.txt",
+        "fixtures/import/pass-80.txt",
+        "--x-col",
+        "0",
+        "--height-col",
+        "1",
+        "--x-unit",
+        "deg",
+        "--height-unit",
+        "mm",
+        "--circumference-m",
+        "3.0",
+        "--rotations",
+        "5,80",
+        "-o",
+        s(&out),
+    ]);
+    let session = Session::open(&out).unwrap();
+    let numbers: Vec<u32> = session.rotations.iter().map(|r| r.rotation).collect();
+    assert_eq!(numbers, [5, 80]);
+    let r = &session.rotations[1];
+    assert_eq!(r.profile.x_m.len(), 360);
+    assert!(
+        (r.profile.x_m[90] - c / 4.0).abs() < 1e-12,
+        "90 degrees is a quarter of the track"
+    );
+    assert!((r.profile.height_m[1] - 1.3333e-3).abs() < 1e-12);
+
+    // Angles without a circumference, and a count that does not match.
+    let e = fails(&[
+        "import",
+        "fixtures/import/pass-05.txt",
+        "--x-col",
+        "0",
+        "--height-col",
+        "1",
+        "--x-unit",
+        "deg",
+        "-o",
+        s(&tmp.path().join("x")),
+    ]);
+    assert!(e.contains("--circumference-m"), "{e}");
+    let e = fails(&[
+        "import",
+        "fixtures/import/pass-05.txt",
+        "--x-col",
+        "0",
+        "--height-col",
+        "1",
+        "--rotations",
+        "1,2",
+        "-o",
+        s(&tmp.path().join("y")),
+    ]);
+    assert!(e.contains("2 rotations for 1 files"), "{e}");
+    // Names asked of a file without a header.
+    let e = fails(&[
+        "import",
+        "fixtures/import/pass-05.txt",
+        "-o",
+        s(&tmp.path().join("z")),
+    ]);
+    assert!(
+        e.contains("no header line") && e.contains("pass-05.txt"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_parquet_table_imports_like_text() {
+    let tmp = tempfile::tempdir().unwrap();
+    let first = tmp.path().join("first");
+    ok(&["import", "fixtures/import/ripples.csv", "-o", s(&first)]);
+    // profiles.parquet has rotation, x_m and height_m: the import defaults.
+    let second = tmp.path().join("second");
+    ok(&[
+        "import",
+        s(&first.join("profiles.parquet")),
+        "-o",
+        s(&second),
+    ]);
+    let (a, b) = (
+        Session::open(&first).unwrap(),
+        Session::open(&second).unwrap(),
+    );
+    assert_eq!(a.rotations, b.rotations);
+    let e = fails(&[
+        "import",
+        s(&first.join("profiles.parquet")),
+        "--height-col",
+        "z",
+        "-o",
+        s(&tmp.path().join("x")),
+    ]);
+    assert!(
+        e.contains("no column `z`") && e.contains("`height_m`"),
+        "{e}"
+    );
+}
+
+#[test]
+fn force_replaces_a_session_but_nothing_else() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("s");
+    ok(&["import", "fixtures/import/ripples.csv", "-o", s(&out)]);
+    let e = fails(&["import", "fixtures/import/ripples.csv", "-o", s(&out)]);
+    assert!(e.contains("already exists"), "{e}");
+    ok(&[
+        "import",
+        "fixtures/import/ripples.csv",
+        "-o",
+        s(&out),
+        "--force",
+    ]);
+    let plain = tmp.path().join("plain");
+    std::fs::create_dir(&plain).unwrap();
+    std::fs::write(plain.join("notes.txt"), "keep me").unwrap();
+    let e = fails(&[
+        "import",
+        "fixtures/import/ripples.csv",
+        "-o",
+        s(&plain),
+        "--force",
+    ]);
+    assert!(e.contains("not a session directory"), "{e}");
+    assert_eq!(
+        std::fs::read_to_string(plain.join("notes.txt")).unwrap(),
+        "keep me"
+    );
+}
+
+#[test]
+fn inspect_matches_the_fixture_session() {
+    let dir = "fixtures/sessions/ripples-import";
+    let (text, _) = ok(&["inspect", dir]);
+    let expected = std::fs::read_to_string(fixture("sessions/ripples-import.inspect.txt")).unwrap();
+    assert_eq!(text, expected);
+    let (json, _) = ok(&["inspect", dir, "--json"]);
+    let got: serde_json::Value = serde_json::from_str(&json).unwrap();
+    let want: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(fixture("sessions/ripples-import.inspect.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(got, want);
+    // The facts the text and JSON share.
+    assert_eq!(got["rotations"], 6);
+    assert_eq!(got["samples_per_rotation"]["max"], 512);
+    assert_eq!(got["status"], "complete");
+    assert!(text.contains("rotations  6 (numbers 0 to 5)"));
+}
+
+#[test]
+fn inspect_and_recover_refuse_what_is_not_a_session() {
+    let e = fails(&["inspect", "fixtures/import"]);
+    assert!(
+        e.contains("fixtures/import") && e.contains("no session.toml"),
+        "{e}"
+    );
+    let e = fails(&["inspect", "fixtures/import/ripples.csv"]);
+    assert!(e.contains("not a directory"), "{e}");
+    let e = fails(&["recover", "fixtures/sessions/ripples-import"]);
+    assert!(e.contains("nothing to recover"), "{e}");
+}
+
+#[test]
+fn check_passes_every_shipped_file_and_names_the_line_of_a_bad_one() {
+    let files: Vec<String> = std::fs::read_dir(root().join("rig-config"))
+        .unwrap()
+        .map(|e| e.unwrap().path().to_str().unwrap().to_string())
+        .collect();
+    let mut args = vec!["check"];
+    args.extend(files.iter().map(String::as_str));
+    let (stdout, _) = ok(&args);
+    assert_eq!(
+        stdout.lines().filter(|l| l.starts_with("ok ")).count(),
+        files.len()
+    );
+
+    let tmp = tempfile::tempdir().unwrap();
+    let good = std::fs::read_to_string(root().join("rig-config/reduced-paper.toml")).unwrap();
+    let unknown = tmp.path().join("unknown.toml");
+    std::fs::write(
+        &unknown,
+        good.replace("cells = 4096", "cells = 4096\nsmoothing = 3"),
+    )
+    .unwrap();
+    let line = good.lines().position(|l| l.starts_with("cells")).unwrap() + 2;
+    let e = fails(&["check", s(&unknown)]);
+    assert!(
+        e.contains(&format!("unknown.toml:{line}:")) && e.contains("smoothing"),
+        "{e}"
+    );
+    let wrong = tmp.path().join("wrong.toml");
+    std::fs::write(
+        &wrong,
+        good.replace("mass_kg = 0.45", "mass_kg = \"heavy\""),
+    )
+    .unwrap();
+    let line = good.lines().position(|l| l.starts_with("mass_kg")).unwrap() + 1;
+    let e = fails(&["check", s(&wrong)]);
+    assert!(
+        e.contains(&format!("wrong.toml:{line}:")) && e.contains("mass_kg"),
+        "{e}"
+    );
+}
