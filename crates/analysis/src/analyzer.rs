@@ -12,8 +12,8 @@ use crate::crests::detect_crests;
 use crate::drift::refine_xcorr;
 use crate::patch::{Patch, crest_gap_patch, envelope_patch};
 use crate::spectrum::{
-    PeakEstimator, candan_offset, dtft, noise_var_from_differences, noise_var_from_spectrum,
-    peak_tail_score, quinn2_offset, refine_peak_ml, ripple_band,
+    PeakEstimator, candan_offset, fit_line, noise_var_from_differences, noise_var_from_spectrum,
+    peak_tail_score, quinn2_offset, ripple_band,
 };
 use crate::{AnalysisParams, Profile, RotationMetrics};
 use realfft::num_complex::Complex64;
@@ -140,9 +140,11 @@ impl RotationAnalyzer {
         if !(scale > 0.0) {
             return 0.0;
         }
-        let mean: f64 = h.iter().map(|v| v / scale / n as f64).sum();
+        let inv = 1.0 / scale;
+        let inv = if inv.is_finite() { inv } else { return 0.0 };
+        let mean: f64 = h.iter().map(|v| v * inv).sum::<f64>() / n as f64;
         for (yi, &hi) in self.y.iter_mut().zip(h) {
-            *yi = hi / scale - mean;
+            *yi = hi * inv - mean;
         }
         self.fft_in.copy_from_slice(&self.y);
         out.bins.resize(n / 2 + 1, Complex64::new(0.0, 0.0));
@@ -262,12 +264,11 @@ impl RotationAnalyzer {
             *v /= nf;
         }
         let noise_var_z = st.noise_var * g2 / nf;
-        let k_hat = match params.peak_estimator {
-            PeakEstimator::MaximumLikelihood => {
-                refine_peak_ml(&self.z, coarse, params.ml_iterations)
-            }
-            _ => coarse,
+        let iters = match params.peak_estimator {
+            PeakEstimator::MaximumLikelihood => params.ml_iterations,
+            _ => 0,
         };
+        let (k_hat, line_amp) = fit_line(&self.z, coarse, iters);
         let k_hat = if k_hat.is_finite() {
             k_hat.clamp(lo as f64 - 0.5, hi as f64 + 0.5)
         } else {
@@ -275,103 +276,106 @@ impl RotationAnalyzer {
         };
         m.fft_wavenumber = Some(k_hat);
         m.fft_wavelength_m = Some(c / k_hat);
-        let fa = 2.0 * dtft(&self.z, k_hat).norm() / (nf * gain(k_hat));
+        let fa = line_amp / gain(k_hat);
         m.fourier_amplitude_m = Some(finite_or_zero(fa * scale));
 
-        // Crests.
-        let hyst = params.crest_hysteresis_sigmas * noise_var_z.sqrt();
-        let crests = detect_crests(&self.z, hyst, params.crest_min_relative_height);
+        let mut count = 0usize;
         let dx = c / nf;
-        // Heights on a sharper profile: the detection low-pass rounds steep crests.
-        let kh = if params.crest_height_smoothing_m > 0.0 {
-            (c / (2.0 * std::f64::consts::PI * params.crest_height_smoothing_m)).max(kc)
-        } else {
-            f64::INFINITY
-        };
-        let gain_h = |k: f64| {
-            if kh.is_finite() {
-                (-0.5 * (k / kh).powi(2)).exp()
+        if params.crest_methods {
+            // Crests.
+            let hyst = params.crest_hysteresis_sigmas * noise_var_z.sqrt();
+            let crests = detect_crests(&self.z, hyst, params.crest_min_relative_height);
+            // Heights on a sharper profile: the detection low-pass rounds steep crests.
+            let kh = if params.crest_height_smoothing_m > 0.0 {
+                (c / (2.0 * std::f64::consts::PI * params.crest_height_smoothing_m)).max(kc)
             } else {
-                1.0
-            }
-        };
-        for (k, (o, &b)) in self.spec_tmp.iter_mut().zip(st.bins.iter()).enumerate() {
-            *o = if k <= params.tilt_harmonics {
-                Complex64::new(0.0, 0.0)
-            } else {
-                b * gain_h(k as f64)
+                f64::INFINITY
             };
-        }
-        self.spec_tmp[0].im = 0.0;
-        if n.is_multiple_of(2) {
-            self.spec_tmp[n / 2].im = 0.0;
-        }
-        let heights_ok = c2r
-            .process_with_scratch(&mut self.spec_tmp, &mut self.zh, &mut self.scratch)
-            .is_ok();
-        // Search half-width: two standard deviations of the detection kernel.
-        let w = (2.0 * nf / (2.0 * std::f64::consts::PI * kc))
-            .ceil()
-            .max(1.0) as i64;
-        let zh = &self.zh;
-        let at = |i: i64| zh[i.rem_euclid(n as i64) as usize] / nf;
-        // The crest on the sharper profile: its maximum within `w` samples
-        // of the detected crest (the detection low-pass moves the crest of
-        // an asymmetric ripple by up to about a kernel width).
-        let top_in_window = |c0: usize| -> i64 {
-            (-w..=w)
-                .map(|d| c0 as i64 + d)
-                .max_by(|&a, &b| at(a).total_cmp(&at(b)))
-                .unwrap_or(c0 as i64)
-        };
-        // Trough level: the sharper profile averaged over a quarter of the
-        // window around the detected trough (troughs are flat or rounded).
-        let wq = (w / 4).max(1);
-        let floor = |t: usize| -> f64 {
-            (-wq..=wq).map(|d| at(t as i64 + d)).sum::<f64>() / (2 * wq + 1) as f64
-        };
-        m.crest_heights_m = crests
-            .iter()
-            .map(|cr| {
-                let h = if heights_ok {
-                    at(top_in_window(cr.index))
-                        - 0.5 * (floor(cr.left_trough) + floor(cr.right_trough))
+            let gain_h = |k: f64| {
+                if kh.is_finite() {
+                    (-0.5 * (k / kh).powi(2)).exp()
                 } else {
-                    cr.height
+                    1.0
+                }
+            };
+            for (k, (o, &b)) in self.spec_tmp.iter_mut().zip(st.bins.iter()).enumerate() {
+                *o = if k <= params.tilt_harmonics {
+                    Complex64::new(0.0, 0.0)
+                } else {
+                    b * gain_h(k as f64)
                 };
-                finite_or_zero(h * scale)
-            })
-            .collect();
-        // Sub-sample crest positions: Newton on the continuous band-limited
-        // detection profile (its spectrum is known), from the parabolic
-        // estimate, so the position has no sub-sample-phase error that would
-        // leak into crest-tracking drift. (On the sharper profile the
-        // rounded top of a ripple is flat within the noise over millimetres,
-        // which makes positions noisier, not better.)
-        let k_top = ((3.0 * kc).ceil() as usize).min(n / 2 - 1);
-        self.zspec.clear();
-        self.zspec.extend((0..=k_top).map(|k| {
-            if k <= params.tilt_harmonics {
-                Complex64::new(0.0, 0.0)
-            } else {
-                st.bins[k] * gain(k as f64)
             }
-        }));
-        let zspec = &self.zspec;
-        m.crest_positions_m = crests
-            .iter()
-            .map(|cr| {
-                (refine_crest(zspec, params.tilt_harmonics + 1, n, cr.position) * dx).rem_euclid(c)
-            })
-            .collect();
-        let count = crests.len();
-        if count > 0 {
-            m.ripple_count = Some(count as u32);
-            m.amplitude_m = Some(m.crest_heights_m.iter().sum::<f64>() / count as f64);
+            self.spec_tmp[0].im = 0.0;
+            if n.is_multiple_of(2) {
+                self.spec_tmp[n / 2].im = 0.0;
+            }
+            let heights_ok = c2r
+                .process_with_scratch(&mut self.spec_tmp, &mut self.zh, &mut self.scratch)
+                .is_ok();
+            // Search half-width: two standard deviations of the detection kernel.
+            let w = (2.0 * nf / (2.0 * std::f64::consts::PI * kc))
+                .ceil()
+                .max(1.0) as i64;
+            let zh = &self.zh;
+            let at = |i: i64| zh[i.rem_euclid(n as i64) as usize] / nf;
+            // The crest on the sharper profile: its maximum within `w` samples
+            // of the detected crest (the detection low-pass moves the crest of
+            // an asymmetric ripple by up to about a kernel width).
+            let top_in_window = |c0: usize| -> i64 {
+                (-w..=w)
+                    .map(|d| c0 as i64 + d)
+                    .max_by(|&a, &b| at(a).total_cmp(&at(b)))
+                    .unwrap_or(c0 as i64)
+            };
+            // Trough level: the sharper profile averaged over a quarter of the
+            // window around the detected trough (troughs are flat or rounded).
+            let wq = (w / 4).max(1);
+            let floor = |t: usize| -> f64 {
+                (-wq..=wq).map(|d| at(t as i64 + d)).sum::<f64>() / (2 * wq + 1) as f64
+            };
+            m.crest_heights_m = crests
+                .iter()
+                .map(|cr| {
+                    let h = if heights_ok {
+                        at(top_in_window(cr.index))
+                            - 0.5 * (floor(cr.left_trough) + floor(cr.right_trough))
+                    } else {
+                        cr.height
+                    };
+                    finite_or_zero(h * scale)
+                })
+                .collect();
+            // Sub-sample crest positions: Newton on the continuous band-limited
+            // detection profile (its spectrum is known), from the parabolic
+            // estimate, so the position has no sub-sample-phase error that would
+            // leak into crest-tracking drift. (On the sharper profile the
+            // rounded top of a ripple is flat within the noise over millimetres,
+            // which makes positions noisier, not better.)
+            let k_top = ((3.0 * kc).ceil() as usize).min(n / 2 - 1);
+            self.zspec.clear();
+            self.zspec.extend((0..=k_top).map(|k| {
+                if k <= params.tilt_harmonics {
+                    Complex64::new(0.0, 0.0)
+                } else {
+                    st.bins[k] * gain(k as f64)
+                }
+            }));
+            let zspec = &self.zspec;
+            m.crest_positions_m = crests
+                .iter()
+                .map(|cr| {
+                    (refine_crest(zspec, params.tilt_harmonics + 1, n, cr.position) * dx)
+                        .rem_euclid(c)
+                })
+                .collect();
+            count = crests.len();
+            if count > 0 {
+                m.ripple_count = Some(count as u32);
+                m.amplitude_m = Some(m.crest_heights_m.iter().sum::<f64>() / count as f64);
+            }
+            m.mean_crest_spacing_m = mean_spacing(&m.crest_positions_m, c);
+            m.crest_patch = crest_gap_patch(&m.crest_positions_m, c);
         }
-        m.mean_crest_spacing_m = mean_spacing(&m.crest_positions_m, c);
-        m.crest_patch = crest_gap_patch(&m.crest_positions_m, c);
-
         // Patch by windowed energy of the profile band-passed around the
         // dominant wavenumber (Gaussian in k, standard deviation a quarter of
         // it): the fundamental alone locates the pattern, and the narrow band
@@ -412,6 +416,7 @@ impl RotationAnalyzer {
                 params.patch_noise_factor,
                 params.patch_full_coverage,
                 &mut self.env,
+                &mut self.real_scratch,
             )
         {
             m.energy_peak_position_m = Some(ep.peak_index as f64 * dx);

@@ -109,8 +109,14 @@ pub struct AnalysisParams {
     /// Peak estimator for `fft_wavenumber`. Default
     /// [`PeakEstimator::MaximumLikelihood`].
     pub peak_estimator: PeakEstimator,
-    /// Newton iterations of the ML estimator. Default `3`.
+    /// Newton iterations of the ML estimator (quadratic convergence from the
+    /// Candan start, so two reach the noise floor). Default `2`.
     pub ml_iterations: u32,
+    /// Run the crest-based (robust) methods: count, crest heights, crest
+    /// positions, crest patch, tracking drift. `false` leaves only the fast
+    /// spectral methods (pattern, wavenumber, Fourier amplitude, envelope
+    /// patch, cross-correlation drift). Default `true`.
+    pub crest_methods: bool,
     /// Gaussian low-pass before crest detection: its 1-sigma cutoff in
     /// multiples of the dominant wavenumber. Default `4.0` (keeps the
     /// asymmetric shape, removes most noise).
@@ -165,7 +171,8 @@ impl Default for AnalysisParams {
             min_samples_per_wavelength: 4.0,
             pattern_false_alarm: 1e-3,
             peak_estimator: PeakEstimator::MaximumLikelihood,
-            ml_iterations: 3,
+            ml_iterations: 2,
+            crest_methods: true,
             crest_lowpass_harmonics: 4.0,
             crest_height_smoothing_m: 0.003,
             crest_hysteresis_sigmas: 4.0,

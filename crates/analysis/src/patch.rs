@@ -52,6 +52,7 @@ pub(crate) fn envelope_patch(
     noise_factor: f64,
     full_coverage: f64,
     env: &mut Vec<f64>,
+    scratch: &mut Vec<f64>,
 ) -> Option<EnvelopePatch> {
     let n = z.len();
     if n < 3 {
@@ -76,9 +77,13 @@ pub(crate) fn envelope_patch(
         .max_by(|a, b| a.1.total_cmp(&b.1))?;
     // Reference level: the 90th percentile, so one tall ripple does not
     // push its smaller neighbours out of the pattern.
-    let mut sorted = env.clone();
-    let q = (9 * n) / 10;
-    let (_, p90, _) = sorted.select_nth_unstable_by(q.min(n - 1), f64::total_cmp);
+    // (On every `w/4`-th sample: the envelope is smooth over a window.)
+    let stride = (w / 4).max(1);
+    scratch.clear();
+    scratch.extend(env.iter().step_by(stride).copied());
+    let q = (9 * scratch.len()) / 10;
+    let last = scratch.len() - 1;
+    let (_, p90, _) = scratch.select_nth_unstable_by(q.min(last), f64::total_cmp);
     let thr = (fraction * *p90).max(noise_factor * noise_power);
     if !(max_e > thr) {
         return Some(EnvelopePatch {
@@ -179,13 +184,13 @@ mod tests {
             })
             .collect();
         let mut env = Vec::new();
-        let p = envelope_patch(&z, 50, 0.0, 0.25, 4.0, 0.9, &mut env).unwrap();
+        let p = envelope_patch(&z, 50, 0.0, 0.25, 4.0, 0.9, &mut env, &mut Vec::new()).unwrap();
         let (s, l) = p.extent.unwrap();
         assert!((s - 300.0).abs() < 12.5, "start {s}");
         assert!((l - 300.0).abs() < 25.0, "length {l}");
         let full: Vec<f64> = (0..n).map(|i| (2.0 * PI * i as f64 / 50.0).sin()).collect();
         assert_eq!(
-            envelope_patch(&full, 50, 0.0, 0.25, 4.0, 0.9, &mut env)
+            envelope_patch(&full, 50, 0.0, 0.25, 4.0, 0.9, &mut env, &mut Vec::new())
                 .unwrap()
                 .extent,
             None

@@ -234,7 +234,19 @@ pub fn dtft_with_derivatives(y: &[f64], f: f64) -> (Complex64, Complex64, Comple
 
 /// The DTFT of `y` at wavenumber `f`.
 pub fn dtft(y: &[f64], f: f64) -> Complex64 {
-    dtft_with_derivatives(y, f).0
+    let nf = y.len() as f64;
+    let w = -2.0 * PI * f / nf;
+    let step = Complex64::new(w.cos(), w.sin());
+    let mut x = Complex64::new(0.0, 0.0);
+    for (c, chunk) in y.chunks(128).enumerate() {
+        let a = w * (c * 128) as f64;
+        let mut ph = Complex64::new(a.cos(), a.sin());
+        for &v in chunk {
+            x += ph * v;
+            ph *= step;
+        }
+    }
+    x
 }
 
 /// Dirichlet kernel `D(d) = sum_{n<N} e^{-2 pi i d n / N}` and its first two
@@ -271,18 +283,36 @@ fn dirichlet(d: f64, n: usize) -> (Complex64, Complex64, Complex64) {
 /// CRB at high SNR. Steps are limited to half a bin and only taken where
 /// `P'' < 0`, so the iteration cannot leave the peak it started on.
 pub fn refine_peak_ml(y: &[f64], f0: f64, iterations: u32) -> f64 {
+    fit_line(y, f0, iterations).0
+}
+
+/// [`refine_peak_ml`] that also returns the amplitude of the real
+/// sinusoid at the last evaluated wavenumber (`2 |a|`, with `a` the
+/// complex amplitude of the positive-frequency line, image removed). With
+/// zero iterations it only evaluates the amplitude at `f0` (one pass).
+pub fn fit_line(y: &[f64], f0: f64, iterations: u32) -> (f64, f64) {
     let n = y.len();
     if n < 4 || !f0.is_finite() {
-        return f0;
+        return (f0, 0.0);
     }
     let nf = n as f64;
+    let line = |x: Complex64, f: f64| -> (Complex64, (Complex64, Complex64, Complex64)) {
+        // X = N a + conj(a) D(2f)  =>  one fixed-point step for a
+        let img = dirichlet(2.0 * f, n);
+        let a0 = x / nf;
+        ((x - a0.conj() * img.0) / nf, img)
+    };
+    if iterations == 0 {
+        let x = dtft(y, f0);
+        let (a, _) = line(x, f0);
+        return (f0, 2.0 * a.norm());
+    }
     let mut f = f0;
+    let mut amp = 0.0;
     for _ in 0..iterations {
         let (mut x, mut d1, mut d2) = dtft_with_derivatives(y, f);
-        // complex amplitude of the line: X = N a + conj(a) D(2f)  =>  solve by one fixed-point step
-        let (i0, i1, i2) = dirichlet(2.0 * f, n);
-        let a0 = x / nf;
-        let a = (x - a0.conj() * i0) / nf;
+        let (a, (i0, i1, i2)) = line(x, f);
+        amp = 2.0 * a.norm();
         let ca = a.conj();
         x -= ca * i0;
         d1 -= ca * i1;
@@ -302,9 +332,9 @@ pub fn refine_peak_ml(y: &[f64], f0: f64, iterations: u32) -> f64 {
         }
     }
     if (f - f0).abs() > 1.0 || !f.is_finite() {
-        f0
+        (f0, amp)
     } else {
-        f
+        (f, amp)
     }
 }
 
