@@ -10,7 +10,7 @@
 
 use crate::crests::detect_crests;
 use crate::drift::refine_xcorr;
-use crate::patch::{Patch, crest_gap_patch, envelope_patch};
+use crate::patch::{EnvelopeSettings, Patch, crest_gap_patch, envelope_patch};
 use crate::spectrum::{
     PeakEstimator, candan_offset, fit_line, noise_var_from_differences, noise_var_from_spectrum,
     peak_tail_score, quinn2_offset, ripple_band,
@@ -50,6 +50,8 @@ pub struct RotationAnalyzer {
     zh: Vec<f64>,
     zb: Vec<f64>,
     zspec: Vec<Complex64>,
+    gains_c: Vec<f64>,
+    gains_o: Vec<f64>,
     spec_tmp: Vec<Complex64>,
     scratch: Vec<Complex64>,
     real_scratch: Vec<f64>,
@@ -86,6 +88,8 @@ impl RotationAnalyzer {
             zh: Vec::new(),
             zb: Vec::new(),
             zspec: Vec::new(),
+            gains_c: Vec::new(),
+            gains_o: Vec::new(),
             spec_tmp: Vec::new(),
             scratch: Vec::new(),
             real_scratch: Vec::new(),
@@ -108,6 +112,8 @@ impl RotationAnalyzer {
         self.z = vec![0.0; n];
         self.zh = vec![0.0; n];
         self.zb = vec![0.0; n];
+        self.gains_c = vec![0.0; n / 2 + 1];
+        self.gains_o = vec![0.0; n / 2 + 1];
         self.spec_tmp = vec![Complex64::new(0.0, 0.0); n / 2 + 1];
         self.r2c = Some(r2c);
         self.c2r = Some(c2r);
@@ -232,13 +238,10 @@ impl RotationAnalyzer {
         // Low-passed, tilt-free profile for crests, ML refinement, amplitude, patch.
         let kc = (params.crest_lowpass_harmonics * kpk as f64).max(2.0);
         let gain = |k: f64| (-0.5 * (k / kc).powi(2)).exp();
+        fill_gaussian(&mut self.gains_c, 0.0, kc, params.tilt_harmonics);
         let mut g2 = 0.0;
         for (k, (o, &b)) in self.spec_tmp.iter_mut().zip(st.bins.iter()).enumerate() {
-            let g = if k <= params.tilt_harmonics {
-                0.0
-            } else {
-                gain(k as f64)
-            };
+            let g = self.gains_c[k];
             *o = b * g;
             let w = if k == 0 || (n.is_multiple_of(2) && k == n / 2) {
                 1.0
@@ -291,19 +294,14 @@ impl RotationAnalyzer {
             } else {
                 f64::INFINITY
             };
-            let gain_h = |k: f64| {
-                if kh.is_finite() {
-                    (-0.5 * (k / kh).powi(2)).exp()
-                } else {
-                    1.0
-                }
-            };
-            for (k, (o, &b)) in self.spec_tmp.iter_mut().zip(st.bins.iter()).enumerate() {
-                *o = if k <= params.tilt_harmonics {
-                    Complex64::new(0.0, 0.0)
-                } else {
-                    b * gain_h(k as f64)
-                };
+            fill_gaussian(&mut self.gains_o, 0.0, kh, params.tilt_harmonics);
+            for ((o, &b), &g) in self
+                .spec_tmp
+                .iter_mut()
+                .zip(st.bins.iter())
+                .zip(self.gains_o.iter())
+            {
+                *o = b * g;
             }
             self.spec_tmp[0].im = 0.0;
             if n.is_multiple_of(2) {
@@ -353,13 +351,8 @@ impl RotationAnalyzer {
             // which makes positions noisier, not better.)
             let k_top = ((3.0 * kc).ceil() as usize).min(n / 2 - 1);
             self.zspec.clear();
-            self.zspec.extend((0..=k_top).map(|k| {
-                if k <= params.tilt_harmonics {
-                    Complex64::new(0.0, 0.0)
-                } else {
-                    st.bins[k] * gain(k as f64)
-                }
-            }));
+            self.zspec
+                .extend((0..=k_top).map(|k| st.bins[k] * self.gains_c[k]));
             let zspec = &self.zspec;
             m.crest_positions_m = crests
                 .iter()
@@ -382,12 +375,9 @@ impl RotationAnalyzer {
         // keeps the noise out of the envelope at low SNR.
         let bw = (0.25 * k_hat).max(2.0);
         let mut gb2 = 0.0;
+        fill_gaussian(&mut self.gains_o, k_hat, bw, params.tilt_harmonics);
         for (k, (o, &b)) in self.spec_tmp.iter_mut().zip(st.bins.iter()).enumerate() {
-            let g = if k <= params.tilt_harmonics {
-                0.0
-            } else {
-                (-0.5 * ((k as f64 - k_hat) / bw).powi(2)).exp()
-            };
+            let g = self.gains_o[k];
             *o = b * (g / nf);
             let wgt = if k == 0 || (n.is_multiple_of(2) && k == n / 2) {
                 1.0
@@ -412,9 +402,11 @@ impl RotationAnalyzer {
                 &self.zb,
                 window,
                 noise_var_b,
-                params.patch_threshold_fraction,
-                params.patch_noise_factor,
-                params.patch_full_coverage,
+                EnvelopeSettings {
+                    fraction: params.patch_threshold_fraction,
+                    noise_factor: params.patch_noise_factor,
+                    full_coverage: params.patch_full_coverage,
+                },
                 &mut self.env,
                 &mut self.real_scratch,
             )
@@ -529,6 +521,37 @@ fn refine_crest(zs: &[Complex64], k_from: usize, n: usize, x0: f64) -> f64 {
     if (x - x0).abs() <= 1.0 { x } else { x0 }
 }
 
+/// `out[k] = exp(-((k - center) / sigma)^2 / 2)` for `k > tilt`, 0 for
+/// `k <= tilt` and beyond 40 sigma; by the recurrence `G(k+1) = G(k) r_k`,
+/// `r_{k+1} = r_k q` (multiplications only; one `exp` per call instead of
+/// one per bin). An infinite sigma gives all ones.
+fn fill_gaussian(out: &mut [f64], center: f64, sigma: f64, tilt: usize) {
+    out.iter_mut().for_each(|g| *g = 0.0);
+    let len = out.len();
+    if !(sigma > 0.0) {
+        return;
+    }
+    if sigma.is_infinite() {
+        out.iter_mut().skip(tilt + 1).for_each(|g| *g = 1.0);
+        return;
+    }
+    let sigma = sigma.max(0.5);
+    let lo = ((center - 40.0 * sigma).ceil().max(0.0) as usize).max(tilt + 1);
+    let hi = ((center + 40.0 * sigma).floor().max(0.0) as usize).min(len.saturating_sub(1));
+    if lo > hi || lo >= len {
+        return;
+    }
+    let d0 = lo as f64 - center;
+    let mut g = (-0.5 * (d0 / sigma).powi(2)).exp();
+    let mut r = (-(2.0 * d0 + 1.0) / (2.0 * sigma * sigma)).exp();
+    let q = (-1.0 / (sigma * sigma)).exp();
+    for o in &mut out[lo..=hi] {
+        *o = g;
+        g *= r;
+        r *= q;
+    }
+}
+
 fn finite_or_zero(v: f64) -> f64 {
     if v.is_finite() { v } else { 0.0 }
 }
@@ -556,4 +579,25 @@ fn mean_spacing(crests_m: &[f64], c: f64) -> Option<f64> {
     }
     let s = kept.iter().sum::<f64>() / kept.len() as f64;
     s.is_finite().then_some(s)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gaussian_recurrence_matches_exp() {
+        let mut g = vec![0.0; 2049];
+        for &(c, s) in &[(0.0, 80.0), (30.0, 7.5), (500.0, 2.0), (0.0, 0.7)] {
+            fill_gaussian(&mut g, c, s, 2);
+            for (k, &v) in g.iter().enumerate() {
+                let want = if k <= 2 { 0.0 } else { (-0.5 * ((k as f64 - c) / s.max(0.5)).powi(2)).exp() };
+                assert!((v - want).abs() <= 1e-12 + 1e-9 * want, "k {k} c {c} s {s}: {v} vs {want}");
+            }
+        }
+        fill_gaussian(&mut g, 0.0, f64::INFINITY, 2);
+        assert!(g[..3].iter().all(|v| *v == 0.0) && g[3..].iter().all(|v| *v == 1.0));
+        fill_gaussian(&mut g, 0.0, f64::NAN, 2);
+        assert!(g.iter().all(|v| *v == 0.0));
+    }
 }

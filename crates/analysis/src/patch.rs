@@ -42,18 +42,29 @@ pub(crate) struct EnvelopePatch {
     pub peak_index: usize,
 }
 
-/// Envelope patch detection on `z` (tilt-free, low-passed), window of
+/// Settings of [`envelope_patch`] (see the `patch_*` fields of `AnalysisParams`).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct EnvelopeSettings {
+    pub fraction: f64,
+    pub noise_factor: f64,
+    pub full_coverage: f64,
+}
+
+/// Envelope patch detection on `z` (tilt-free, band-passed), window of
 /// `window` samples; `noise_power` is the per-sample noise variance of `z`.
 pub(crate) fn envelope_patch(
     z: &[f64],
     window: usize,
     noise_power: f64,
-    fraction: f64,
-    noise_factor: f64,
-    full_coverage: f64,
+    set: EnvelopeSettings,
     env: &mut Vec<f64>,
     scratch: &mut Vec<f64>,
 ) -> Option<EnvelopePatch> {
+    let EnvelopeSettings {
+        fraction,
+        noise_factor,
+        full_coverage,
+    } = set;
     let n = z.len();
     if n < 3 {
         return None;
@@ -169,6 +180,12 @@ mod tests {
     use super::*;
     use std::f64::consts::PI;
 
+    const SET: EnvelopeSettings = EnvelopeSettings {
+        fraction: 0.25,
+        noise_factor: 4.0,
+        full_coverage: 0.9,
+    };
+
     #[test]
     fn envelope_finds_a_sinusoid_patch() {
         // 1000 samples, wavelength 50, pattern on [300, 600): the edges must
@@ -184,13 +201,13 @@ mod tests {
             })
             .collect();
         let mut env = Vec::new();
-        let p = envelope_patch(&z, 50, 0.0, 0.25, 4.0, 0.9, &mut env, &mut Vec::new()).unwrap();
+        let p = envelope_patch(&z, 50, 0.0, SET, &mut env, &mut Vec::new()).unwrap();
         let (s, l) = p.extent.unwrap();
         assert!((s - 300.0).abs() < 12.5, "start {s}");
         assert!((l - 300.0).abs() < 25.0, "length {l}");
         let full: Vec<f64> = (0..n).map(|i| (2.0 * PI * i as f64 / 50.0).sin()).collect();
         assert_eq!(
-            envelope_patch(&full, 50, 0.0, 0.25, 4.0, 0.9, &mut env, &mut Vec::new())
+            envelope_patch(&full, 50, 0.0, SET, &mut env, &mut Vec::new())
                 .unwrap()
                 .extent,
             None
