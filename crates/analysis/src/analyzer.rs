@@ -522,7 +522,7 @@ fn refine_crest(zs: &[Complex64], k_from: usize, n: usize, x0: f64) -> f64 {
 }
 
 /// `out[k] = exp(-((k - center) / sigma)^2 / 2)` for `k > tilt`, 0 for
-/// `k <= tilt` and beyond 40 sigma; by the recurrence `G(k+1) = G(k) r_k`,
+/// `k <= tilt` and beyond 25 sigma (below 1e-135); by the recurrence `G(k+1) = G(k) r_k`,
 /// `r_{k+1} = r_k q` (multiplications only; one `exp` per call instead of
 /// one per bin). An infinite sigma gives all ones.
 fn fill_gaussian(out: &mut [f64], center: f64, sigma: f64, tilt: usize) {
@@ -536,8 +536,8 @@ fn fill_gaussian(out: &mut [f64], center: f64, sigma: f64, tilt: usize) {
         return;
     }
     let sigma = sigma.max(0.5);
-    let lo = ((center - 40.0 * sigma).ceil().max(0.0) as usize).max(tilt + 1);
-    let hi = ((center + 40.0 * sigma).floor().max(0.0) as usize).min(len.saturating_sub(1));
+    let lo = ((center - 25.0 * sigma).ceil().max(0.0) as usize).max(tilt + 1);
+    let hi = ((center + 25.0 * sigma).floor().max(0.0) as usize).min(len.saturating_sub(1));
     if lo > hi || lo >= len {
         return;
     }
@@ -591,8 +591,16 @@ mod tests {
         for &(c, s) in &[(0.0, 80.0), (30.0, 7.5), (500.0, 2.0), (0.0, 0.7)] {
             fill_gaussian(&mut g, c, s, 2);
             for (k, &v) in g.iter().enumerate() {
-                let want = if k <= 2 { 0.0 } else { (-0.5 * ((k as f64 - c) / s.max(0.5)).powi(2)).exp() };
-                assert!((v - want).abs() <= 1e-12 + 1e-9 * want, "k {k} c {c} s {s}: {v} vs {want}");
+                let d = (k as f64 - c) / s.max(0.5);
+                let want = if k <= 2 || d.abs() > 25.0 {
+                    0.0
+                } else {
+                    (-0.5 * d * d).exp()
+                };
+                assert!(
+                    (v - want).abs() <= 1e-12 + 1e-9 * want,
+                    "k {k} c {c} s {s}: {v} vs {want}"
+                );
             }
         }
         fill_gaussian(&mut g, 0.0, f64::INFINITY, 2);
