@@ -52,6 +52,8 @@ pub struct RotationAnalyzer {
     zspec: Vec<Complex64>,
     gains_c: Vec<f64>,
     gains_o: Vec<f64>,
+    gains_d: Vec<f64>,
+    zd: Vec<f64>,
     spec_tmp: Vec<Complex64>,
     scratch: Vec<Complex64>,
     real_scratch: Vec<f64>,
@@ -90,6 +92,8 @@ impl RotationAnalyzer {
             zspec: Vec::new(),
             gains_c: Vec::new(),
             gains_o: Vec::new(),
+            gains_d: Vec::new(),
+            zd: Vec::new(),
             spec_tmp: Vec::new(),
             scratch: Vec::new(),
             real_scratch: Vec::new(),
@@ -114,6 +118,8 @@ impl RotationAnalyzer {
         self.zb = vec![0.0; n];
         self.gains_c = vec![0.0; n / 2 + 1];
         self.gains_o = vec![0.0; n / 2 + 1];
+        self.gains_d = vec![0.0; n / 2 + 1];
+        self.zd = vec![0.0; n];
         self.spec_tmp = vec![Complex64::new(0.0, 0.0); n / 2 + 1];
         self.r2c = Some(r2c);
         self.c2r = Some(c2r);
@@ -285,15 +291,59 @@ impl RotationAnalyzer {
         let mut count = 0usize;
         let dx = c / nf;
         if params.crest_methods {
-            // Crests.
-            let hyst = params.crest_hysteresis_sigmas * noise_var_z.sqrt();
-            let crests = detect_crests(&self.z, hyst, params.crest_min_relative_height);
-            // Heights on a sharper profile: the detection low-pass rounds steep crests.
-            let kh = if params.crest_height_smoothing_m > 0.0 {
-                (c / (2.0 * std::f64::consts::PI * params.crest_height_smoothing_m)).max(kc)
+            // Detection low-pass: `crest_lowpass_harmonics` x k0 when the SNR
+            // allows, narrower (down to 1.5 k0) when it does not. With noise
+            // sigma per sample the low-passed noise has variance
+            // `sigma^2 1.77 kc / N`, and a line of per-bin SNR `t` has
+            // amplitude `2 sigma sqrt(t / N)`; `kc <= t / 7` keeps a crest
+            // of twice that amplitude at least 8 noise sigmas high.
+            let lo_det = (1.5 * kpk as f64).min(kc);
+            let kc_det = (t / 7.0).max(lo_det).min(kc).max(2.0);
+            fill_gaussian(&mut self.gains_d, 0.0, kc_det, params.tilt_harmonics);
+            let narrower = kc_det < kc;
+            let mut noise_var_det = noise_var_z;
+            if narrower {
+                let mut gd2 = 0.0;
+                for (k, (o, &b)) in self.spec_tmp.iter_mut().zip(st.bins.iter()).enumerate() {
+                    let g = self.gains_d[k];
+                    *o = b * (g / nf);
+                    let wgt = if k == 0 || (n.is_multiple_of(2) && k == n / 2) {
+                        1.0
+                    } else {
+                        2.0
+                    };
+                    gd2 += wgt * g * g;
+                }
+                self.spec_tmp[0].im = 0.0;
+                if n.is_multiple_of(2) {
+                    self.spec_tmp[n / 2].im = 0.0;
+                }
+                if c2r
+                    .process_with_scratch(&mut self.spec_tmp, &mut self.zd, &mut self.scratch)
+                    .is_err()
+                {
+                    return m;
+                }
+                noise_var_det = st.noise_var * gd2 / nf;
+            }
+            let zdet: &[f64] = if narrower { &self.zd } else { &self.z };
+            let hyst = params.crest_hysteresis_sigmas * noise_var_det.sqrt();
+            let crests = detect_crests(zdet, hyst, params.crest_min_relative_height);
+            // Heights on a sharper profile: the detection low-pass rounds
+            // steep crests. Sharp (`crest_height_smoothing_m`) when the noise
+            // allows, smoother when not: the sharper profile's noise
+            // (`sigma^2 1.77 kh / N`) is kept below 2% of the median crest
+            // height, since the crest top is a maximum over noisy samples.
+            let mut hs: Vec<f64> = crests.iter().map(|cr| cr.height).collect();
+            hs.sort_by(f64::total_cmp);
+            let h_med = hs.get(hs.len() / 2).copied().unwrap_or(0.0);
+            let kh_noise = nf * (0.02 * h_med).powi(2) / (st.noise_var * 1.77);
+            let kh_sharp = if params.crest_height_smoothing_m > 0.0 {
+                c / (2.0 * std::f64::consts::PI * params.crest_height_smoothing_m)
             } else {
                 f64::INFINITY
             };
+            let kh = kh_sharp.min(kh_noise).max(kc_det);
             fill_gaussian(&mut self.gains_o, 0.0, kh, params.tilt_harmonics);
             for ((o, &b), &g) in self
                 .spec_tmp
@@ -311,7 +361,7 @@ impl RotationAnalyzer {
                 .process_with_scratch(&mut self.spec_tmp, &mut self.zh, &mut self.scratch)
                 .is_ok();
             // Search half-width: two standard deviations of the detection kernel.
-            let w = (2.0 * nf / (2.0 * std::f64::consts::PI * kc))
+            let w = (2.0 * nf / (2.0 * std::f64::consts::PI * kc_det))
                 .ceil()
                 .max(1.0) as i64;
             let zh = &self.zh;
@@ -349,10 +399,10 @@ impl RotationAnalyzer {
             // leak into crest-tracking drift. (On the sharper profile the
             // rounded top of a ripple is flat within the noise over millimetres,
             // which makes positions noisier, not better.)
-            let k_top = ((3.0 * kc).ceil() as usize).min(n / 2 - 1);
+            let k_top = ((3.0 * kc_det).ceil() as usize).min(n / 2 - 1);
             self.zspec.clear();
             self.zspec
-                .extend((0..=k_top).map(|k| st.bins[k] * self.gains_c[k]));
+                .extend((0..=k_top).map(|k| st.bins[k] * self.gains_d[k]));
             let zspec = &self.zspec;
             m.crest_positions_m = crests
                 .iter()
