@@ -98,8 +98,11 @@ pub struct AnalysisParams {
     /// Shortest ripple wavelength searched, metres. Default `0.02` (the
     /// paper's ripples are 50-500 mm).
     pub min_wavelength_m: f64,
-    /// Longest ripple wavelength searched, metres. Default `f64::INFINITY`
-    /// (then only the tilt harmonics bound the band from below).
+    /// Longest ripple wavelength searched, metres. Default `0.6` (the
+    /// paper's longest is 500 mm). Besides the tilt harmonics, this keeps
+    /// out the low-wavenumber "mound" of a short patch of positive bumps,
+    /// which would otherwise outshine the ripple line; `f64::INFINITY`
+    /// searches down to the first bin above the tilt.
     pub max_wavelength_m: f64,
     /// Fewest samples per wavelength searched. Default `4.0`.
     pub min_samples_per_wavelength: f64,
@@ -167,7 +170,7 @@ impl Default for AnalysisParams {
         Self {
             tilt_harmonics: 2,
             min_wavelength_m: 0.02,
-            max_wavelength_m: f64::INFINITY,
+            max_wavelength_m: 0.6,
             min_samples_per_wavelength: 4.0,
             pattern_false_alarm: 1e-3,
             peak_estimator: PeakEstimator::MaximumLikelihood,
