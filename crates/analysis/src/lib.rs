@@ -4,40 +4,64 @@
 //! the periodic track, sample `i` at `x = i C / N` ([`Profile`]). Everything
 //! is SI; nothing here panics on any input (empty, constant, NaN, huge):
 //! undefined metrics are `None`, and [`RotationMetrics::input_ok`] says
-//! whether the profile was usable.
+//! whether the profile was usable (at least 16 finite samples, a finite
+//! positive circumference).
 //!
-//! Per rotation ([`analyze_rotation`], or [`RotationAnalyzer`] which keeps
-//! the FFT plans and scratch buffers between rotations):
+//! Entry points: [`analyze_session`] for a session (what the CLI calls),
+//! [`analyze_rotation`] / [`RotationAnalyzer::analyze`] for one rotation
+//! (the analyzer keeps FFT plans and scratch buffers), [`drift_xcorr`] and
+//! [`drift_tracking`] for drift, [`fit_critical_speed`], [`froude_number`]
+//! and [`scaled_wavelength`] across sessions, [`airborne_fraction`] for
+//! wheel tracks.
 //!
 //! | metric | fast method | robust method |
 //! | --- | --- | --- |
 //! | pattern present | largest ripple-band bin against the noise floor, false-alarm probability `pattern_false_alarm` per rotation ([`spectrum::peak_tail_score`]) | — |
-//! | count / wavenumber | real FFT + interpolated peak ([`PeakEstimator`]: maximum likelihood by default, Candan, Quinn 2) → `fft_wavenumber` | circular crest detection with hysteresis and prominence pruning ([`crests`]) → `ripple_count` |
-//! | amplitude | Fourier amplitude of the dominant component (`fourier_amplitude_m`, a sinusoid's semi-amplitude) | mean crest height above the two adjacent troughs (`amplitude_m`, peak-to-trough) |
+//! | count / wavenumber | real FFT + interpolated peak ([`PeakEstimator`]: maximum likelihood by default, Quinn 2, Candan) → `fft_wavenumber` | circular crest detection with hysteresis and prominence pruning ([`crests`]) → `ripple_count` |
+//! | amplitude | amplitude of the dominant Fourier component (`fourier_amplitude_m`, a sinusoid's semi-amplitude) | mean crest height above the two adjacent troughs (`amplitude_m`, peak-to-trough) |
 //! | wavelength | `C / fft_wavenumber` | `C / ripple_count`, local crest spacing |
-//! | patch | windowed band energy ([`patch`]) | gaps between crests |
+//! | patch | windowed energy of the band-passed profile ([`patch`]) | gaps between crests |
 //! | drift | band-limited circular cross-correlation, Newton sub-sample refinement ([`drift_xcorr`]) | crest tracking, median displacement ([`drift_tracking`]) |
 //!
 //! Across rotations ([`analyze_session`]): drift (m per rotation, m/s),
-//! growth rate, onset by CUSUM with a computed false-alarm rate
-//! ([`events`]), coarsening table. Across sessions ([`sweep`]): critical
-//! speed with uncertainty, Froude number, scaled wavelength. Cramer-Rao
-//! bounds for wavenumber and shift: [`bounds`]. Synthetic profiles with
-//! known truth: [`synthetic`]. Benchmark and failure map: [`bench`].
+//! growth rate, onset by a CUSUM whose false-alarm rate is computed from
+//! the exact null law of its input ([`events`]), coarsening table (merges
+//! and splits with positions). Across sessions ([`sweep`]): critical speed
+//! with a least-squares uncertainty, Froude number, scaled wavelength.
+//! Cramer-Rao bounds for wavenumber and shift: [`bounds`]. Synthetic
+//! profiles with known truth: [`synthetic`]. Benchmark and failure map:
+//! [`bench`](mod@bench) (`cargo run --release -p washboard-analysis --example bench`).
 //!
-//! **Tolerances** (verified by the tests in `tests/`, derived from the
-//! bounds): for a sinusoid at 20 dB per-bin SNR, the RMS wavenumber error of
-//! the ML estimator and the RMS drift error of the cross-correlation are
-//! within 1.5x the square root of the CRB; crest counts are exact for
-//! asymmetric ripples with flat troughs when every crest is at least
-//! ~8 noise sigmas (after the low-pass) high; patch edges to within half a
-//! wavelength; merges to within one rotation; CUSUM false alarms on pure
-//! noise at the stated rate within sampling error.
+//! **Tolerances** (each asserted by a test in `tests/`, derived from the
+//! bounds where one applies):
+//! - wavenumber, sinusoid at 20 dB per-bin SNR: RMS error of the ML
+//!   estimator <= 1.5 sqrt(CRB) (measured ~1.0x), Quinn <= 1.5x (~1.1x),
+//!   Candan <= 2x (~1.5x at fractional wavenumbers);
+//! - drift by cross-correlation, two noisy rotations at 20 dB per bin:
+//!   RMS error <= 1.5 sqrt(CRB) (measured ~1.05x);
+//! - crest count exact for washboard ripples (32 degree lee face, 40% flat,
+//!   jitter, height spread) from about 25 dB per bin; crest height within
+//!   5-10%; patch edges within one wavelength; merges and splits at the
+//!   right rotation +-1 and within half a wavelength;
+//! - onset alarm no later than the rotation where the pattern reaches
+//!   13 dB per bin, no alarm before it starts; false alarms on pure noise
+//!   at the stated rate (+-40%, measured +8%);
+//! - critical speed: two-sigma intervals cover the truth in 85-99% of
+//!   synthetic sweeps.
+//!
+//! The failure map ([`bench::failure_map`]) shows where each method stops
+//! meeting these: below ~12 dB per bin (threshold effect) for wavenumber
+//! and drift, below ~25 dB per bin (N = 4096) or above ~12% spacing jitter
+//! for crest counts, and by design for the FFT "count" of a patch.
 //!
 //! Amplitude conventions: `amplitude_m` is a crest's height above the mean
 //! of its two troughs (for a sinusoid `2A`); `fourier_amplitude_m` is the
 //! amplitude of the dominant Fourier component (for a sinusoid `A`). They
 //! differ for asymmetric ripples, which is the point of reporting both.
+//!
+//! Performance (release, one core, N = 4096, see the benchmark): the fast
+//! methods of a session take about 100 microseconds per rotation, all
+//! methods about 170.
 
 // `!(x > 0.0)` is deliberate throughout: it is true for NaN, which is how
 // invalid input is rejected without panicking.
