@@ -112,7 +112,8 @@ fn rms(v: &[f64]) -> f64 {
     (v.iter().map(|e| e * e).sum::<f64>() / v.len() as f64).sqrt()
 }
 
-/// Errors of the wavenumber estimators over `trials` noisy sinusoids.
+/// RMS wavenumber error over the detected ones of `trials` noisy
+/// sinusoids, `sqrt(CRB)`, and the fraction not detected as a pattern.
 fn wavenumber_errors(
     n: usize,
     k: f64,
@@ -120,7 +121,7 @@ fn wavenumber_errors(
     est: PeakEstimator,
     trials: usize,
     seed: u64,
-) -> (f64, f64) {
+) -> (f64, f64, f64) {
     let cfg = sinusoid(n, k, snr_db, 0.05);
     let params = AnalysisParams {
         peak_estimator: est,
@@ -129,18 +130,20 @@ fn wavenumber_errors(
     };
     let mut an = RotationAnalyzer::new();
     let mut rng = SplitMix64::new(seed);
+    let mut missed = 0usize;
     let errs: Vec<f64> = (0..trials)
-        .map(|_| {
+        .filter_map(|_| {
             let (h, _) = generate_rotation(&cfg, rng.next_u64());
-            an.analyze(&Profile::new(&h, PI), &params)
+            let e = an
+                .analyze(&Profile::new(&h, PI), &params)
                 .fft_wavenumber
-                .map_or(k.max(1.0), |e| e - k)
+                .map(|e| e - k);
+            missed += usize::from(e.is_none());
+            e
         })
         .collect();
-    (
-        rms(&errs),
-        crb_wavenumber_var(cfg.amplitude_m, cfg.noise_sigma_m, n).sqrt(),
-    )
+    let crb = crb_wavenumber_var(cfg.amplitude_m, cfg.noise_sigma_m, n).sqrt();
+    (rms(&errs), crb, missed as f64 / trials.max(1) as f64)
 }
 
 fn drift_errors(
@@ -288,7 +291,7 @@ pub fn run(cfg: &BenchConfig) -> Vec<BenchRow> {
         let t = time_us(reps, |i| {
             black_box(an.analyze(&Profile::new(&profiles[i % 16], PI), &p));
         });
-        let (e, crb) = wavenumber_errors(n, k_true, 20.0, est, trials, cfg.seed);
+        let (e, crb, _) = wavenumber_errors(n, k_true, 20.0, est, trials, cfg.seed);
         rows.push(row(
             "wavenumber",
             method,
@@ -541,9 +544,10 @@ fn washboard_scores(cfg: &RippleConfig, trials: usize, seed: u64) -> (f64, f64, 
 }
 
 /// Error against tolerance for each method as noise, jitter, patch size and
-/// harmonic content grow. Tolerances: wavenumber and drift 1.5 sqrt(CRB)
-/// (reported as the ratio, tolerance 1.5); counts: at most 5% of
-/// realisations wrong; amplitude 10% RMS relative; patch edges one wavelength.
+/// harmonic content grow. Tolerances: wavenumber (over the detected
+/// realisations) and drift 1.5 sqrt(CRB) (reported as the ratio, tolerance
+/// 1.5); missed detections, counts: at most 5% of realisations; amplitude
+/// 10% RMS relative; patch edges one wavelength.
 pub fn failure_map(cfg: &BenchConfig) -> Vec<FailureRow> {
     let n = cfg.n_samples.max(64);
     let trials = (cfg.trials / 4).max(10);
@@ -555,8 +559,17 @@ pub fn failure_map(cfg: &BenchConfig) -> Vec<FailureRow> {
             ("wavenumber FFT+Quinn2", PeakEstimator::Quinn2),
             ("wavenumber FFT+Candan", PeakEstimator::Candan),
         ] {
-            let (e, crb) = wavenumber_errors(n, 20.3, snr, est, trials, cfg.seed);
+            let (e, crb, missed) = wavenumber_errors(n, 20.3, snr, est, trials, cfg.seed);
             rows.push(frow(m, "snr_per_bin_db", snr, e / crb, 1.5));
+            if est == PeakEstimator::MaximumLikelihood {
+                rows.push(frow(
+                    "pattern missed (sinusoid)",
+                    "snr_per_bin_db",
+                    snr,
+                    missed,
+                    0.05,
+                ));
+            }
         }
         for (m, sm) in [
             ("drift xcorr+Newton", SubsampleMethod::Newton),

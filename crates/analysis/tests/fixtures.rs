@@ -8,7 +8,16 @@ use std::path::PathBuf;
 use washboard_analysis::{AnalysisParams, Profile, analyze_rotation, analyze_session};
 
 fn fixture(name: &str) -> String {
-    let p: PathBuf = [env!("CARGO_MANIFEST_DIR"), "..", "..", "fixtures", "import", name].iter().collect();
+    let p: PathBuf = [
+        env!("CARGO_MANIFEST_DIR"),
+        "..",
+        "..",
+        "fixtures",
+        "import",
+        name,
+    ]
+    .iter()
+    .collect();
     std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
 }
 
@@ -30,8 +39,11 @@ fn ripples_csv() {
         rot[r].push(f[2].parse().unwrap());
     }
     let c = 2.0 * std::f64::consts::PI * 0.48;
-    let input: Vec<(u32, Profile<'_>, f64)> =
-        rot.iter().enumerate().map(|(i, h)| (i as u32, Profile::new(h, c), 1.5)).collect();
+    let input: Vec<(u32, Profile<'_>, f64)> = rot
+        .iter()
+        .enumerate()
+        .map(|(i, h)| (i as u32, Profile::new(h, c), 1.5))
+        .collect();
     let s = analyze_session(&input, &AnalysisParams::default());
     for (i, r) in s.rotations.iter().enumerate() {
         let m = &r.metrics;
@@ -40,7 +52,10 @@ fn ripples_csv() {
         assert!((m.wavelength_m.unwrap() - c / 8.0).abs() < 1e-12);
         let truth = 0.004 + 0.001 * i as f64;
         let a = m.amplitude_m.unwrap();
-        assert!((a / truth - 1.0).abs() < 0.1, "rotation {i}: amplitude {a} vs {truth}");
+        assert!(
+            (a / truth - 1.0).abs() < 0.1,
+            "rotation {i}: amplitude {a} vs {truth}"
+        );
         if i > 0 {
             let d = r.drift_m_per_rotation.unwrap();
             let t = r.drift_tracking_m_per_rotation.unwrap();

@@ -148,17 +148,30 @@ fn merges_and_drift_in_a_session() {
 #[test]
 fn reversed_merges_are_splits() {
     let cfg = SessionConfig {
-        ripple: RippleConfig { wavenumber: 14.0, spacing_jitter: 0.03, amplitude_spread: 0.1, ..RippleConfig::default() },
+        ripple: RippleConfig {
+            wavenumber: 14.0,
+            spacing_jitter: 0.03,
+            amplitude_spread: 0.1,
+            ..RippleConfig::default()
+        },
         rotations: 30,
         drift_m_per_rotation: 0.0,
         growth: None,
-        merges: vec![Merge { rotation: 10, ripple: 3, decay_rotations: 2 }],
+        merges: vec![Merge {
+            rotation: 10,
+            ripple: 3,
+            decay_rotations: 2,
+        }],
         period_s: 1.6,
         seed: 43,
     };
     let rots = generate_session(&cfg);
-    let input: Vec<(u32, Profile<'_>, f64)> =
-        rots.iter().rev().enumerate().map(|(i, r)| (i as u32, Profile::new(&r.heights_m, PI), 1.6)).collect();
+    let input: Vec<(u32, Profile<'_>, f64)> = rots
+        .iter()
+        .rev()
+        .enumerate()
+        .map(|(i, r)| (i as u32, Profile::new(&r.heights_m, PI), 1.6))
+        .collect();
     let a = analyze_session(&input, &AnalysisParams::default());
     assert_eq!(a.coarsening.len(), 1, "{:?}", a.coarsening);
     let ev = &a.coarsening[0];
@@ -168,11 +181,22 @@ fn reversed_merges_are_splits() {
     assert!(ev.rotation.abs_diff(20) <= 1, "{ev:?}");
     let lambda = PI / 14.0;
     let wrapped = |d: f64| d.rem_euclid(PI).min(PI - d.rem_euclid(PI));
-    let (with, without) = (&rots[9].truth.crest_positions_m, &rots[10].truth.crest_positions_m);
-    let new: Vec<f64> = with.iter().copied().filter(|x| without.iter().all(|y| wrapped(y - x) > 0.3 * lambda)).collect();
+    let (with, without) = (
+        &rots[9].truth.crest_positions_m,
+        &rots[10].truth.crest_positions_m,
+    );
+    let new: Vec<f64> = with
+        .iter()
+        .copied()
+        .filter(|x| without.iter().all(|y| wrapped(y - x) > 0.3 * lambda))
+        .collect();
     assert_eq!(new.len(), 1);
     let p = ev.position_m.unwrap();
-    assert!(wrapped(p - new[0]) < 0.5 * lambda, "split at {p}, new crest at {}", new[0]);
+    assert!(
+        wrapped(p - new[0]) < 0.5 * lambda,
+        "split at {p}, new crest at {}",
+        new[0]
+    );
 }
 
 /// A localized patch that grows from rotation 30 (amplitude factor 0.02,
