@@ -241,20 +241,18 @@ impl RotationAnalyzer {
             PeakEstimator::Quinn2 => kpk as f64 + quinn2_offset(xm, x0, xp),
             _ => kpk as f64 + candan_offset(xm, x0, xp, n),
         };
-        // Low-passed, tilt-free profile for crests, ML refinement, amplitude, patch.
+        // Low-passed, tilt-free profile for the ML refinement and the
+        // Fourier amplitude (cutoff `crest_lowpass_harmonics` x k0: flat
+        // across the peak, so it neither biases nor widens it).
         let kc = (params.crest_lowpass_harmonics * kpk as f64).max(2.0);
         let gain = |k: f64| (-0.5 * (k / kc).powi(2)).exp();
         fill_gaussian(&mut self.gains_c, 0.0, kc, params.tilt_harmonics);
-        let mut g2 = 0.0;
-        for (k, (o, &b)) in self.spec_tmp.iter_mut().zip(st.bins.iter()).enumerate() {
-            let g = self.gains_c[k];
+        for (o, (&b, &g)) in self
+            .spec_tmp
+            .iter_mut()
+            .zip(st.bins.iter().zip(self.gains_c.iter()))
+        {
             *o = b * g;
-            let w = if k == 0 || (n.is_multiple_of(2) && k == n / 2) {
-                1.0
-            } else {
-                2.0
-            };
-            g2 += w * g * g;
         }
         self.spec_tmp[0].im = 0.0;
         if n.is_multiple_of(2) {
@@ -272,7 +270,6 @@ impl RotationAnalyzer {
         for v in self.z.iter_mut() {
             *v /= nf;
         }
-        let noise_var_z = st.noise_var * g2 / nf;
         let iters = match params.peak_estimator {
             PeakEstimator::MaximumLikelihood => params.ml_iterations,
             _ => 0,
@@ -300,9 +297,17 @@ impl RotationAnalyzer {
             let lo_det = (1.5 * kpk as f64).min(kc);
             let kc_det = (t / 7.0).max(lo_det).min(kc).max(2.0);
             fill_gaussian(&mut self.gains_d, 0.0, kc_det, params.tilt_harmonics);
-            let narrower = kc_det < kc;
-            let mut noise_var_det = noise_var_z;
-            if narrower {
+            // ... and a Gaussian high-pass at a third of the dominant
+            // wavenumber: a periodic pattern has nothing there, but a patch
+            // of positive bumps has a broad low-wavenumber "mound", and
+            // removing the run-out bins from that mound leaves broad humps
+            // elsewhere on the track that would be taken for crests.
+            let k_hp = kpk as f64 / 3.0;
+            for (k, g) in self.gains_d.iter_mut().enumerate() {
+                *g *= -(-0.5 * (k as f64 / k_hp).powi(2)).exp_m1();
+            }
+            let noise_var_det;
+            {
                 let mut gd2 = 0.0;
                 for (k, (o, &b)) in self.spec_tmp.iter_mut().zip(st.bins.iter()).enumerate() {
                     let g = self.gains_d[k];
@@ -326,7 +331,7 @@ impl RotationAnalyzer {
                 }
                 noise_var_det = st.noise_var * gd2 / nf;
             }
-            let zdet: &[f64] = if narrower { &self.zd } else { &self.z };
+            let zdet: &[f64] = &self.zd;
             let hyst = params.crest_hysteresis_sigmas * noise_var_det.sqrt();
             let crests = detect_crests(zdet, hyst, params.crest_min_relative_height);
             // Heights on a sharper profile: the detection low-pass rounds
