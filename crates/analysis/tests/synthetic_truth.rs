@@ -221,6 +221,32 @@ fn patch_count_and_extent() {
     }
 }
 
+/// Short patches (3 and 6 ripples on a track that holds 30): the crest
+/// count is still exact over 10 seeds each. These once failed two ways:
+/// the patch's low-wavenumber mound outshone the ripple line, and removing
+/// the run-out bins from that mound left a broad hump taken for a crest.
+#[test]
+fn short_patches_count_exact() {
+    let params = AnalysisParams::default();
+    let mut an = RotationAnalyzer::new();
+    for &frac in &[0.1, 0.2] {
+        for seed in 0..10 {
+            let cfg = RippleConfig {
+                wavenumber: 30.0,
+                patch: Some((0.5, frac * PI)),
+                spacing_jitter: 0.05,
+                amplitude_spread: 0.15,
+                noise_sigma_m: 0.0003,
+                ..RippleConfig::default()
+            };
+            let (h, t) = generate_rotation(&cfg, 100 + seed);
+            let m = an.analyze(&Profile::new(&h, PI), &params);
+            assert_eq!(m.ripple_count, Some(t.count), "patch {frac} seed {seed}");
+            assert!(m.patch.is_some() && m.crest_patch.is_some());
+        }
+    }
+}
+
 /// Robustness of the decision: pure noise with tilt is not a pattern (with
 /// the default 1e-3 false-alarm probability, 20 seeds all clean has
 /// probability 0.98), and no metric is reported.
