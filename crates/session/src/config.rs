@@ -138,6 +138,9 @@ pub struct ArmConfig {
     /// Height of the pivot above the undisturbed bed surface.
     #[serde(deserialize_with = "finite")]
     pub pivot_height_m: f64,
+    /// Potentiometer sample rate, 1 to 5 kHz. Default: 2000 Hz.
+    #[serde(default = "default_adc_rate", deserialize_with = "positive")]
+    pub sample_rate_hz: f64,
     pub potentiometer: PotentiometerCalibration,
 }
 
@@ -283,10 +286,15 @@ pub struct EmulatorConfig {
     /// Ripples grow only above this bed speed. Default: 1.5 m/s (the paper's v_c).
     #[serde(default = "default_critical_speed", deserialize_with = "positive")]
     pub critical_speed_m_s: f64,
-    /// Potentiometer sample rate, 1 to 5 kHz. Default: 2000 Hz.
-    #[serde(default = "default_adc_rate", deserialize_with = "positive")]
-    pub adc_rate_hz: f64,
-    /// Faults injected on both ports. Default: none.
+    /// Emulated seconds per wall-clock second: 1 is real time; more
+    /// compresses time (same samples per rotation, higher data rate).
+    /// Default: 1.
+    #[serde(default = "default_speedup", deserialize_with = "positive")]
+    pub speedup: f64,
+    /// Bed noise seen by the profiler (standard deviation). Default: 0.1 mm.
+    #[serde(default = "default_bed_noise", deserialize_with = "non_negative")]
+    pub bed_noise_m: f64,
+    /// Faults injected on the ports. Default: none.
     #[serde(default)]
     pub faults: FaultConfig,
 }
@@ -300,9 +308,15 @@ fn default_critical_speed() -> f64 {
 fn default_adc_rate() -> f64 {
     2000.0
 }
+fn default_speedup() -> f64 {
+    1.0
+}
+fn default_bed_noise() -> f64 {
+    1e-4
+}
 
 /// Faults the emulated rig injects.
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FaultConfig {
     /// Probability that a byte is corrupted. Default: 0.
@@ -317,6 +331,57 @@ pub struct FaultConfig {
     /// Standard deviation of timestamp jitter. Default: 0.
     #[serde(default, deserialize_with = "non_negative")]
     pub clock_jitter_s: f64,
+    /// Both devices stop sending at this emulated time... Default: never.
+    #[serde(default, deserialize_with = "optional_non_negative")]
+    pub stall_at_s: Option<f64>,
+    /// ...for this long (the frames of the stall are lost). Default: 0.5 s.
+    #[serde(default = "default_stall", deserialize_with = "non_negative")]
+    pub stall_s: f64,
+    /// A port is unplugged (closed and its path removed) at this emulated
+    /// time... Default: never.
+    #[serde(default, deserialize_with = "optional_non_negative")]
+    pub unplug_at_s: Option<f64>,
+    /// ...and reappears under the same path after this long. Default: 1 s.
+    #[serde(default = "default_unplug", deserialize_with = "non_negative")]
+    pub unplug_s: f64,
+    /// Which port is unplugged. Default: `profiler`.
+    #[serde(default)]
+    pub unplug_port: PortName,
+}
+
+/// One of the rig's two serial ports.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PortName {
+    Arm,
+    #[default]
+    Profiler,
+}
+
+fn default_stall() -> f64 {
+    0.5
+}
+fn default_unplug() -> f64 {
+    1.0
+}
+fn optional_non_negative<'de, D: Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
+    non_negative(d).map(Some)
+}
+
+impl Default for FaultConfig {
+    fn default() -> Self {
+        FaultConfig {
+            corrupt_byte_rate: 0.0,
+            drop_frame_rate: 0.0,
+            clock_drift_ppm: 0.0,
+            clock_jitter_s: 0.0,
+            stall_at_s: None,
+            stall_s: default_stall(),
+            unplug_at_s: None,
+            unplug_s: default_unplug(),
+            unplug_port: PortName::default(),
+        }
+    }
 }
 
 /// Where the DEM bed lies on: a flat frictional wall, a layer of fixed
@@ -582,16 +647,16 @@ impl RigConfig {
                 ),
             ));
         }
-        if let Some(emulator) = &self.emulator
-            && !(1000.0..=5000.0).contains(&emulator.adc_rate_hz)
+        if let Some(arm) = &self.arm
+            && !(1000.0..=5000.0).contains(&arm.sample_rate_hz)
         {
             return Err(semantic_error(
                 path,
                 text,
-                "adc_rate_hz",
+                "sample_rate_hz",
                 format!(
                     "{} Hz is out of range: the arm ADC runs at 1 to 5 kHz",
-                    emulator.adc_rate_hz
+                    arm.sample_rate_hz
                 ),
             ));
         }
