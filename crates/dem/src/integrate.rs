@@ -1,0 +1,78 @@
+//! Time integration: velocity Verlet.
+//!
+//! One step is
+//! 1. `v += a dt/2; x += v dt` (x wrapped into `[0, L)`), and the predicted
+//!    full-step velocity `v* = v + a dt/2` (= `v(t) + a(t) dt`);
+//! 2. forces from the new positions, with `v*` in the dashpots and slip
+//!    increments (second order in the dissipative terms too; plain velocity
+//!    Verlet would use the half-step velocity, which lags by `dt/2`);
+//! 3. `v += a_new dt/2`.
+//!
+//! Without dissipation this is exactly velocity Verlet (symplectic, second
+//! order). Constraints are inverse masses set to zero per axis: a fixed body
+//! has `(0, 0, 0)`, a body with imposed horizontal velocity `(0, 1/m, 1/I)`,
+//! a body with locked rotation `(1/m, 1/m, 0)`.
+
+use crate::neighbour::min_image;
+
+/// Stage 1 on a chunk of bodies; returns the largest squared displacement
+/// since the last neighbour build.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn kick_drift(
+    pos: &mut [[f64; 2]],
+    vel: &mut [[f64; 3]],
+    vp: &mut [[f64; 3]],
+    force: &[[f64; 3]],
+    inv: &[[f64; 3]],
+    ref_pos: &[[f64; 2]],
+    dt: f64,
+    length: f64,
+) -> f64 {
+    let h = 0.5 * dt;
+    let half_l = 0.5 * length;
+    let mut worst = 0.0_f64;
+    for (((((p, v), w), f), m), r) in pos
+        .iter_mut()
+        .zip(vel.iter_mut())
+        .zip(vp.iter_mut())
+        .zip(force)
+        .zip(inv)
+        .zip(ref_pos)
+    {
+        let a = [f[0] * m[0], f[1] * m[1], f[2] * m[2]];
+        v[0] += h * a[0];
+        v[1] += h * a[1];
+        v[2] += h * a[2];
+        let mut x = p[0] + v[0] * dt;
+        if x >= length {
+            x -= length;
+        } else if x < 0.0 {
+            x += length;
+            if x >= length {
+                x -= length;
+            }
+        }
+        p[0] = x;
+        p[1] += v[1] * dt;
+        *w = [v[0] + h * a[0], v[1] + h * a[1], v[2] + h * a[2]];
+        let dx = min_image(p[0] - r[0], length, half_l);
+        let dy = p[1] - r[1];
+        let d2 = dx * dx + dy * dy;
+        // NaN never compares greater, so a non-finite body is caught by the
+        // finiteness check, not here.
+        if d2 > worst {
+            worst = d2;
+        }
+    }
+    worst
+}
+
+/// Stage 3 on a chunk of bodies.
+pub(crate) fn kick(vel: &mut [[f64; 3]], force: &[[f64; 3]], inv: &[[f64; 3]], dt: f64) {
+    let h = 0.5 * dt;
+    for ((v, f), m) in vel.iter_mut().zip(force).zip(inv) {
+        v[0] += h * f[0] * m[0];
+        v[1] += h * f[1] * m[1];
+        v[2] += h * f[2] * m[2];
+    }
+}

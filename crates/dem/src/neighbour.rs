@@ -1,0 +1,344 @@
+//! Neighbour search: a cell grid over the small grains plus a Verlet skin.
+//!
+//! The list is a half list in compressed-row form: row `i` holds the
+//! partners `j > i` (internal indices, sorted) whose distance is below
+//! `r_i + r_j + skin`. It is rebuilt when some body has moved more than
+//! `skin / 2` since the last build, so no contact can be missed in between.
+//!
+//! Cells are sized for the small grains (`2 r_max + skin`), so a big body
+//! (the wheel, 12.5 grain diameters) would make them huge; big bodies are
+//! therefore kept out of the grid. Big bodies are stored last; every small
+//! grain tests the few big bodies directly (O(N B) per rebuild for B big
+//! bodies, a handful of flops each), and big bodies test each other.
+//! Pairs of two fixed grains are never listed.
+//!
+//! Tangential-spring history is keyed by the pair and carried across
+//! rebuilds by merging the old and new sorted rows.
+//!
+//! For the deterministic parallel force reduction the list also keeps its
+//! transpose (`in_start`, `in_pair`): for grain `j` the pair slots where it
+//! is the second member, in increasing slot order.
+
+use rayon::prelude::*;
+
+use crate::error::DemError;
+
+/// Neighbour list with history and per-pair force output.
+#[derive(Debug, Default, Clone)]
+pub(crate) struct NeighbourList {
+    /// Row starts, `n + 1` entries.
+    pub start: Vec<u32>,
+    /// First member of each pair (redundant with `start`, for flat loops).
+    pub pi: Vec<u32>,
+    /// Second member of each pair.
+    pub pj: Vec<u32>,
+    /// Tangential spring elongation of each pair (m), along `t = (-n_y, n_x)`
+    /// with `n` pointing from `i` to `j`.
+    pub hist: Vec<f64>,
+    /// Per pair: force on `i` (x, y) and the signed tangential force.
+    pub out: Vec<[f64; 3]>,
+    /// Transpose row starts, `n + 1` entries.
+    pub in_start: Vec<u32>,
+    /// Pair slots by second member.
+    pub in_pair: Vec<u32>,
+    /// Positions at the last build.
+    pub ref_pos: Vec<[f64; 2]>,
+    /// Number of builds so far.
+    pub builds: u64,
+    /// Whether the list matches the current bodies (false forces a build).
+    pub valid: bool,
+}
+
+/// What the builder needs to know about the bodies.
+pub(crate) struct BuildInput<'a> {
+    pub pos: &'a [[f64; 2]],
+    pub radius: &'a [f64],
+    pub fixed: &'a [bool],
+    pub ids: &'a [u32],
+    /// Bodies `[0, n_small)` are grains in the grid, `[n_small, n)` big bodies.
+    pub n_small: usize,
+    pub length_m: f64,
+    pub skin_m: f64,
+    pub parallel: bool,
+}
+
+struct Grid {
+    ncx: usize,
+    ncy: usize,
+    cw: f64,
+    ch: f64,
+    y0: f64,
+    cell_start: Vec<u32>,
+    items: Vec<u32>,
+}
+
+impl Grid {
+    #[inline]
+    fn coords(&self, x: f64, y: f64) -> (usize, usize) {
+        let cx = ((x / self.cw).max(0.0) as usize).min(self.ncx - 1);
+        let cy = (((y - self.y0) / self.ch).max(0.0) as usize).min(self.ncy - 1);
+        (cx, cy)
+    }
+
+    fn new(inp: &BuildInput<'_>) -> Result<Grid, DemError> {
+        let ns = inp.n_small;
+        let rmax = inp.radius[..ns].iter().copied().fold(0.0_f64, f64::max);
+        let cell = (2.0 * rmax + inp.skin_m).max(f64::MIN_POSITIVE);
+        let ncx = ((inp.length_m / cell).floor() as usize).max(1);
+        let cw = inp.length_m / ncx as f64;
+        let (mut ymin, mut ymax) = (f64::INFINITY, f64::NEG_INFINITY);
+        let (mut imin, mut imax) = (0, 0);
+        for (i, p) in inp.pos[..ns].iter().enumerate() {
+            if p[1] < ymin {
+                ymin = p[1];
+                imin = i;
+            }
+            if p[1] > ymax {
+                ymax = p[1];
+                imax = i;
+            }
+        }
+        if ns == 0 {
+            ymin = 0.0;
+            ymax = 0.0;
+        }
+        let span = ymax - ymin;
+        let ncy_f = (span / cell).floor() + 1.0;
+        let max_cells = (16 * ns + 4096) as f64;
+        if !ncy_f.is_finite() || ncy_f * ncx as f64 > max_cells {
+            let i = if (ymax - inp.pos[imin][1]).abs() > 0.0 && ymax.is_finite() {
+                imax
+            } else {
+                imin
+            };
+            return Err(DemError::Escaped {
+                grain_id: inp.ids[i],
+                y_m: inp.pos[i][1],
+            });
+        }
+        let ncy = ncy_f as usize;
+        let mut g = Grid {
+            ncx,
+            ncy,
+            cw,
+            ch: cell,
+            y0: ymin,
+            cell_start: vec![0; ncx * ncy + 1],
+            items: vec![0; ns],
+        };
+        // Counting sort of the small grains into column-major cells.
+        let mut cell_of = Vec::with_capacity(ns);
+        for p in &inp.pos[..ns] {
+            let (cx, cy) = g.coords(p[0], p[1]);
+            let c = cx * ncy + cy;
+            cell_of.push(c as u32);
+            g.cell_start[c + 1] += 1;
+        }
+        for c in 0..ncx * ncy {
+            g.cell_start[c + 1] += g.cell_start[c];
+        }
+        let mut fill = g.cell_start.clone();
+        for (i, &c) in cell_of.iter().enumerate() {
+            let slot = &mut fill[c as usize];
+            g.items[*slot as usize] = i as u32;
+            *slot += 1;
+        }
+        Ok(g)
+    }
+}
+
+/// Minimum-image difference `b - a` on a periodic axis.
+#[inline(always)]
+pub(crate) fn min_image(d: f64, length: f64, half: f64) -> f64 {
+    if d > half {
+        d - length
+    } else if d < -half {
+        d + length
+    } else {
+        d
+    }
+}
+
+struct RowChunk {
+    counts: Vec<u32>,
+    js: Vec<u32>,
+    hist: Vec<f64>,
+}
+
+impl NeighbourList {
+    /// Rebuilds the list for the current positions, keeping the tangential
+    /// history of pairs that are still listed.
+    pub fn build(&mut self, inp: &BuildInput<'_>) -> Result<(), DemError> {
+        let n = inp.pos.len();
+        let grid = Grid::new(inp)?;
+        let old_ok = self.valid_shape(n);
+        let old_start = std::mem::take(&mut self.start);
+        let old_pj = std::mem::take(&mut self.pj);
+        let old_hist = std::mem::take(&mut self.hist);
+        let old = if old_ok {
+            Some((&old_start[..], &old_pj[..], &old_hist[..]))
+        } else {
+            None
+        };
+
+        let chunk = 2048usize;
+        let nchunks = n.div_ceil(chunk);
+        let make = |c: usize| build_rows(inp, &grid, old, c * chunk, ((c + 1) * chunk).min(n));
+        let chunks: Vec<RowChunk> = if inp.parallel {
+            (0..nchunks).into_par_iter().map(make).collect()
+        } else {
+            (0..nchunks).map(make).collect()
+        };
+
+        let total: usize = chunks.iter().map(|c| c.js.len()).sum();
+        let mut start = Vec::with_capacity(n + 1);
+        let mut pi = Vec::with_capacity(total);
+        let mut pj = Vec::with_capacity(total);
+        let mut hist = Vec::with_capacity(total);
+        start.push(0u32);
+        let mut i = 0u32;
+        for c in &chunks {
+            for &cnt in &c.counts {
+                let s = *start.last().unwrap_or(&0);
+                start.push(s + cnt);
+                pi.extend(std::iter::repeat_n(i, cnt as usize));
+                i += 1;
+            }
+            pj.extend_from_slice(&c.js);
+            hist.extend_from_slice(&c.hist);
+        }
+
+        // Transpose: pair slots by second member, in increasing slot order.
+        let mut in_start = vec![0u32; n + 1];
+        for &j in &pj {
+            in_start[j as usize + 1] += 1;
+        }
+        for k in 0..n {
+            in_start[k + 1] += in_start[k];
+        }
+        let mut fill = in_start.clone();
+        let mut in_pair = vec![0u32; total];
+        for (k, &j) in pj.iter().enumerate() {
+            let slot = &mut fill[j as usize];
+            in_pair[*slot as usize] = k as u32;
+            *slot += 1;
+        }
+
+        self.start = start;
+        self.pi = pi;
+        self.pj = pj;
+        self.hist = hist;
+        self.out.clear();
+        self.out.resize(total, [0.0; 3]);
+        self.in_start = in_start;
+        self.in_pair = in_pair;
+        self.ref_pos.clear();
+        self.ref_pos.extend_from_slice(inp.pos);
+        self.builds += 1;
+        self.valid = true;
+        Ok(())
+    }
+
+    fn valid_shape(&self, n: usize) -> bool {
+        self.start.len() == n + 1 && self.pj.len() == self.hist.len()
+    }
+
+    /// Slot of pair `(i, j)` with `i < j`, if listed.
+    pub fn find(&self, i: usize, j: usize) -> Option<usize> {
+        let (a, b) = (self.start[i] as usize, self.start[i + 1] as usize);
+        self.pj[a..b].binary_search(&(j as u32)).ok().map(|k| a + k)
+    }
+}
+
+fn build_rows(
+    inp: &BuildInput<'_>,
+    grid: &Grid,
+    old: Option<(&[u32], &[u32], &[f64])>,
+    a: usize,
+    b: usize,
+) -> RowChunk {
+    let n = inp.pos.len();
+    let ns = inp.n_small;
+    let l = inp.length_m;
+    let half = 0.5 * l;
+    let skin = inp.skin_m;
+    let mut out = RowChunk {
+        counts: Vec::with_capacity(b - a),
+        js: Vec::with_capacity((b - a) * 4),
+        hist: Vec::with_capacity((b - a) * 4),
+    };
+    let mut row: Vec<u32> = Vec::with_capacity(32);
+    for i in a..b {
+        row.clear();
+        let [xi, yi] = inp.pos[i];
+        let ri = inp.radius[i];
+        let fi = inp.fixed[i];
+        let test = |j: usize, row: &mut Vec<u32>| {
+            if fi && inp.fixed[j] {
+                return;
+            }
+            let [xj, yj] = inp.pos[j];
+            let dx = min_image(xj - xi, l, half);
+            let dy = yj - yi;
+            let cut = ri + inp.radius[j] + skin;
+            if dx * dx + dy * dy < cut * cut {
+                row.push(j as u32);
+            }
+        };
+        if i < ns {
+            let (cx, cy) = grid.coords(xi, yi);
+            let ncx = grid.ncx;
+            let mut cols = [cx, usize::MAX, usize::MAX];
+            if ncx >= 3 {
+                cols[1] = (cx + ncx - 1) % ncx;
+                cols[2] = (cx + 1) % ncx;
+            } else if ncx == 2 {
+                cols[1] = 1 - cx;
+            }
+            let r0 = cy.saturating_sub(1);
+            let r1 = (cy + 1).min(grid.ncy - 1);
+            for &col in cols.iter().filter(|&&c| c != usize::MAX) {
+                let c0 = col * grid.ncy + r0;
+                let c1 = col * grid.ncy + r1;
+                let (s, e) = (
+                    grid.cell_start[c0] as usize,
+                    grid.cell_start[c1 + 1] as usize,
+                );
+                for &j in &grid.items[s..e] {
+                    let j = j as usize;
+                    if j > i {
+                        test(j, &mut row);
+                    }
+                }
+            }
+            for j in ns..n {
+                test(j, &mut row);
+            }
+        } else {
+            for j in i + 1..n {
+                test(j, &mut row);
+            }
+        }
+        row.sort_unstable();
+        out.counts.push(row.len() as u32);
+        out.js.extend_from_slice(&row);
+        match old {
+            Some((os, opj, oh)) => {
+                let (s, e) = (os[i] as usize, os[i + 1] as usize);
+                let (mut k, orow) = (0usize, &opj[s..e]);
+                for &j in &row {
+                    while k < orow.len() && orow[k] < j {
+                        k += 1;
+                    }
+                    if k < orow.len() && orow[k] == j {
+                        out.hist.push(oh[s + k]);
+                    } else {
+                        out.hist.push(0.0);
+                    }
+                }
+            }
+            None => out.hist.extend(std::iter::repeat_n(0.0, row.len())),
+        }
+    }
+    out
+}

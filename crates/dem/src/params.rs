@@ -1,0 +1,226 @@
+//! Parameters as plain structs; every default is the paper's (Taberlet,
+//! Morris & McElwaine, PRL 2007) unless stated otherwise.
+
+use crate::error::DemError;
+
+/// Measured stability limit on `dt / t_c` (see the `dem_timestep` example
+/// and the crate docs): a time step above `MAX_STABLE_DT_OVER_TC * t_c` is
+/// refused unless [`SimParams::force_dt`] is set.
+pub const MAX_STABLE_DT_OVER_TC: f64 = 0.25;
+
+/// Grain population.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GrainParams {
+    /// Mean grain diameter. Default 8 mm.
+    pub diameter_m: f64,
+    /// Half-width of the uniform diameter distribution, relative to the mean:
+    /// diameters are uniform in `d (1 - s, 1 + s)`. Default 0.2 (+-20 %).
+    pub size_spread: f64,
+    /// Mass per unit area of a disk (fixed 2D density, so mass grows with
+    /// d^2). Default `0.16 g / (pi (4 mm)^2)` = 3.183 kg/m^2, i.e. 0.16 g
+    /// for an 8 mm grain.
+    pub areal_density_kg_m2: f64,
+}
+
+/// 0.16 g spread over an 8 mm disk.
+pub const PAPER_AREAL_DENSITY_KG_M2: f64 = 0.16e-3 / (std::f64::consts::PI * 4.0e-3 * 4.0e-3);
+
+impl Default for GrainParams {
+    fn default() -> Self {
+        GrainParams {
+            diameter_m: 8.0e-3,
+            size_spread: 0.2,
+            areal_density_kg_m2: PAPER_AREAL_DENSITY_KG_M2,
+        }
+    }
+}
+
+impl GrainParams {
+    /// Mass of a disk of this diameter: `0.16 g (d / 8 mm)^2` with defaults.
+    pub fn mass_of_diameter(&self, d_m: f64) -> f64 {
+        self.areal_density_kg_m2 * std::f64::consts::PI * 0.25 * d_m * d_m
+    }
+}
+
+/// Contact law.
+///
+/// Normal: linear spring-dashpot, `F_n = k_n delta + c_ij v_n` with
+/// `c_ij = 2 sqrt(m_ij k_n) (-ln e) / sqrt(pi^2 + ln^2 e)`, `m_ij` the
+/// reduced mass of the pair (the grain's mass against a wall or a fixed
+/// grain), so every pair rebounds with the same `e`.
+///
+/// Tangential: Cundall-Strack spring on the accumulated slip `xi`,
+/// `F_t = -k_t xi`, capped at `mu |F_n|` (the spring is reset to the cap
+/// when sliding). No tangential dashpot.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ContactParams {
+    /// Normal stiffness. Default 40 kN/m.
+    pub k_n_n_m: f64,
+    /// Normal restitution coefficient, in (0, 1]. Default 0.5.
+    pub restitution: f64,
+    /// Coulomb friction coefficient (grain-grain and grain-wall). Default 0.3.
+    pub friction: f64,
+    /// `k_t / k_n`. Default 2/7: the classic Cundall-Strack choice that makes
+    /// the tangential and normal contact frequencies equal for spheres
+    /// (`I = 2/5 m r^2`); it is also LAMMPS's `gran/hooke/history` default
+    /// `Kt = 2/7 Kn`, which keeps the LAMMPS comparison one-to-one. (For
+    /// disks, `I = 1/2 m r^2`, equal frequencies would need 1/3; the 15 %
+    /// difference changes no result we measure.)
+    pub k_t_over_k_n: f64,
+}
+
+impl Default for ContactParams {
+    fn default() -> Self {
+        ContactParams {
+            k_n_n_m: 40.0e3,
+            restitution: 0.5,
+            friction: 0.3,
+            k_t_over_k_n: 2.0 / 7.0,
+        }
+    }
+}
+
+impl ContactParams {
+    /// `2 (-ln e) / sqrt(pi^2 + ln^2 e)`: the dashpot is `c = this * sqrt(m k_n)`.
+    pub fn damping_factor(&self) -> f64 {
+        let l = self.restitution.ln();
+        2.0 * (-l) / (std::f64::consts::PI.powi(2) + l * l).sqrt()
+    }
+
+    /// Normal dashpot coefficient (kg/s) of a pair of reduced mass `m_eff_kg`.
+    pub fn damping_coefficient(&self, m_eff_kg: f64) -> f64 {
+        self.damping_factor() * (m_eff_kg * self.k_n_n_m).sqrt()
+    }
+
+    /// Collision time of a pair of reduced mass `m_eff_kg`:
+    /// `t_c = pi / sqrt(k_n / m - c^2 / (4 m^2))`.
+    pub fn collision_time_s(&self, m_eff_kg: f64) -> f64 {
+        let c = self.damping_coefficient(m_eff_kg);
+        let w2 = self.k_n_n_m / m_eff_kg - c * c / (4.0 * m_eff_kg * m_eff_kg);
+        std::f64::consts::PI / w2.sqrt()
+    }
+
+    pub(crate) fn validate(&self) -> Result<(), DemError> {
+        let bad = |name, value, reason| {
+            Err(DemError::InvalidParameter {
+                name,
+                value,
+                reason,
+            })
+        };
+        if !(self.k_n_n_m > 0.0 && self.k_n_n_m.is_finite()) {
+            return bad("k_n_n_m", self.k_n_n_m, "must be positive and finite");
+        }
+        if !(self.restitution > 0.0 && self.restitution <= 1.0) {
+            return bad("restitution", self.restitution, "must be in (0, 1]");
+        }
+        if !(self.friction >= 0.0 && self.friction.is_finite()) {
+            return bad("friction", self.friction, "must be >= 0 and finite");
+        }
+        if !(self.k_t_over_k_n > 0.0 && self.k_t_over_k_n.is_finite()) {
+            return bad("k_t_over_k_n", self.k_t_over_k_n, "must be positive");
+        }
+        Ok(())
+    }
+}
+
+/// The floor.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Floor {
+    /// No floor.
+    None,
+    /// A flat frictional wall (same `k_n`, `e`, `mu` as grain contacts) at
+    /// height `y_m`; grains live above it.
+    Flat {
+        /// Wall height.
+        y_m: f64,
+    },
+}
+
+/// Blow-up detection.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BlowUpParams {
+    /// Largest allowed overlap divided by the smaller radius of a pair
+    /// (checked every step). Default 0.3.
+    pub max_overlap_fraction: f64,
+    /// Kinetic energy and finiteness are checked every this many steps, so a
+    /// blow-up stops the run within this many steps. Default 10.
+    pub check_interval_steps: u64,
+    /// A kinetic-energy spike is `KE_now > factor * (KE_last_check + KE_floor)`.
+    /// Default 10.
+    pub ke_spike_factor: f64,
+    /// `KE_floor = N * ke_floor_per_grain_j`. Default `None`: the energy to
+    /// lift every grain by one mean diameter (`m g d`, or `m d^2/s^2 * 10`
+    /// without gravity).
+    pub ke_floor_per_grain_j: Option<f64>,
+}
+
+impl Default for BlowUpParams {
+    fn default() -> Self {
+        BlowUpParams {
+            max_overlap_fraction: 0.3,
+            check_interval_steps: 10,
+            ke_spike_factor: 10.0,
+            ke_floor_per_grain_j: None,
+        }
+    }
+}
+
+/// Scene-level simulation parameters.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimParams {
+    /// Periodic length in x. Required (no default is meaningful); the
+    /// `Default` value 0.1 m is a placeholder for tiny tests.
+    pub length_m: f64,
+    /// Gravity vector. Default (0, -9.81) m/s^2. Tilt it to model a slope.
+    pub gravity_m_s2: [f64; 2],
+    /// The floor. Default a flat wall at y = 0.
+    pub floor: Floor,
+    /// Optional flat frictional ceiling at this height. Default none.
+    pub ceiling_y_m: Option<f64>,
+    /// `dt = t_c / steps_per_collision`, `t_c` of the lightest pair.
+    /// Default 50 (restitution error < 0.3 %, see the crate docs).
+    pub steps_per_collision: f64,
+    /// Explicit time step, overriding `steps_per_collision`. Default none.
+    pub dt_s: Option<f64>,
+    /// Accept a time step above the measured stability limit. Default false.
+    pub force_dt: bool,
+    /// Verlet skin; the neighbour list is rebuilt when some body moved more
+    /// than half of it. Default `None` = 0.25 mean grain diameter.
+    pub skin_m: Option<f64>,
+    /// Bodies larger than this times the median radius (a wheel) are kept out
+    /// of the cell grid and tested against grains directly. Default 2.
+    pub big_body_radius_factor: f64,
+    /// Viscous drag rate on every free body (force `-b m v`, torque
+    /// `-b I omega`), used only to settle beds quickly. Default 0.
+    pub background_damping_1_s: f64,
+    /// Worker threads for the force and integration stages; 0 = rayon's
+    /// global pool. Results do not depend on this (deterministic
+    /// reductions). Default 0.
+    pub threads: usize,
+    /// Below this many bodies everything runs on the calling thread.
+    /// Default 4096.
+    pub parallel_threshold: usize,
+    /// Blow-up detection.
+    pub blowup: BlowUpParams,
+}
+
+impl Default for SimParams {
+    fn default() -> Self {
+        SimParams {
+            length_m: 0.1,
+            gravity_m_s2: [0.0, -9.81],
+            floor: Floor::Flat { y_m: 0.0 },
+            ceiling_y_m: None,
+            steps_per_collision: 50.0,
+            dt_s: None,
+            force_dt: false,
+            skin_m: None,
+            big_body_radius_factor: 2.0,
+            background_damping_1_s: 0.0,
+            threads: 0,
+            parallel_threshold: 4096,
+            blowup: BlowUpParams::default(),
+        }
+    }
+}

@@ -1,0 +1,1154 @@
+//! The simulation: storage (structure of arrays), construction, the step
+//! pipeline (integrate -> neighbour search -> contact forces -> integrate),
+//! blow-up detection, the run loop with its observer, and measurements.
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use rayon::prelude::*;
+
+use crate::contact::{GatherInput, Law, MaxOverlap, PairInput, gather_chunk, pair_chunk};
+use crate::error::{BlowUpKind, DemError};
+use crate::integrate::{kick, kick_drift};
+use crate::neighbour::{BuildInput, NeighbourList, min_image};
+use crate::observe::{GrainView, Observer, OutputSchedule, Profile, surface_profile};
+use crate::params::{ContactParams, Floor, GrainParams, MAX_STABLE_DT_OVER_TC, SimParams};
+use crate::state::State;
+
+/// All parameters of a scene.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct DemParams {
+    /// Grain population (used for masses not given explicitly and by bed making).
+    pub grain: GrainParams,
+    /// Contact law.
+    pub contact: ContactParams,
+    /// Box, gravity, time step, numerics.
+    pub sim: SimParams,
+}
+
+/// One body of the initial list. Its index in the list is its id.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct GrainInit {
+    /// Position x (m); wrapped into `[0, L)`.
+    pub x_m: f64,
+    /// Position y (m).
+    pub y_m: f64,
+    /// Radius (m).
+    pub radius_m: f64,
+    /// Velocity x (m/s).
+    pub vx_m_s: f64,
+    /// Velocity y (m/s).
+    pub vy_m_s: f64,
+    /// Angular velocity (rad/s, counter-clockwise).
+    pub omega_rad_s: f64,
+    /// Mass; `None` = areal density times disk area.
+    pub mass_kg: Option<f64>,
+    /// Fixed body: never moves (velocities are set to zero).
+    pub fixed: bool,
+}
+
+/// One grain-grain contact at the last step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContactRecord {
+    /// Id of the first body.
+    pub id_i: u32,
+    /// Id of the second body.
+    pub id_j: u32,
+    /// Force exerted by `j` on `i`, x (N).
+    pub fx_on_i_n: f64,
+    /// Force exerted by `j` on `i`, y (N).
+    pub fy_on_i_n: f64,
+    /// Signed tangential force (N).
+    pub tangential_n: f64,
+    /// Overlap (m).
+    pub overlap_m: f64,
+}
+
+/// What a run did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RunSummary {
+    /// Steps taken.
+    pub steps: u64,
+    /// Wall-clock time (s).
+    pub wall_s: f64,
+    /// Bodies times steps per wall-clock second.
+    pub particle_steps_per_s: f64,
+    /// Neighbour-list builds during the run.
+    pub neighbour_builds: u64,
+}
+
+/// A 2D soft-disk DEM simulation. See the crate docs for the model.
+pub struct Simulation {
+    params: DemParams,
+    law: Law,
+    id: Vec<u32>,
+    index_of: Vec<u32>,
+    pos: Vec<[f64; 2]>,
+    vel: Vec<[f64; 3]>,
+    vp: Vec<[f64; 3]>,
+    force: Vec<[f64; 3]>,
+    radius: Vec<f64>,
+    mass: Vec<f64>,
+    inertia: Vec<f64>,
+    inv: Vec<[f64; 3]>,
+    prop: Vec<[f64; 2]>,
+    fixed: Vec<bool>,
+    imposed_vx: Vec<Option<f64>>,
+    rot_locked: Vec<bool>,
+    wall_xi: Vec<[f64; 2]>,
+    ncontact: Vec<u32>,
+    n_small: usize,
+    nl: NeighbourList,
+    skin: f64,
+    dt: f64,
+    t_c: f64,
+    t: f64,
+    step: u64,
+    ke_last_check: f64,
+    ke_floor: f64,
+    last_snapshot_t: f64,
+    last_profile_t: f64,
+    pool: Option<Arc<rayon::ThreadPool>>,
+}
+
+impl std::fmt::Debug for Simulation {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Simulation")
+            .field("bodies", &self.id.len())
+            .field("big_bodies", &(self.id.len() - self.n_small))
+            .field("t_s", &self.t)
+            .field("step", &self.step)
+            .field("dt_s", &self.dt)
+            .field("t_c_s", &self.t_c)
+            .field("pairs", &self.nl.pj.len())
+            .finish()
+    }
+}
+
+const PAIR_CHUNK: usize = 8192;
+const BODY_CHUNK: usize = 2048;
+
+fn median(v: &[f64]) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    s[s.len() / 2]
+}
+
+impl Simulation {
+    /// Builds a simulation from a grain list (the list index is the id).
+    ///
+    /// Bodies larger than `big_body_radius_factor` times the median radius
+    /// are big bodies (wheels). The engine reorders bodies internally for
+    /// memory locality (small grains column by column, big bodies last);
+    /// everything it reports carries the id.
+    pub fn new(grains: &[GrainInit], params: &DemParams) -> Result<Simulation, DemError> {
+        params.contact.validate()?;
+        let sp = &params.sim;
+        validate_sim(sp)?;
+        if grains.len() >= u32::MAX as usize {
+            return Err(DemError::InvalidParameter {
+                name: "grains",
+                value: grains.len() as f64,
+                reason: "too many bodies",
+            });
+        }
+        let mut masses = Vec::with_capacity(grains.len());
+        for (k, g) in grains.iter().enumerate() {
+            let bad = |field, value, reason| DemError::InvalidGrain {
+                index: k,
+                field,
+                value,
+                reason,
+            };
+            if !(g.radius_m > 0.0 && g.radius_m.is_finite()) {
+                return Err(bad("radius_m", g.radius_m, "must be positive and finite"));
+            }
+            for (field, v) in [
+                ("x_m", g.x_m),
+                ("y_m", g.y_m),
+                ("vx_m_s", g.vx_m_s),
+                ("vy_m_s", g.vy_m_s),
+                ("omega_rad_s", g.omega_rad_s),
+            ] {
+                if !v.is_finite() {
+                    return Err(bad(field, v, "must be finite"));
+                }
+            }
+            let m = match g.mass_kg {
+                Some(m) => m,
+                None => params.grain.mass_of_diameter(2.0 * g.radius_m),
+            };
+            if !(m > 0.0 && m.is_finite()) {
+                return Err(bad("mass_kg", m, "must be positive and finite"));
+            }
+            masses.push(m);
+        }
+        let radii: Vec<f64> = grains.iter().map(|g| g.radius_m).collect();
+        let med = median(&radii);
+        let is_big = |r: f64| r > sp.big_body_radius_factor * med;
+        let rmax_small = radii
+            .iter()
+            .copied()
+            .filter(|&r| !is_big(r))
+            .fold(0.0, f64::max);
+        let skin = sp.skin_m.unwrap_or(0.5 * med);
+        let cell = 2.0 * rmax_small + skin;
+        let l = sp.length_m;
+        let wrap = |x: f64| {
+            let w = x.rem_euclid(l);
+            if w >= l { 0.0 } else { w }
+        };
+        // Locality order: small grains by cell column, then height; big last.
+        let mut order: Vec<usize> = (0..grains.len()).collect();
+        let key = |k: usize| -> (u8, u64, f64) {
+            let g = &grains[k];
+            if is_big(g.radius_m) {
+                (1, k as u64, 0.0)
+            } else {
+                (0, (wrap(g.x_m) / cell) as u64, g.y_m)
+            }
+        };
+        order.sort_by(|&a, &b| {
+            let (ka, kb) = (key(a), key(b));
+            ka.0.cmp(&kb.0)
+                .then(ka.1.cmp(&kb.1))
+                .then(ka.2.total_cmp(&kb.2))
+                .then(a.cmp(&b))
+        });
+        let n_small = order
+            .iter()
+            .filter(|&&k| !is_big(grains[k].radius_m))
+            .count();
+        let mut st = State {
+            t_s: 0.0,
+            step: 0,
+            dt_s: 0.0,
+            ..State::default()
+        };
+        for &k in &order {
+            let g = &grains[k];
+            st.id.push(k as u32);
+            st.x_m.push(wrap(g.x_m));
+            st.y_m.push(g.y_m);
+            st.vx_m_s.push(g.vx_m_s);
+            st.vy_m_s.push(g.vy_m_s);
+            st.omega_rad_s.push(g.omega_rad_s);
+            st.radius_m.push(g.radius_m);
+            st.mass_kg.push(masses[k]);
+            st.fixed.push(g.fixed);
+            st.imposed_vx_m_s.push(None);
+            st.rotation_locked.push(false);
+        }
+        let mut sim = Simulation::assemble(&st, params, n_small, skin)?;
+        sim.initial_forces()?;
+        Ok(sim)
+    }
+
+    /// Rebuilds a simulation from a [`State`] (a checkpoint) with the given
+    /// parameters. The body order of the state is kept, so continuing is
+    /// bit-identical to never having stopped (same parameters and thread
+    /// count, and in fact any thread count).
+    pub fn from_state(state: &State, params: &DemParams) -> Result<Simulation, DemError> {
+        params.contact.validate()?;
+        validate_sim(&params.sim)?;
+        state
+            .check_lengths()
+            .map_err(|reason| DemError::Checkpoint {
+                path: "<state>".into(),
+                reason,
+            })?;
+        let med = median(&state.radius_m);
+        let f = params.sim.big_body_radius_factor;
+        let n_small = state.radius_m.iter().take_while(|&&r| r <= f * med).count();
+        if state.radius_m[n_small..].iter().any(|&r| r <= f * med) {
+            return Err(DemError::Checkpoint {
+                path: "<state>".into(),
+                reason: "big bodies are not stored last".into(),
+            });
+        }
+        let skin = params.sim.skin_m.unwrap_or(0.5 * med);
+        let mut sim = Simulation::assemble(state, params, n_small, skin)?;
+        for k in 0..state.len() {
+            sim.force[k] = [state.fx_n[k], state.fy_n[k], state.torque_n_m[k]];
+            sim.wall_xi[k] = [state.floor_xi_m[k], state.ceiling_xi_m[k]];
+        }
+        sim.t = state.t_s;
+        sim.step = state.step;
+        sim.rebuild()?;
+        for ((&a, &b), &xi) in state
+            .contact_i
+            .iter()
+            .zip(&state.contact_j)
+            .zip(&state.contact_xi_m)
+        {
+            let (ia, ib) = (sim.index(a)?, sim.index(b)?);
+            let (i, j, s) = if ia < ib {
+                (ia, ib, 1.0)
+            } else {
+                (ib, ia, -1.0)
+            };
+            if let Some(slot) = sim.nl.find(i, j) {
+                sim.nl.hist[slot] = s * xi;
+            }
+        }
+        // Pair outputs for measurements and the profile, without advancing
+        // the springs (forces themselves come from the state).
+        let saved = sim.force.clone();
+        let saved_hist = sim.nl.hist.clone();
+        let saved_wall = sim.wall_xi.clone();
+        sim.compute_forces(0.0);
+        sim.force = saved;
+        sim.nl.hist = saved_hist;
+        sim.wall_xi = saved_wall;
+        sim.ke_last_check = sim.kinetic_energy_j();
+        Ok(sim)
+    }
+
+    fn assemble(
+        st: &State,
+        params: &DemParams,
+        n_small: usize,
+        skin: f64,
+    ) -> Result<Simulation, DemError> {
+        let sp = &params.sim;
+        let c = &params.contact;
+        let n = st.len();
+        let pool = if sp.threads > 0 {
+            Some(Arc::new(
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(sp.threads)
+                    .build()
+                    .map_err(|_| DemError::InvalidParameter {
+                        name: "threads",
+                        value: sp.threads as f64,
+                        reason: "could not start the thread pool",
+                    })?,
+            ))
+        } else {
+            None
+        };
+        let rmax_all = st.radius_m.iter().copied().fold(0.0, f64::max);
+        let rmax_small = st.radius_m[..n_small].iter().copied().fold(0.0, f64::max);
+        if sp.length_m <= 2.0 * (rmax_all + rmax_small + skin) {
+            return Err(DemError::InvalidParameter {
+                name: "length_m",
+                value: sp.length_m,
+                reason: "periodic length must exceed twice the largest contact cutoff \
+                         (largest radius + largest grain radius + skin)",
+            });
+        }
+        let mut index_of = vec![u32::MAX; n];
+        for (k, &id) in st.id.iter().enumerate() {
+            let slot = index_of
+                .get_mut(id as usize)
+                .ok_or(DemError::UnknownGrain(id))?;
+            *slot = k as u32;
+        }
+        let inertia: Vec<f64> = (0..n)
+            .map(|k| 0.5 * st.mass_kg[k] * st.radius_m[k] * st.radius_m[k])
+            .collect();
+        let law = Law {
+            k_n: c.k_n_n_m,
+            k_t: c.k_t_over_k_n * c.k_n_n_m,
+            mu: c.friction,
+            damp: c.damping_factor(),
+        };
+        // Lightest pair: the two lightest bodies (or one against a wall).
+        let mut ms: Vec<f64> = st.mass_kg.clone();
+        ms.sort_by(f64::total_cmp);
+        let m_eff = match ms.len() {
+            0 => 1.0,
+            1 => ms[0],
+            _ => ms[0] * ms[1] / (ms[0] + ms[1]),
+        };
+        let t_c = c.collision_time_s(m_eff);
+        let dt = sp.dt_s.unwrap_or(t_c / sp.steps_per_collision);
+        if !(dt > 0.0 && dt.is_finite()) {
+            return Err(DemError::InvalidParameter {
+                name: "dt_s",
+                value: dt,
+                reason: "must be positive and finite",
+            });
+        }
+        if dt > MAX_STABLE_DT_OVER_TC * t_c && !sp.force_dt {
+            return Err(DemError::TimeStepTooLarge {
+                dt_s: dt,
+                t_c_s: t_c,
+                ratio: dt / t_c,
+                limit: MAX_STABLE_DT_OVER_TC,
+            });
+        }
+        let m_mean = if n > 0 {
+            st.mass_kg[..n_small].iter().sum::<f64>() / n_small.max(1) as f64
+        } else {
+            0.0
+        };
+        let d_mean = if n_small > 0 {
+            2.0 * st.radius_m[..n_small].iter().sum::<f64>() / n_small as f64
+        } else {
+            0.0
+        };
+        let gmag = sp.gravity_m_s2[0].hypot(sp.gravity_m_s2[1]).max(1.0);
+        let ke_floor = match sp.blowup.ke_floor_per_grain_j {
+            Some(v) => v * n as f64,
+            None => n as f64 * m_mean * gmag * d_mean,
+        };
+        let mut sim = Simulation {
+            params: params.clone(),
+            law,
+            id: st.id.clone(),
+            index_of,
+            pos: (0..n).map(|k| [st.x_m[k], st.y_m[k]]).collect(),
+            vel: (0..n)
+                .map(|k| [st.vx_m_s[k], st.vy_m_s[k], st.omega_rad_s[k]])
+                .collect(),
+            vp: vec![[0.0; 3]; n],
+            force: vec![[0.0; 3]; n],
+            radius: st.radius_m.clone(),
+            mass: st.mass_kg.clone(),
+            inertia,
+            inv: vec![[0.0; 3]; n],
+            prop: vec![[0.0; 2]; n],
+            fixed: st.fixed.clone(),
+            imposed_vx: st.imposed_vx_m_s.clone(),
+            rot_locked: st.rotation_locked.clone(),
+            wall_xi: vec![[0.0; 2]; n],
+            ncontact: vec![0; n],
+            n_small,
+            nl: NeighbourList::default(),
+            skin,
+            dt,
+            t_c,
+            t: 0.0,
+            step: 0,
+            ke_last_check: 0.0,
+            ke_floor,
+            last_snapshot_t: f64::NEG_INFINITY,
+            last_profile_t: f64::NEG_INFINITY,
+            pool,
+        };
+        for k in 0..n {
+            sim.apply_constraints(k);
+        }
+        Ok(sim)
+    }
+
+    fn initial_forces(&mut self) -> Result<(), DemError> {
+        self.vp.copy_from_slice(&self.vel);
+        self.rebuild()?;
+        let w = self.compute_forces(0.0);
+        self.ke_last_check = self.kinetic_energy_j();
+        if w.fraction > self.params.sim.blowup.max_overlap_fraction {
+            return Err(DemError::BlowUp {
+                step: self.step,
+                t_s: self.t,
+                grain_id: self.id[w.body],
+                kind: BlowUpKind::Overlap {
+                    fraction: w.fraction,
+                },
+            });
+        }
+        Ok(())
+    }
+
+    fn apply_constraints(&mut self, k: usize) {
+        let m = self.mass[k];
+        let i = self.inertia[k];
+        if self.fixed[k] {
+            self.inv[k] = [0.0; 3];
+            self.prop[k] = [self.radius[k], 0.0];
+            self.vel[k] = [0.0; 3];
+            return;
+        }
+        let mut inv = [1.0 / m, 1.0 / m, 1.0 / i];
+        if let Some(v) = self.imposed_vx[k] {
+            inv[0] = 0.0;
+            self.vel[k][0] = v;
+        }
+        if self.rot_locked[k] {
+            inv[2] = 0.0;
+        }
+        self.inv[k] = inv;
+        self.prop[k] = [self.radius[k], 1.0 / m];
+    }
+
+    fn index(&self, id: u32) -> Result<usize, DemError> {
+        match self.index_of.get(id as usize) {
+            Some(&k) if k != u32::MAX => Ok(k as usize),
+            _ => Err(DemError::UnknownGrain(id)),
+        }
+    }
+
+    fn parallel(&self) -> bool {
+        self.id.len() >= self.params.sim.parallel_threshold && self.params.sim.threads != 1
+    }
+
+    fn rebuild(&mut self) -> Result<(), DemError> {
+        let parallel = self.parallel();
+        let inp = BuildInput {
+            pos: &self.pos,
+            radius: &self.radius,
+            fixed: &self.fixed,
+            ids: &self.id,
+            n_small: self.n_small,
+            length_m: self.params.sim.length_m,
+            skin_m: self.skin,
+            parallel,
+        };
+        self.nl.build(&inp)
+    }
+
+    /// Pair stage then gather stage; returns the worst overlap.
+    fn compute_forces(&mut self, dt_slip: f64) -> MaxOverlap {
+        let parallel = self.parallel();
+        let sp = &self.params.sim;
+        let pin = PairInput {
+            pos: &self.pos,
+            vp: &self.vp,
+            prop: &self.prop,
+            length_m: sp.length_m,
+            law: self.law,
+            dt_s: dt_slip,
+        };
+        let nl = &mut self.nl;
+        let w_pairs = if parallel {
+            nl.pi
+                .par_chunks(PAIR_CHUNK)
+                .zip(nl.pj.par_chunks(PAIR_CHUNK))
+                .zip(nl.hist.par_chunks_mut(PAIR_CHUNK))
+                .zip(nl.out.par_chunks_mut(PAIR_CHUNK))
+                .map(|(((a, b), h), o)| pair_chunk(&pin, a, b, h, o))
+                .reduce(MaxOverlap::default, MaxOverlap::merge)
+        } else {
+            pair_chunk(&pin, &nl.pi, &nl.pj, &mut nl.hist, &mut nl.out)
+        };
+        let floor_y = match sp.floor {
+            Floor::None => None,
+            Floor::Flat { y_m } => Some(y_m),
+        };
+        let gin = GatherInput {
+            nl: &self.nl,
+            pos: &self.pos,
+            vp: &self.vp,
+            prop: &self.prop,
+            mass: &self.mass,
+            inertia: &self.inertia,
+            gravity: sp.gravity_m_s2,
+            floor_y,
+            ceiling_y: sp.ceiling_y_m,
+            law: self.law,
+            dt_s: dt_slip,
+            background_damping: sp.background_damping_1_s,
+        };
+        let w_bodies = if parallel {
+            self.force
+                .par_chunks_mut(BODY_CHUNK)
+                .zip(self.wall_xi.par_chunks_mut(BODY_CHUNK))
+                .zip(self.ncontact.par_chunks_mut(BODY_CHUNK))
+                .enumerate()
+                .map(|(c, ((f, w), nc))| gather_chunk(&gin, c * BODY_CHUNK, f, w, nc))
+                .reduce(MaxOverlap::default, MaxOverlap::merge)
+        } else {
+            gather_chunk(
+                &gin,
+                0,
+                &mut self.force,
+                &mut self.wall_xi,
+                &mut self.ncontact,
+            )
+        };
+        w_pairs.merge(w_bodies)
+    }
+
+    fn step_inner(&mut self) -> Result<(), DemError> {
+        let dt = self.dt;
+        let l = self.params.sim.length_m;
+        let parallel = self.parallel();
+        let max_d2 = if parallel {
+            self.pos
+                .par_chunks_mut(BODY_CHUNK)
+                .zip(self.vel.par_chunks_mut(BODY_CHUNK))
+                .zip(self.vp.par_chunks_mut(BODY_CHUNK))
+                .zip(self.force.par_chunks(BODY_CHUNK))
+                .zip(self.inv.par_chunks(BODY_CHUNK))
+                .zip(self.nl.ref_pos.par_chunks(BODY_CHUNK))
+                .map(|(((((p, v), w), f), m), r)| kick_drift(p, v, w, f, m, r, dt, l))
+                .reduce(|| 0.0, f64::max)
+        } else {
+            kick_drift(
+                &mut self.pos,
+                &mut self.vel,
+                &mut self.vp,
+                &self.force,
+                &self.inv,
+                &self.nl.ref_pos,
+                dt,
+                l,
+            )
+        };
+        let half_skin = 0.5 * self.skin;
+        if !self.nl.valid || max_d2 > half_skin * half_skin {
+            self.rebuild()?;
+        }
+        let worst = self.compute_forces(dt);
+        if parallel {
+            self.vel
+                .par_chunks_mut(BODY_CHUNK)
+                .zip(self.force.par_chunks(BODY_CHUNK))
+                .zip(self.inv.par_chunks(BODY_CHUNK))
+                .for_each(|((v, f), m)| kick(v, f, m, dt));
+        } else {
+            kick(&mut self.vel, &self.force, &self.inv, dt);
+        }
+        self.step += 1;
+        self.t += dt;
+        if worst.fraction > self.params.sim.blowup.max_overlap_fraction {
+            return Err(self.blowup(
+                worst.body,
+                BlowUpKind::Overlap {
+                    fraction: worst.fraction,
+                },
+            ));
+        }
+        let every = self.params.sim.blowup.check_interval_steps.max(1);
+        if self.step.is_multiple_of(every) {
+            self.check_health()?;
+        }
+        Ok(())
+    }
+
+    fn blowup(&self, k: usize, kind: BlowUpKind) -> DemError {
+        DemError::BlowUp {
+            step: self.step,
+            t_s: self.t,
+            grain_id: self.id.get(k).copied().unwrap_or(u32::MAX),
+            kind,
+        }
+    }
+
+    fn check_health(&mut self) -> Result<(), DemError> {
+        let mut ke = 0.0;
+        let mut worst = (0.0_f64, 0usize);
+        for k in 0..self.id.len() {
+            let [vx, vy, om] = self.vel[k];
+            let [x, y] = self.pos[k];
+            if !(x.is_finite()
+                && y.is_finite()
+                && vx.is_finite()
+                && vy.is_finite()
+                && om.is_finite())
+            {
+                return Err(self.blowup(k, BlowUpKind::NonFinite));
+            }
+            if self.fixed[k] {
+                continue;
+            }
+            let e = 0.5 * self.mass[k] * (vx * vx + vy * vy) + 0.5 * self.inertia[k] * om * om;
+            if e > worst.0 {
+                worst = (e, k);
+            }
+            ke += e;
+        }
+        let base = self.ke_last_check + self.ke_floor;
+        let ratio = ke / base;
+        self.ke_last_check = ke;
+        if ratio > self.params.sim.blowup.ke_spike_factor {
+            return Err(self.blowup(worst.1, BlowUpKind::KineticEnergySpike { ratio }));
+        }
+        Ok(())
+    }
+
+    fn in_pool<R: Send>(&mut self, f: impl FnOnce(&mut Simulation) -> R + Send) -> R {
+        match self.pool.clone() {
+            Some(p) => p.install(|| f(self)),
+            None => f(self),
+        }
+    }
+
+    /// Advances one step.
+    pub fn step(&mut self) -> Result<(), DemError> {
+        self.in_pool(|s| s.step_inner())
+    }
+
+    /// Advances `n` steps (no observer; a blow-up returns the error without
+    /// calling any hook).
+    pub fn run_steps(&mut self, n: u64) -> Result<(), DemError> {
+        self.in_pool(|s| {
+            for _ in 0..n {
+                s.step_inner()?;
+            }
+            Ok(())
+        })
+    }
+
+    /// Runs for `duration_s` of simulated time (rounded to whole steps),
+    /// handing snapshots, profiles, samples and progress to `observer` as
+    /// scheduled. On a blow-up the observer's [`Observer::blowup`] hook gets
+    /// the state first, then the error is returned.
+    pub fn run(
+        &mut self,
+        duration_s: f64,
+        schedule: &OutputSchedule,
+        observer: &mut dyn Observer,
+    ) -> Result<RunSummary, DemError> {
+        let total = (duration_s / self.dt).round().max(0.0) as u64;
+        let start_step = self.step;
+        let end = start_step + total;
+        let builds0 = self.nl.builds;
+        let wall = Instant::now();
+        loop {
+            self.emit_due(schedule, observer);
+            let done = self.step - start_step;
+            if let Some(every) = schedule.sample_every_steps.filter(|&e| e > 0)
+                && done > 0
+                && done.is_multiple_of(every)
+            {
+                {
+                    let t = self.t;
+                    let s = self.step;
+                    observer.sample(t, s, &self.grains());
+                }
+            }
+            if let Some(every) = schedule.progress_every_steps.filter(|&e| e > 0)
+                && (done.is_multiple_of(every) || self.step == end)
+            {
+                {
+                    observer.progress(self.t, done, total);
+                }
+            }
+            if self.step >= end {
+                break;
+            }
+            let mut next = end - self.step;
+            for interval in [schedule.snapshot_interval_s, schedule.profile_interval_s]
+                .into_iter()
+                .flatten()
+            {
+                if interval > 0.0 {
+                    let k = (self.t / interval + 0.5).floor() + 1.0;
+                    let steps = ((k * interval - self.t) / self.dt - 0.5).ceil().max(1.0);
+                    next = next.min(steps as u64);
+                }
+            }
+            for every in [schedule.sample_every_steps, schedule.progress_every_steps]
+                .into_iter()
+                .flatten()
+            {
+                if every > 0 {
+                    next = next.min(every - done % every);
+                }
+            }
+            if let Err(e) = self.run_steps(next) {
+                observer.blowup(&self.state(), &e);
+                return Err(e);
+            }
+        }
+        let wall_s = wall.elapsed().as_secs_f64();
+        Ok(RunSummary {
+            steps: total,
+            wall_s,
+            particle_steps_per_s: (total as f64 * self.id.len() as f64) / wall_s.max(1e-12),
+            neighbour_builds: self.nl.builds - builds0,
+        })
+    }
+
+    fn emit_due(&mut self, schedule: &OutputSchedule, observer: &mut dyn Observer) {
+        let half = 0.5 * self.dt;
+        if let Some(iv) = schedule.snapshot_interval_s.filter(|&v| v > 0.0) {
+            let k = ((self.t + half) / iv).floor();
+            let tk = k * iv;
+            if self.t >= tk - half && tk > self.last_snapshot_t + 0.5 * iv {
+                self.last_snapshot_t = tk;
+                observer.snapshot(self.t, &self.grains());
+            }
+        }
+        if let Some(iv) = schedule.profile_interval_s.filter(|&v| v > 0.0) {
+            let k = ((self.t + half) / iv).floor();
+            let tk = k * iv;
+            if self.t >= tk - half && tk > self.last_profile_t + 0.5 * iv {
+                self.last_profile_t = tk;
+                let p = self.surface_profile(schedule.profile_bin_m);
+                observer.profile(self.t, &p);
+            }
+        }
+    }
+
+    // ----- accessors -----
+
+    /// Borrowed view of all bodies.
+    pub fn grains(&self) -> GrainView<'_> {
+        GrainView {
+            id: &self.id,
+            pos: &self.pos,
+            vel: &self.vel,
+            radius: &self.radius,
+            mass: &self.mass,
+            fixed: &self.fixed,
+            force: &self.force,
+            contacts: &self.ncontact,
+        }
+    }
+
+    /// The full state (for checkpoints).
+    pub fn state(&self) -> State {
+        let n = self.id.len();
+        let mut st = State {
+            t_s: self.t,
+            step: self.step,
+            dt_s: self.dt,
+            id: self.id.clone(),
+            x_m: self.pos.iter().map(|p| p[0]).collect(),
+            y_m: self.pos.iter().map(|p| p[1]).collect(),
+            vx_m_s: self.vel.iter().map(|v| v[0]).collect(),
+            vy_m_s: self.vel.iter().map(|v| v[1]).collect(),
+            omega_rad_s: self.vel.iter().map(|v| v[2]).collect(),
+            radius_m: self.radius.clone(),
+            mass_kg: self.mass.clone(),
+            fixed: self.fixed.clone(),
+            imposed_vx_m_s: self.imposed_vx.clone(),
+            rotation_locked: self.rot_locked.clone(),
+            fx_n: self.force.iter().map(|f| f[0]).collect(),
+            fy_n: self.force.iter().map(|f| f[1]).collect(),
+            torque_n_m: self.force.iter().map(|f| f[2]).collect(),
+            floor_xi_m: self.wall_xi.iter().map(|w| w[0]).collect(),
+            ceiling_xi_m: self.wall_xi.iter().map(|w| w[1]).collect(),
+            ..State::default()
+        };
+        debug_assert_eq!(st.x_m.len(), n);
+        for (k, &h) in self.nl.hist.iter().enumerate() {
+            if h != 0.0 {
+                st.contact_i.push(self.id[self.nl.pi[k] as usize]);
+                st.contact_j.push(self.id[self.nl.pj[k] as usize]);
+                st.contact_xi_m.push(h);
+            }
+        }
+        st
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &DemParams {
+        &self.params
+    }
+    /// Number of bodies.
+    pub fn len(&self) -> usize {
+        self.id.len()
+    }
+    /// True when there are no bodies.
+    pub fn is_empty(&self) -> bool {
+        self.id.is_empty()
+    }
+    /// Simulated time (s).
+    pub fn time_s(&self) -> f64 {
+        self.t
+    }
+    /// Steps taken.
+    pub fn steps(&self) -> u64 {
+        self.step
+    }
+    /// Time step (s).
+    pub fn dt_s(&self) -> f64 {
+        self.dt
+    }
+    /// Collision time of the lightest pair (s).
+    pub fn collision_time_s(&self) -> f64 {
+        self.t_c
+    }
+    /// Neighbour-list builds so far.
+    pub fn neighbour_builds(&self) -> u64 {
+        self.nl.builds
+    }
+    /// Listed pairs (within the skin).
+    pub fn listed_pairs(&self) -> usize {
+        self.nl.pj.len()
+    }
+    /// Number of big bodies (wheels).
+    pub fn big_bodies(&self) -> usize {
+        self.id.len() - self.n_small
+    }
+    /// One body by id.
+    pub fn grain(&self, id: u32) -> Result<crate::GrainRecord, DemError> {
+        Ok(self.grains().get(self.index(id)?))
+    }
+    /// Total force and torque on a body by id at the last step, gravity
+    /// included (N, N, N m). For the wheel this is what the bed exerts plus
+    /// its weight.
+    pub fn body_force(&self, id: u32) -> Result<[f64; 3], DemError> {
+        Ok(self.force[self.index(id)?])
+    }
+
+    // ----- constraints -----
+
+    /// Fixes or frees a body. Pairs of two fixed bodies are not listed, so
+    /// the neighbour list is rebuilt on the next step; the tangential
+    /// history of a pair of two fixed bodies is dropped.
+    pub fn set_fixed(&mut self, id: u32, fixed: bool) -> Result<(), DemError> {
+        let k = self.index(id)?;
+        if self.fixed[k] != fixed {
+            self.fixed[k] = fixed;
+            self.apply_constraints(k);
+            self.nl.valid = false;
+        }
+        Ok(())
+    }
+
+    /// Imposes (or releases with `None`) a horizontal velocity; the body stays
+    /// free vertically and in rotation.
+    pub fn set_imposed_vx(&mut self, id: u32, vx_m_s: Option<f64>) -> Result<(), DemError> {
+        let k = self.index(id)?;
+        self.imposed_vx[k] = vx_m_s;
+        self.apply_constraints(k);
+        Ok(())
+    }
+
+    /// Locks (keeps the angular velocity) or unlocks rotation.
+    pub fn set_rotation_locked(&mut self, id: u32, locked: bool) -> Result<(), DemError> {
+        let k = self.index(id)?;
+        self.rot_locked[k] = locked;
+        self.apply_constraints(k);
+        Ok(())
+    }
+
+    /// Sets a body's velocity (m/s, m/s, rad/s). A fixed body ignores it.
+    pub fn set_velocity(&mut self, id: u32, v: [f64; 3]) -> Result<(), DemError> {
+        let k = self.index(id)?;
+        self.vel[k] = v;
+        self.apply_constraints(k);
+        Ok(())
+    }
+
+    /// Changes the background drag rate (1/s); used by bed making.
+    pub fn set_background_damping(&mut self, rate_1_s: f64) {
+        self.params.sim.background_damping_1_s = rate_1_s;
+    }
+
+    /// Sets all velocities of free bodies to zero (keeps imposed ones).
+    pub fn zero_velocities(&mut self) {
+        for k in 0..self.id.len() {
+            self.vel[k] = [0.0; 3];
+            self.apply_constraints(k);
+        }
+        self.ke_last_check = 0.0;
+    }
+
+    /// Resets the clock (time and step count) to zero, e.g. after bed making.
+    pub fn reset_clock(&mut self) {
+        self.t = 0.0;
+        self.step = 0;
+        self.last_snapshot_t = f64::NEG_INFINITY;
+        self.last_profile_t = f64::NEG_INFINITY;
+    }
+
+    // ----- measurements -----
+
+    /// Translational plus rotational kinetic energy of the free bodies (J).
+    pub fn kinetic_energy_j(&self) -> f64 {
+        let mut ke = 0.0;
+        for k in 0..self.id.len() {
+            if self.fixed[k] {
+                continue;
+            }
+            let [vx, vy, om] = self.vel[k];
+            ke += 0.5 * self.mass[k] * (vx * vx + vy * vy) + 0.5 * self.inertia[k] * om * om;
+        }
+        ke
+    }
+
+    /// Elastic energy stored in the normal and tangential springs of all
+    /// contacts (grains and walls) (J).
+    pub fn elastic_energy_j(&self) -> f64 {
+        let l = self.params.sim.length_m;
+        let (kn, kt) = (self.law.k_n, self.law.k_t);
+        let mut e = 0.0;
+        for k in 0..self.nl.pj.len() {
+            let (i, j) = (self.nl.pi[k] as usize, self.nl.pj[k] as usize);
+            let dx = min_image(self.pos[j][0] - self.pos[i][0], l, 0.5 * l);
+            let dy = self.pos[j][1] - self.pos[i][1];
+            let delta = self.radius[i] + self.radius[j] - dx.hypot(dy);
+            if delta > 0.0 {
+                e += 0.5 * kn * delta * delta;
+                e += 0.5 * kt * self.nl.hist[k] * self.nl.hist[k];
+            }
+        }
+        for k in 0..self.id.len() {
+            if self.fixed[k] {
+                continue;
+            }
+            let (r, y) = (self.radius[k], self.pos[k][1]);
+            if let Floor::Flat { y_m } = self.params.sim.floor {
+                let d = r - (y - y_m);
+                if d > 0.0 {
+                    e += 0.5 * kn * d * d + 0.5 * kt * self.wall_xi[k][0].powi(2);
+                }
+            }
+            if let Some(yc) = self.params.sim.ceiling_y_m {
+                let d = r - (yc - y);
+                if d > 0.0 {
+                    e += 0.5 * kn * d * d + 0.5 * kt * self.wall_xi[k][1].powi(2);
+                }
+            }
+        }
+        e
+    }
+
+    /// Gravitational potential energy `-sum m g . x` of the free bodies (J).
+    pub fn potential_energy_j(&self) -> f64 {
+        let g = self.params.sim.gravity_m_s2;
+        let mut e = 0.0;
+        for k in 0..self.id.len() {
+            if !self.fixed[k] {
+                e -= self.mass[k] * (g[0] * self.pos[k][0] + g[1] * self.pos[k][1]);
+            }
+        }
+        e
+    }
+
+    /// Kinetic + elastic + gravitational energy (J). (With gravity along x
+    /// and periodic wrapping the x term jumps at the wrap; tilt tests do not
+    /// use it.)
+    pub fn total_energy_j(&self) -> f64 {
+        self.kinetic_energy_j() + self.elastic_energy_j() + self.potential_energy_j()
+    }
+
+    /// Grain-grain contacts at the last step.
+    pub fn contacts(&self) -> Vec<ContactRecord> {
+        let l = self.params.sim.length_m;
+        let mut v = Vec::new();
+        for k in 0..self.nl.pj.len() {
+            let o = self.nl.out[k];
+            if o[0] == 0.0 && o[1] == 0.0 {
+                continue;
+            }
+            let (i, j) = (self.nl.pi[k] as usize, self.nl.pj[k] as usize);
+            let dx = min_image(self.pos[j][0] - self.pos[i][0], l, 0.5 * l);
+            let dy = self.pos[j][1] - self.pos[i][1];
+            v.push(ContactRecord {
+                id_i: self.id[i],
+                id_j: self.id[j],
+                fx_on_i_n: o[0],
+                fy_on_i_n: o[1],
+                tangential_n: o[2],
+                overlap_m: self.radius[i] + self.radius[j] - dx.hypot(dy),
+            });
+        }
+        v
+    }
+
+    /// Total vertical force the grains with centres below `y_m` exert on
+    /// those above through contacts crossing the line (N; positive =
+    /// supporting). Divided by the length it is the mean vertical stress
+    /// (N/m in 2D) at that height.
+    pub fn vertical_force_across(&self, y_m: f64) -> f64 {
+        let mut f = 0.0;
+        for k in 0..self.nl.pj.len() {
+            let (i, j) = (self.nl.pi[k] as usize, self.nl.pj[k] as usize);
+            let (yi, yj) = (self.pos[i][1], self.pos[j][1]);
+            let fy_on_i = self.nl.out[k][1];
+            if yi >= y_m && yj < y_m {
+                f += fy_on_i;
+            } else if yj >= y_m && yi < y_m {
+                f -= fy_on_i;
+            }
+        }
+        f
+    }
+
+    /// Weight (N, along -g_y) of the free bodies with centres at or above `y_m`.
+    pub fn weight_above(&self, y_m: f64) -> f64 {
+        let gy = -self.params.sim.gravity_m_s2[1];
+        (0..self.id.len())
+            .filter(|&k| !self.fixed[k] && self.pos[k][1] >= y_m)
+            .map(|k| self.mass[k] * gy)
+            .sum()
+    }
+
+    /// Total normal force of the floor on the bodies (N), from the current
+    /// overlaps and velocities.
+    pub fn floor_normal_force(&self) -> f64 {
+        let Floor::Flat { y_m } = self.params.sim.floor else {
+            return 0.0;
+        };
+        let mut f = 0.0;
+        for k in 0..self.id.len() {
+            if self.fixed[k] {
+                continue;
+            }
+            let d = self.radius[k] - (self.pos[k][1] - y_m);
+            if d > 0.0 {
+                let c = self.law.damp * (self.mass[k] * self.law.k_n).sqrt();
+                f += self.law.k_n * d - c * self.vel[k][1];
+            }
+        }
+        f
+    }
+
+    /// Surface profile with bins of `bin_m` (see [`Profile`]).
+    pub fn surface_profile(&self, bin_m: f64) -> Profile {
+        let base = match self.params.sim.floor {
+            Floor::Flat { y_m } => y_m,
+            Floor::None => 0.0,
+        };
+        surface_profile(
+            &self.grains(),
+            self.n_small,
+            self.params.sim.length_m,
+            bin_m,
+            base,
+        )
+    }
+}
+
+fn validate_sim(sp: &SimParams) -> Result<(), DemError> {
+    let bad = |name, value, reason| {
+        Err(DemError::InvalidParameter {
+            name,
+            value,
+            reason,
+        })
+    };
+    if !(sp.length_m > 0.0 && sp.length_m.is_finite()) {
+        return bad("length_m", sp.length_m, "must be positive and finite");
+    }
+    if !(sp.gravity_m_s2[0].is_finite() && sp.gravity_m_s2[1].is_finite()) {
+        return bad("gravity_m_s2", sp.gravity_m_s2[1], "must be finite");
+    }
+    if !positive(sp.steps_per_collision) {
+        return bad(
+            "steps_per_collision",
+            sp.steps_per_collision,
+            "must be positive",
+        );
+    }
+    if let Some(s) = sp.skin_m
+        && !(positive(s) && s.is_finite())
+    {
+        return bad("skin_m", s, "must be positive");
+    }
+    if !at_least(sp.big_body_radius_factor, 1.0) {
+        return bad(
+            "big_body_radius_factor",
+            sp.big_body_radius_factor,
+            "must be >= 1",
+        );
+    }
+    if !at_least(sp.background_damping_1_s, 0.0) {
+        return bad(
+            "background_damping_1_s",
+            sp.background_damping_1_s,
+            "must be >= 0",
+        );
+    }
+    Ok(())
+}
+
+/// `x > 0` (false for NaN).
+fn positive(x: f64) -> bool {
+    x > 0.0
+}
+
+/// `x >= lo` (false for NaN).
+fn at_least(x: f64, lo: f64) -> bool {
+    x >= lo
+}
