@@ -54,6 +54,7 @@ pub struct RotationAnalyzer {
     gains_o: Vec<f64>,
     gains_d: Vec<f64>,
     zd: Vec<f64>,
+    zdec: Vec<f64>,
     spec_tmp: Vec<Complex64>,
     scratch: Vec<Complex64>,
     real_scratch: Vec<f64>,
@@ -94,6 +95,7 @@ impl RotationAnalyzer {
             gains_o: Vec::new(),
             gains_d: Vec::new(),
             zd: Vec::new(),
+            zdec: Vec::new(),
             spec_tmp: Vec::new(),
             scratch: Vec::new(),
             real_scratch: Vec::new(),
@@ -274,7 +276,14 @@ impl RotationAnalyzer {
             PeakEstimator::MaximumLikelihood => params.ml_iterations,
             _ => 0,
         };
-        let (k_hat, line_amp) = fit_line(&self.z, coarse, iters);
+        // The low-passed profile has no content above ~5 kc, so the line fit
+        // runs on every d-th sample (d divides N, N/d >= 10 kc): the DTFT of
+        // the decimated record equals the full one over d, alias-free.
+        let dmax = (nf / (10.0 * kc)).floor().max(1.0) as usize;
+        let d = (1..=dmax).rev().find(|d| n.is_multiple_of(*d)).unwrap_or(1);
+        self.zdec.clear();
+        self.zdec.extend(self.z.iter().step_by(d));
+        let (k_hat, line_amp) = fit_line(&self.zdec, coarse, iters);
         let k_hat = if k_hat.is_finite() {
             k_hat.clamp(lo as f64 - 0.5, hi as f64 + 0.5)
         } else {

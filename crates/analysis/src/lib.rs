@@ -60,8 +60,8 @@
 //! differ for asymmetric ripples, which is the point of reporting both.
 //!
 //! Performance (release, one core, N = 4096, see the benchmark): the fast
-//! methods of a session take about 100 microseconds per rotation, all
-//! methods about 170.
+//! methods of a session take about 80-105 microseconds per rotation, all
+//! methods about 150-175 (the spread is load from other processes).
 
 // `!(x > 0.0)` is deliberate throughout: it is true for NaN, which is how
 // invalid input is rejected without panicking.
