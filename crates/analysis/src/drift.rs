@@ -113,6 +113,9 @@ pub struct CrestMatching {
     pub drift_m: f64,
     /// `(index in prev, index in next)` of each matched pair.
     pub pairs: Vec<(usize, usize)>,
+    /// Displacement of each pair, metres, same order as `pairs` (a pattern
+    /// of which only part moves shows here as two groups).
+    pub displacements_m: Vec<f64>,
     /// Crests of `prev` without a partner (vanished: merges).
     pub unmatched_prev: Vec<usize>,
     /// Crests of `next` without a partner (appeared: splits, new ripples).
@@ -193,7 +196,8 @@ pub fn drift_tracking(
     let first = mutual_nn(prev_crests_m, next_crests_m, c, 0.0, gate_m);
     let d0 = median(&mut disp(&first))?;
     let pairs = mutual_nn(prev_crests_m, next_crests_m, c, d0, 0.5 * gate_m);
-    let drift = median(&mut disp(&pairs))?;
+    let displacements_m = disp(&pairs);
+    let drift = median(&mut displacements_m.clone())?;
     let unmatched_prev = (0..prev_crests_m.len())
         .filter(|i| !pairs.iter().any(|p| p.0 == *i))
         .collect();
@@ -203,6 +207,7 @@ pub fn drift_tracking(
     Some(CrestMatching {
         drift_m: drift,
         pairs,
+        displacements_m,
         unmatched_prev,
         unmatched_next,
     })
@@ -222,6 +227,8 @@ mod tests {
         let m = drift_tracking(&prev, &next, c, 0.2).unwrap();
         assert!((m.drift_m - 0.02).abs() < 1e-12, "{}", m.drift_m);
         assert_eq!(m.unmatched_prev, vec![2]);
+        assert_eq!(m.displacements_m.len(), m.pairs.len());
+        assert!(m.displacements_m.iter().all(|d| (d - 0.02).abs() < 1e-12));
         assert!(m.unmatched_next.is_empty());
         assert!(drift_tracking(&[], &next, c, 0.2).is_none());
         assert!(drift_tracking(&[f64::NAN], &next, c, 0.2).is_none());

@@ -131,7 +131,8 @@ pub struct AnalysisParams {
     /// Fewest samples per wavelength searched. Default `4.0`.
     pub min_samples_per_wavelength: f64,
     /// Probability that a white-noise profile is declared a pattern, per
-    /// rotation. Default `1e-3`.
+    /// rotation. Default `1e-4` (a 500-rotation noise session flags one
+    /// rotation with probability ~5%).
     pub pattern_false_alarm: f64,
     /// Peak estimator for `fft_wavenumber`. Default
     /// [`PeakEstimator::MaximumLikelihood`].
@@ -179,7 +180,9 @@ pub struct AnalysisParams {
     pub drift_subsample: SubsampleMethod,
     /// Crest-tracking gate, in wavelengths. Default `0.4`.
     pub tracking_gate_wavelengths: f64,
-    /// CUSUM false alarms per noise-only rotation. Default `1e-3`.
+    /// CUSUM false alarms per noise-only rotation (the inverse of the
+    /// in-control average run length). Default `1e-4`: a false onset in a
+    /// 500-rotation noise session has probability ~5%.
     pub onset_false_alarm_per_rotation: f64,
     /// CUSUM reference subtracted from each Exp(1)-under-noise score.
     /// Default `2.0`.
@@ -196,7 +199,7 @@ impl Default for AnalysisParams {
             min_wavelength_m: 0.02,
             max_wavelength_m: 0.6,
             min_samples_per_wavelength: 4.0,
-            pattern_false_alarm: 1e-3,
+            pattern_false_alarm: 1e-4,
             peak_estimator: PeakEstimator::MaximumLikelihood,
             ml_iterations: 2,
             crest_methods: true,
@@ -211,7 +214,7 @@ impl Default for AnalysisParams {
             drift_bin_snr_gate: 4.0,
             drift_subsample: SubsampleMethod::Newton,
             tracking_gate_wavelengths: 0.4,
-            onset_false_alarm_per_rotation: 1e-3,
+            onset_false_alarm_per_rotation: 1e-4,
             onset_cusum_reference: 2.0,
             coarsening_persistence: 2,
         }

@@ -202,7 +202,7 @@ fn reversed_merges_are_splits() {
 /// A localized patch that grows from rotation 30 (amplitude factor 0.02,
 /// growth 0.2 per rotation, saturating at rotation 50). Expected: no alarm
 /// before rotation 30 (the chance of a false alarm in 30 noise rotations at
-/// the default 1e-3 per rotation is 3%, and the seed is fixed), an alarm no
+/// the default 1e-4 per rotation is 0.3%, and the seed is fixed), an alarm no
 /// later than the first rotation at which the pattern's Fourier line
 /// reaches 13 dB per bin (there a single rotation's score alone, ~20 -
 /// ln(150) = 15, exceeds the CUSUM threshold), an onset position inside the

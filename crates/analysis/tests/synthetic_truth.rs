@@ -248,8 +248,10 @@ fn short_patches_count_exact() {
 }
 
 /// Robustness of the decision: pure noise with tilt is not a pattern (with
-/// the default 1e-3 false-alarm probability, 20 seeds all clean has
-/// probability 0.98), and no metric is reported.
+/// the default 1e-4 false-alarm probability, 20 seeds all clean has
+/// probability 0.998), and no metric is reported; the noise floor is the
+/// generator's sigma within 10% (the trimmed-mean estimate over 1024 bins
+/// has a relative standard deviation of ~2% in sigma).
 #[test]
 fn noise_is_not_a_pattern() {
     let params = AnalysisParams::default();
