@@ -728,7 +728,7 @@ impl Simulation {
                 .flatten()
             {
                 if interval > 0.0 {
-                    let k = (self.t / interval + 0.5).floor() + 1.0;
+                    let k = ((self.t + 0.5 * self.dt) / interval).floor() + 1.0;
                     let steps = ((k * interval - self.t) / self.dt - 0.5).ceil().max(1.0);
                     next = next.min(steps as u64);
                 }
@@ -877,6 +877,27 @@ impl Simulation {
     /// its weight.
     pub fn body_force(&self, id: u32) -> Result<[f64; 3], DemError> {
         Ok(self.force[self.index(id)?])
+    }
+
+    /// The current bodies as an initial grain list, in id order (ids are
+    /// preserved: entry `k` is body `k`). Use it to add a wheel to a settled
+    /// bed or to write a grain table. Imposed velocities and rotation locks
+    /// are not part of [`GrainInit`] and must be set again.
+    pub fn to_grain_inits(&self) -> Vec<GrainInit> {
+        let mut v = vec![GrainInit::default(); self.id.len()];
+        for k in 0..self.id.len() {
+            v[self.id[k] as usize] = GrainInit {
+                x_m: self.pos[k][0],
+                y_m: self.pos[k][1],
+                radius_m: self.radius[k],
+                vx_m_s: self.vel[k][0],
+                vy_m_s: self.vel[k][1],
+                omega_rad_s: self.vel[k][2],
+                mass_kg: Some(self.mass[k]),
+                fixed: self.fixed[k],
+            };
+        }
+        v
     }
 
     // ----- constraints -----

@@ -1,0 +1,281 @@
+//! Engine behaviour: determinism, checkpoints, blow-up handling, big bodies,
+//! bed making and output.
+#![allow(clippy::unwrap_used)]
+
+use washboard_dem::*;
+
+/// A small loose bed (lattice, not settled) that is falling and colliding.
+fn small_scene(threads: usize, parallel_threshold: usize) -> Simulation {
+    let mut p = DemParams::default();
+    p.sim.length_m = 16.0 * p.grain.diameter_m;
+    p.sim.threads = threads;
+    p.sim.parallel_threshold = parallel_threshold;
+    let bed = BedParams {
+        thickness_diameters: 4.0,
+        placement: Placement::Lattice,
+        seed: 11,
+        ..BedParams::default()
+    };
+    let mut g = place_grains(&bed, &p).unwrap();
+    let mut rng = rng::Rng::new(5);
+    for gi in &mut g {
+        gi.vx_m_s = 0.2 * rng.normal();
+        gi.vy_m_s = 0.2 * rng.normal();
+    }
+    Simulation::new(&g, &p).unwrap()
+}
+
+#[test]
+fn results_do_not_depend_on_thread_count() {
+    let mut a = small_scene(1, usize::MAX);
+    let mut b = small_scene(2, 0);
+    a.run_steps(1500).unwrap();
+    b.run_steps(1500).unwrap();
+    assert!(a.neighbour_builds() > 1);
+    assert_eq!(a.state(), b.state());
+}
+
+#[test]
+fn checkpoint_resume_is_bit_identical() {
+    let mut straight = small_scene(0, usize::MAX);
+    straight.run_steps(3200).unwrap();
+
+    let mut first = small_scene(0, usize::MAX);
+    first.run_steps(2500).unwrap();
+    let dir = std::env::temp_dir().join(format!("wbdem-ck-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("state.ck");
+    first.state().write_checkpoint(&path).unwrap();
+    let st = State::read_checkpoint(&path).unwrap();
+    assert_eq!(st, first.state());
+    assert!(!st.contact_xi_m.is_empty(), "history is saved");
+    let mut resumed = Simulation::from_state(&st, first.params()).unwrap();
+    resumed.run_steps(700).unwrap();
+    assert_eq!(resumed.state(), straight.state());
+    std::fs::remove_dir_all(&dir).unwrap();
+
+    // A damaged file is a typed error, not a panic.
+    let mut bytes = Vec::new();
+    st.encode(&mut bytes);
+    for cut in [0, 7, 8, 100, bytes.len() - 1] {
+        assert!(State::decode(&bytes[..cut]).is_err());
+    }
+}
+
+#[test]
+fn time_step_above_limit_is_refused_unless_forced() {
+    let mut p = DemParams::default();
+    p.sim.steps_per_collision = 2.0;
+    let g = [GrainInit {
+        x_m: 0.05,
+        y_m: 0.01,
+        radius_m: 4e-3,
+        ..GrainInit::default()
+    }];
+    match Simulation::new(&g, &p) {
+        Err(DemError::TimeStepTooLarge { ratio, limit, .. }) => {
+            assert!((ratio - 0.5).abs() < 1e-12);
+            assert_eq!(limit, MAX_STABLE_DT_OVER_TC);
+        }
+        other => panic!("expected TimeStepTooLarge, got {other:?}"),
+    }
+    p.sim.force_dt = true;
+    assert!(Simulation::new(&g, &p).is_ok());
+}
+
+#[test]
+fn blow_up_stops_with_named_grain_after_checkpoint_hook() {
+    // Grains thrown hard together at dt = t_c: unstable.
+    let mut p = DemParams::default();
+    p.sim.length_m = 16.0 * p.grain.diameter_m;
+    p.sim.steps_per_collision = 1.0;
+    p.sim.force_dt = true;
+    let bed = BedParams {
+        thickness_diameters: 4.0,
+        placement: Placement::Lattice,
+        ..BedParams::default()
+    };
+    let mut g = place_grains(&bed, &p).unwrap();
+    for gi in &mut g {
+        gi.vy_m_s = -2.0;
+    }
+    let mut sim = Simulation::new(&g, &p).unwrap();
+    let mut rec = Recorder::default();
+    let err = sim
+        .run(1.0, &OutputSchedule::default(), &mut rec)
+        .unwrap_err();
+    let DemError::BlowUp { step, grain_id, .. } = err else {
+        panic!("expected a blow-up, got {err}");
+    };
+    println!("{err}");
+    assert!((grain_id as usize) < g.len());
+    assert!(step < 2000, "detected late: step {step}");
+    let st = rec.blowup_state.unwrap();
+    assert_eq!(st.step, step);
+}
+
+#[test]
+fn wheel_with_imposed_velocity_rides_on_the_bed() {
+    let mut p = DemParams::default();
+    let d = p.grain.diameter_m;
+    p.sim.length_m = 30.0 * d;
+    let bed = BedParams {
+        thickness_diameters: 3.0,
+        placement: Placement::Lattice,
+        settle_damping_1_s: 40.0,
+        ..BedParams::default()
+    };
+    let (settled, _) = make_bed(&bed, &p).unwrap();
+    let mut g = settled.to_grain_inits();
+    let top = g.iter().map(|x| x.y_m + x.radius_m).fold(0.0, f64::max);
+    let wheel_r = 12.5 * d / 2.0;
+    let wheel_id = g.len() as u32;
+    // Lowered onto the grains under it.
+    let xw = 10.0 * d;
+    let yw = g
+        .iter()
+        .filter(|q| (q.x_m - xw).abs() < q.radius_m + wheel_r)
+        .map(|q| q.y_m + ((q.radius_m + wheel_r).powi(2) - (q.x_m - xw).powi(2)).sqrt())
+        .fold(0.0, f64::max);
+    g.push(GrainInit {
+        x_m: xw,
+        y_m: yw + 1e-6,
+        radius_m: wheel_r,
+        mass_kg: Some(0.2 * p.grain.mass_of_diameter(2.0 * wheel_r)),
+        ..GrainInit::default()
+    });
+    let mut sim = Simulation::new(&g, &p).unwrap();
+    assert_eq!(sim.big_bodies(), 1);
+    sim.set_imposed_vx(wheel_id, Some(0.3)).unwrap();
+    let mut touched = 0;
+    for _ in 0..40 {
+        sim.run_steps(500).unwrap();
+        let c = sim.contacts();
+        let k = c
+            .iter()
+            .filter(|c| c.id_i == wheel_id || c.id_j == wheel_id)
+            .count();
+        touched += (k > 0) as usize;
+        let w = sim.grain(wheel_id).unwrap();
+        let mut gap = f64::INFINITY;
+        for q in sim.grains().iter() {
+            if q.id == wheel_id {
+                continue;
+            }
+            let mut dx = (q.x_m - w.x_m).abs();
+            dx = dx.min(p.sim.length_m - dx);
+            gap = gap.min(dx.hypot(q.y_m - w.y_m) - q.radius_m - w.radius_m);
+        }
+        // Never sinks into the grains (contacts with the big body are found).
+        assert!(gap > -0.05 * d, "wheel overlaps a grain by {}", -gap);
+        assert_eq!(w.vx_m_s, 0.3);
+        assert!(
+            w.y_m > wheel_r && w.y_m < top + wheel_r + d,
+            "wheel at {}",
+            w.y_m
+        );
+    }
+    println!("wheel touched the bed in {touched} of 40 samples");
+    assert!(
+        touched >= 3,
+        "the wheel touched the bed in {touched} of 40 samples"
+    );
+    assert_eq!(sim.len(), g.len());
+    // The profile ignores the wheel.
+    let prof = sim.surface_profile(1e-3);
+    assert!(prof.height_m.iter().all(|&h| h < top + d));
+}
+
+#[test]
+fn random_placement_is_deterministic_and_overlap_free() {
+    let mut p = DemParams::default();
+    p.sim.length_m = 30.0 * p.grain.diameter_m;
+    let bed = BedParams {
+        thickness_diameters: 10.0,
+        base: Base::FixedGrains,
+        seed: 42,
+        ..BedParams::default()
+    };
+    let a = place_grains(&bed, &p).unwrap();
+    let b = place_grains(&bed, &p).unwrap();
+    assert_eq!(a, b);
+    let c = place_grains(
+        &BedParams {
+            seed: 43,
+            ..bed.clone()
+        },
+        &p,
+    )
+    .unwrap();
+    assert_ne!(a, c);
+    let free: Vec<_> = a.iter().filter(|g| !g.fixed).collect();
+    assert_eq!(free.len(), bed::grain_count(&bed, &p.grain, p.sim.length_m));
+    assert!(a.iter().filter(|g| g.fixed).count() >= 25);
+    let l = p.sim.length_m;
+    let d = p.grain.diameter_m;
+    for (i, g) in free.iter().enumerate() {
+        assert!(g.radius_m >= 0.4 * d - 1e-12 && g.radius_m <= 0.6 * d + 1e-12);
+        for h in &free[i + 1..] {
+            let mut dx = (g.x_m - h.x_m).abs();
+            dx = dx.min(l - dx);
+            assert!(dx.hypot(g.y_m - h.y_m) >= g.radius_m + h.radius_m);
+        }
+    }
+    // The simulation accepts it and nothing overlaps initially.
+    let sim = Simulation::new(&a, &p).unwrap();
+    assert!(sim.contacts().iter().all(|c| c.overlap_m < 1e-9));
+}
+
+#[test]
+fn schedule_emits_profiles_and_snapshots_on_time() {
+    let mut sim = small_scene(0, usize::MAX);
+    let schedule = OutputSchedule {
+        snapshot_interval_s: Some(0.004),
+        profile_interval_s: Some(0.002),
+        profile_bin_m: 2e-3,
+        sample_every_steps: Some(500),
+        progress_every_steps: Some(1000),
+    };
+    #[derive(Default)]
+    struct Count {
+        snaps: Vec<f64>,
+        profs: Vec<f64>,
+        samples: usize,
+        progress: usize,
+    }
+    impl Observer for Count {
+        fn snapshot(&mut self, t: f64, g: &GrainView<'_>) {
+            assert!(!g.is_empty());
+            self.snaps.push(t);
+        }
+        fn profile(&mut self, t: f64, p: &Profile) {
+            assert_eq!(p.x_m.len(), 64);
+            assert!(p.height_m.iter().all(|h| h.is_finite()));
+            self.profs.push(t);
+        }
+        fn sample(&mut self, _t: f64, _s: u64, _g: &GrainView<'_>) {
+            self.samples += 1;
+        }
+        fn progress(&mut self, _t: f64, _d: u64, _n: u64) {
+            self.progress += 1;
+        }
+    }
+    let mut c = Count::default();
+    let sum = sim.run(0.01, &schedule, &mut c).unwrap();
+    let dt = sim.dt_s();
+    assert_eq!(c.snaps.len(), 3, "{:?}", c.snaps);
+    assert_eq!(c.profs.len(), 6, "{:?}", c.profs);
+    for (k, t) in c.profs.iter().enumerate() {
+        assert!(
+            (t - 0.002 * k as f64).abs() <= 0.5 * dt + 1e-12,
+            "{:?} dt {dt}",
+            c.profs
+        );
+    }
+    assert_eq!(c.samples as u64, sum.steps / 500);
+    assert!(c.progress >= 2);
+    // A second run continues the schedule without repeating t = 0.01.
+    let mut c2 = Count::default();
+    sim.run(0.004, &schedule, &mut c2).unwrap();
+    assert_eq!(c2.profs.len(), 2, "{:?}", c2.profs);
+}
