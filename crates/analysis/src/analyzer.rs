@@ -425,6 +425,69 @@ impl RotationAnalyzer {
                         .rem_euclid(c)
                 })
                 .collect();
+            // Steep-face positions: on the sharper profile, the point of
+            // extreme slope on each crest's steeper flank (the same flank for
+            // every crest: the one steeper in the median). A steep face is a
+            // much sharper feature than a rounded crest, so crest tracking
+            // follows these.
+            if heights_ok && !crests.is_empty() {
+                let ni = n as i64;
+                let slope = |i: i64| 0.5 * (at(i + 1) - at(i - 1));
+                // (position, extreme slope, half-maximum width in samples)
+                let extreme = |from: usize, to: usize, down: bool| -> (f64, f64, usize) {
+                    let len = (to as i64 - from as i64).rem_euclid(ni).max(1);
+                    let sgn = if down { -1.0 } else { 1.0 };
+                    let (mut bi, mut bv) = (from as i64, f64::MIN);
+                    for j in 0..=len {
+                        let i = from as i64 + j;
+                        let v = sgn * slope(i);
+                        if v > bv {
+                            bv = v;
+                            bi = i;
+                        }
+                    }
+                    let (a, b, cc) = (sgn * slope(bi - 1), bv, sgn * slope(bi + 1));
+                    let den = a - 2.0 * b + cc;
+                    let d = if den < 0.0 {
+                        (0.5 * (a - cc) / den).clamp(-0.5, 0.5)
+                    } else {
+                        0.0
+                    };
+                    let mut width = 1;
+                    for dir in [-1i64, 1] {
+                        let mut i = bi + dir;
+                        while width < n && sgn * slope(i) >= 0.5 * bv {
+                            width += 1;
+                            i += dir;
+                        }
+                    }
+                    (bi as f64 + d, bv, width)
+                };
+                let down: Vec<(f64, f64, usize)> = crests
+                    .iter()
+                    .map(|cr| extreme(cr.index, cr.right_trough, true))
+                    .collect();
+                let up: Vec<(f64, f64, usize)> = crests
+                    .iter()
+                    .map(|cr| extreme(cr.left_trough, cr.index, false))
+                    .collect();
+                let mut ratio: Vec<f64> = down.iter().zip(&up).map(|(d, u)| d.1 - u.1).collect();
+                ratio.sort_by(f64::total_cmp);
+                let lee_down = ratio[ratio.len() / 2] >= 0.0;
+                let pick = if lee_down { &down } else { &up };
+                // Only when the slope peak is at least 4 samples wide (the
+                // session's tracking also compares the consistency of faces
+                // and crests, since an undersampled face made smooth by the
+                // band limit still jumps by whole samples).
+                let mut widths: Vec<usize> = pick.iter().map(|p| p.2).collect();
+                widths.sort_unstable();
+                let wmed = widths[widths.len() / 2] as f64;
+                let resolved = wmed >= 4.0;
+                if resolved {
+                    m.steep_face_positions_m =
+                        pick.iter().map(|p| (p.0 * dx).rem_euclid(c)).collect();
+                }
+            }
             count = crests.len();
             if count > 0 {
                 m.ripple_count = Some(count as u32);

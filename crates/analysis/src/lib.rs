@@ -255,6 +255,12 @@ pub struct RotationMetrics {
     pub crest_positions_m: Vec<f64>,
     /// Height of each crest above its adjacent troughs, metres.
     pub crest_heights_m: Vec<f64>,
+    /// Position of the steepest point of each crest's steeper face (the lee
+    /// face of an asymmetric ripple), metres, same order as the crests;
+    /// empty when the face is not resolved (slope peak narrower than 4
+    /// samples). Crest tracking follows these when present: a steep face is
+    /// a much sharper feature than a rounded crest.
+    pub steep_face_positions_m: Vec<f64>,
     /// Patch from the windowed band energy, when it does not cover the track.
     pub patch: Option<Patch>,
     /// Patch from the gaps between crests, when one gap stands out.

@@ -3,7 +3,7 @@
 //! growth compare each rotation with the one before it in that order.
 
 use crate::analyzer::{RotationAnalyzer, SpectrumState};
-use crate::drift::drift_tracking;
+use crate::drift::{CrestMatching, drift_tracking};
 use crate::events::{CoarseningEvent, CountObservation, Cusum, coarsening_events};
 use crate::{AnalysisParams, Profile, RotationMetrics};
 
@@ -58,6 +58,20 @@ pub struct SessionAnalysis {
     pub coarsening: Vec<CoarseningEvent>,
 }
 
+/// Median absolute deviation of the pair displacements from their median.
+fn spread(m: &CrestMatching) -> f64 {
+    let mut d: Vec<f64> = m
+        .displacements_m
+        .iter()
+        .map(|x| (x - m.drift_m).abs())
+        .collect();
+    if d.is_empty() {
+        return f64::INFINITY;
+    }
+    d.sort_by(f64::total_cmp);
+    d[d.len() / 2]
+}
+
 /// Analyse a session given as `(rotation number, profile, period_s)`, the
 /// period NaN when unknown.
 pub fn analyze_session(
@@ -101,13 +115,37 @@ pub fn analyze_session(
                         rec.drift_m_per_rotation = an
                             .drift_between(&prev_state, &cur_state, wl, params)
                             .map(|d| d / gap);
-                        rec.drift_tracking_m_per_rotation = drift_tracking(
-                            &pm.crest_positions_m,
-                            &m.crest_positions_m,
-                            prof.circumference_m,
-                            params.tracking_gate_wavelengths * wl,
-                        )
-                        .map(|t| t.drift_m / gap);
+                        // Track crests, and steep faces where both rotations have
+                        // them; keep whichever pairs up more consistently (smaller
+                        // spread of displacements): a resolved steep face is sharper
+                        // than a rounded crest, an unresolved one jumps by samples.
+                        let gate = params.tracking_gate_wavelengths * wl;
+                        let c = prof.circumference_m;
+                        let by_crest =
+                            drift_tracking(&pm.crest_positions_m, &m.crest_positions_m, c, gate);
+                        let by_face = if !pm.steep_face_positions_m.is_empty()
+                            && !m.steep_face_positions_m.is_empty()
+                        {
+                            drift_tracking(
+                                &pm.steep_face_positions_m,
+                                &m.steep_face_positions_m,
+                                c,
+                                gate,
+                            )
+                        } else {
+                            None
+                        };
+                        let best = match (by_crest, by_face) {
+                            (Some(a), Some(b)) => {
+                                if b.pairs.len() >= a.pairs.len() && spread(&b) < spread(&a) {
+                                    Some(b)
+                                } else {
+                                    Some(a)
+                                }
+                            }
+                            (a, b) => a.or(b),
+                        };
+                        rec.drift_tracking_m_per_rotation = best.map(|t| t.drift_m / gap);
                     }
                 }
                 if let (Some(a), Some(b)) = (pm.fourier_amplitude_m, m.fourier_amplitude_m)

@@ -30,6 +30,15 @@ fn assert_clean(m: &RotationMetrics, c: f64) {
         );
     }
     assert!(m.crest_heights_m.iter().all(|h| h.is_finite()));
+    assert!(
+        m.steep_face_positions_m
+            .iter()
+            .all(|x| x.is_finite() && *x >= 0.0 && *x < c)
+    );
+    assert!(
+        m.steep_face_positions_m.is_empty()
+            || m.steep_face_positions_m.len() == m.crest_positions_m.len()
+    );
     assert_eq!(m.crest_heights_m.len(), m.crest_positions_m.len());
     if let Some(n) = m.ripple_count {
         assert_eq!(n as usize, m.crest_positions_m.len());

@@ -172,6 +172,16 @@ fn washboard_count_exact() {
                 m.patch,
                 m.crest_patch
             );
+            // steep faces: downstream of each crest (lee forward), within
+            // the lee width plus the crest offset of the detection low-pass
+            assert_eq!(m.steep_face_positions_m.len(), m.crest_positions_m.len());
+            for (&f, &x) in m.steep_face_positions_m.iter().zip(&m.crest_positions_m) {
+                let ahead = (f - x).rem_euclid(PI);
+                assert!(
+                    ahead < 0.2 * lambda,
+                    "steep face {f} not just downstream of crest {x}"
+                );
+            }
             let wl = m.wavelength_m.unwrap();
             assert!((wl - PI / count).abs() < 1e-12);
         }
