@@ -257,6 +257,45 @@ fn short_patches_count_exact() {
     }
 }
 
+/// Odd and non-power-of-two lengths (the rig's sample count per rotation
+/// is whatever the profiler delivered): counts stay exact, the FFT
+/// wavenumber within 0.5 of the count, drift by both methods within 0.2 mm.
+#[test]
+fn odd_lengths() {
+    let params = AnalysisParams::default();
+    for &n in &[1001usize, 3001, 2500] {
+        let cfg = RippleConfig {
+            n_samples: n,
+            wavenumber: 14.0,
+            ..RippleConfig::default()
+        };
+        let (a, t) = generate_rotation(&cfg, 1);
+        let moved = RippleConfig {
+            phase_m: cfg.phase_m + 0.0013,
+            ..cfg.clone()
+        };
+        let (b, _) = generate_rotation(&moved, 2);
+        let s = washboard_analysis::analyze_session(
+            &[
+                (0, Profile::new(&a, PI), 1.0),
+                (1, Profile::new(&b, PI), 1.0),
+            ],
+            &params,
+        );
+        for r in &s.rotations {
+            assert_eq!(r.metrics.ripple_count, Some(t.count), "n {n}");
+            assert!(
+                (r.metrics.fft_wavenumber.unwrap() - 14.0).abs() < 0.5,
+                "n {n}"
+            );
+        }
+        let d = s.rotations[1].drift_m_per_rotation.unwrap();
+        let dt = s.rotations[1].drift_tracking_m_per_rotation.unwrap();
+        assert!((d - 0.0013).abs() < 2e-4, "n {n}: xcorr {d}");
+        assert!((dt - 0.0013).abs() < 2e-4, "n {n}: tracking {dt}");
+    }
+}
+
 /// Robustness of the decision: pure noise with tilt is not a pattern (with
 /// the default 1e-4 false-alarm probability, 20 seeds all clean has
 /// probability 0.998), and no metric is reported; the noise floor is the
