@@ -110,6 +110,64 @@ proptest! {
     }
 }
 
+fn wild() -> impl Strategy<Value = f64> {
+    prop_oneof![
+        Just(0.0),
+        Just(-1.0),
+        Just(f64::NAN),
+        Just(f64::INFINITY),
+        Just(1e-300),
+        Just(1e300),
+        0.0f64..10.0,
+    ]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 150, ..ProptestConfig::default() })]
+
+    /// Arbitrary (even nonsensical) parameters on a real washboard profile:
+    /// no panic, no NaN.
+    #[test]
+    fn arbitrary_params_never_panic(
+        a in wild(), b in wild(), c in wild(), d in wild(), e in wild(), f in wild(),
+        g in wild(), h in wild(), tilt in 0usize..3000, iters in 0u32..10, crest in any::<bool>(),
+    ) {
+        let params = AnalysisParams {
+            tilt_harmonics: tilt,
+            min_wavelength_m: a,
+            max_wavelength_m: b,
+            min_samples_per_wavelength: c,
+            pattern_false_alarm: d,
+            ml_iterations: iters,
+            crest_methods: crest,
+            crest_lowpass_harmonics: e,
+            crest_height_smoothing_m: f,
+            crest_hysteresis_sigmas: g,
+            crest_min_relative_height: h,
+            patch_window_wavelengths: a,
+            patch_threshold_fraction: b,
+            patch_noise_factor: c,
+            patch_full_coverage: d,
+            drift_bin_snr_gate: e,
+            tracking_gate_wavelengths: f,
+            onset_false_alarm_per_rotation: g,
+            onset_cusum_reference: h,
+            ..AnalysisParams::default()
+        };
+        let cfg = washboard_analysis::synthetic::RippleConfig { n_samples: 512, ..Default::default() };
+        let (p1, _) = washboard_analysis::synthetic::generate_rotation(&cfg, 1);
+        let (p2, _) = washboard_analysis::synthetic::generate_rotation(&cfg, 2);
+        let c0 = cfg.circumference_m;
+        let s = analyze_session(&[(0, Profile::new(&p1, c0), 1.0), (1, Profile::new(&p2, c0), 1.0)], &params);
+        for r in &s.rotations {
+            assert_clean(&r.metrics, c0);
+            for v in [r.drift_m_per_rotation, r.drift_tracking_m_per_rotation, r.growth_rate_per_rotation].iter().flatten() {
+                prop_assert!(v.is_finite());
+            }
+        }
+    }
+}
+
 #[test]
 fn edge_cases() {
     let p = AnalysisParams::default();
