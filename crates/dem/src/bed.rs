@@ -277,3 +277,18 @@ pub fn make_bed(bed: &BedParams, params: &DemParams) -> Result<(Simulation, BedR
     };
     Ok((sim, report))
 }
+
+/// Repeats a periodic bed `copies` times along x: the result is periodic
+/// with length `copies * length_m` and seamless (every copy sees the same
+/// neighbours as the original across its ends). Ids run copy by copy.
+pub fn tile_grains(grains: &[GrainInit], length_m: f64, copies: usize) -> Vec<GrainInit> {
+    let mut out = Vec::with_capacity(grains.len() * copies);
+    for c in 0..copies {
+        let dx = c as f64 * length_m;
+        out.extend(grains.iter().map(|g| GrainInit {
+            x_m: g.x_m + dx,
+            ..*g
+        }));
+    }
+    out
+}

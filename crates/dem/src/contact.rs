@@ -65,66 +65,75 @@ impl MaxOverlap {
     }
 }
 
-/// Pair stage on the slots `[first, first + out.len())`.
-pub(crate) fn pair_chunk(
+/// Pair stage on the rows `rows`; `pj`, `damping`, `hist` and `out` are the
+/// slices of the slots of those rows, `start` the global row starts.
+pub(crate) fn pair_rows(
     inp: &PairInput<'_>,
-    pi: &[u32],
+    rows: std::ops::Range<usize>,
+    start: &[u32],
     pj: &[u32],
+    damping: &[f64],
     hist: &mut [f64],
     out: &mut [[f64; 3]],
 ) -> MaxOverlap {
     let l = inp.length_m;
     let half = 0.5 * l;
-    let Law { k_n, k_t, mu, damp } = inp.law;
+    let Law { k_n, k_t, mu, .. } = inp.law;
     let dt = inp.dt_s;
     let mut worst = MaxOverlap::default();
-    for (((&i, &j), h), o) in pi.iter().zip(pj).zip(hist.iter_mut()).zip(out.iter_mut()) {
-        let (i, j) = (i as usize, j as usize);
-        let [xi, yi] = inp.pos[i];
-        let [xj, yj] = inp.pos[j];
-        let dx = min_image(xj - xi, l, half);
-        let dy = yj - yi;
-        let [ri, wi] = inp.prop[i];
-        let [rj, wj] = inp.prop[j];
-        let rs = ri + rj;
-        let d2 = dx * dx + dy * dy;
-        if d2 >= rs * rs {
-            *h = 0.0;
-            *o = [0.0; 3];
+    let base = start[rows.start] as usize;
+    for i in rows {
+        let (a, b) = (start[i] as usize - base, start[i + 1] as usize - base);
+        if a == b {
             continue;
         }
-        let d = d2.sqrt();
-        let delta = rs - d;
-        let frac = if d > 0.0 {
-            delta / ri.min(rj)
-        } else {
-            f64::INFINITY
-        };
-        if frac > worst.fraction {
-            worst = MaxOverlap {
-                fraction: frac,
-                body: i,
-            };
-        }
-        let inv_d = 1.0 / d;
-        let (nx, ny) = (dx * inv_d, dy * inv_d);
+        let [xi, yi] = inp.pos[i];
+        let ri = inp.prop[i][0];
         let [vxi, vyi, oi] = inp.vp[i];
-        let [vxj, vyj, oj] = inp.vp[j];
-        let (dvx, dvy) = (vxi - vxj, vyi - vyj);
-        let vn = dvx * nx + dvy * ny;
-        let vt = dvy * nx - dvx * ny + (ri * oi + rj * oj);
-        let meff = 1.0 / (wi + wj);
-        let c = damp * (meff * k_n).sqrt();
-        let f_n = k_n * delta + c * vn;
-        let mut xi_t = *h + vt * dt;
-        let mut f_t = -k_t * xi_t;
-        let cap = mu * f_n.abs();
-        if f_t.abs() > cap {
-            f_t = cap.copysign(f_t);
-            xi_t = -f_t / k_t;
+        let rio = ri * oi;
+        for s in a..b {
+            let j = pj[s] as usize;
+            let [xj, yj] = inp.pos[j];
+            let dx = min_image(xj - xi, l, half);
+            let dy = yj - yi;
+            let rj = inp.prop[j][0];
+            let rs = ri + rj;
+            let d2 = dx * dx + dy * dy;
+            if d2 >= rs * rs {
+                hist[s] = 0.0;
+                out[s] = [0.0; 3];
+                continue;
+            }
+            let d = d2.sqrt();
+            let delta = rs - d;
+            let frac = if d > 0.0 {
+                delta / ri.min(rj)
+            } else {
+                f64::INFINITY
+            };
+            if frac > worst.fraction {
+                worst = MaxOverlap {
+                    fraction: frac,
+                    body: i,
+                };
+            }
+            let inv_d = 1.0 / d;
+            let (nx, ny) = (dx * inv_d, dy * inv_d);
+            let [vxj, vyj, oj] = inp.vp[j];
+            let (dvx, dvy) = (vxi - vxj, vyi - vyj);
+            let vn = dvx * nx + dvy * ny;
+            let vt = dvy * nx - dvx * ny + (rio + rj * oj);
+            let f_n = k_n * delta + damping[s] * vn;
+            let mut xi_t = hist[s] + vt * dt;
+            let mut f_t = -k_t * xi_t;
+            let cap = mu * f_n.abs();
+            if f_t.abs() > cap {
+                f_t = cap.copysign(f_t);
+                xi_t = -f_t / k_t;
+            }
+            hist[s] = xi_t;
+            out[s] = [-f_n * nx - f_t * ny, -f_n * ny + f_t * nx, f_t];
         }
-        *h = xi_t;
-        *o = [-f_n * nx - f_t * ny, -f_n * ny + f_t * nx, f_t];
     }
     worst
 }
@@ -170,33 +179,38 @@ fn wall(
 
 /// Gather stage for bodies `[first, first + force.len())`: pair forces,
 /// walls (floor: index 0 of `wall_xi`, ceiling: index 1), gravity and
-/// background drag. Also counts contacts per body.
+/// background drag; then the closing half kick of velocity Verlet
+/// (`v += F inv dt/2`, fused here to save a pass over memory; skipped when
+/// `kick_dt` is 0).
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn gather_chunk(
     g: &GatherInput<'_>,
     first: usize,
     force: &mut [[f64; 3]],
     wall_xi: &mut [[f64; 2]],
-    ncontact: &mut [u32],
+    vel: &mut [[f64; 3]],
+    inv: &[[f64; 3]],
+    kick_dt: f64,
 ) -> MaxOverlap {
     let nl = g.nl;
     let dt = g.dt_s;
+    let h = 0.5 * kick_dt;
     let mut worst = MaxOverlap::default();
-    for (k, ((f, wx), nc)) in force
+    for (k, (((f, wx), v), im)) in force
         .iter_mut()
         .zip(wall_xi.iter_mut())
-        .zip(ncontact.iter_mut())
+        .zip(vel.iter_mut())
+        .zip(inv)
         .enumerate()
     {
         let i = first + k;
         let [ri, wi] = g.prop[i];
         let (mut fx, mut fy, mut tq) = (0.0, 0.0, 0.0);
-        let mut count = 0u32;
         let (a, b) = (nl.start[i] as usize, nl.start[i + 1] as usize);
         for o in &nl.out[a..b] {
             fx += o[0];
             fy += o[1];
             tq += ri * o[2];
-            count += (o[0] != 0.0 || o[1] != 0.0) as u32;
         }
         let (a, b) = (nl.in_start[i] as usize, nl.in_start[i + 1] as usize);
         for &s in &nl.in_pair[a..b] {
@@ -204,7 +218,6 @@ pub(crate) fn gather_chunk(
             fx -= o[0];
             fy -= o[1];
             tq += ri * o[2];
-            count += (o[0] != 0.0 || o[1] != 0.0) as u32;
         }
         let m = g.mass[i];
         if wi > 0.0 {
@@ -218,7 +231,6 @@ pub(crate) fn gather_chunk(
                     fy += f_n;
                     fx += f_t;
                     tq += ri * f_t;
-                    count += 1;
                     let frac = delta / ri;
                     if frac > worst.fraction {
                         worst = MaxOverlap {
@@ -238,7 +250,6 @@ pub(crate) fn gather_chunk(
                     fy -= f_n;
                     fx += f_t;
                     tq -= ri * f_t;
-                    count += 1;
                     let frac = delta / ri;
                     if frac > worst.fraction {
                         worst = MaxOverlap {
@@ -259,7 +270,9 @@ pub(crate) fn gather_chunk(
         fx += m * g.gravity[0];
         fy += m * g.gravity[1];
         *f = [fx, fy, tq];
-        *nc = count;
+        v[0] += h * fx * im[0];
+        v[1] += h * fy * im[1];
+        v[2] += h * tq * im[2];
     }
     worst
 }

@@ -6,7 +6,7 @@
 //! 2. forces from the new positions, with `v*` in the dashpots and slip
 //!    increments (second order in the dissipative terms too; plain velocity
 //!    Verlet would use the half-step velocity, which lags by `dt/2`);
-//! 3. `v += a_new dt/2`.
+//! 3. `v += a_new dt/2` (fused into the contact gather stage).
 //!
 //! Without dissipation this is exactly velocity Verlet (symplectic, second
 //! order). Constraints are inverse masses set to zero per axis: a fixed body
@@ -65,14 +65,4 @@ pub(crate) fn kick_drift(
         }
     }
     worst
-}
-
-/// Stage 3 on a chunk of bodies.
-pub(crate) fn kick(vel: &mut [[f64; 3]], force: &[[f64; 3]], inv: &[[f64; 3]], dt: f64) {
-    let h = 0.5 * dt;
-    for ((v, f), m) in vel.iter_mut().zip(force).zip(inv) {
-        v[0] += h * f[0] * m[0];
-        v[1] += h * f[1] * m[1];
-        v[2] += h * f[2] * m[2];
-    }
 }

@@ -14,8 +14,9 @@ pub mod params;
 pub mod rng;
 mod sim;
 pub mod state;
+pub mod table;
 
-pub use bed::{Base, BedParams, BedReport, Placement, make_bed, place_grains};
+pub use bed::{Base, BedParams, BedReport, Placement, make_bed, place_grains, tile_grains};
 pub use error::{BlowUpKind, DemError};
 pub use observe::{
     CheckpointOnBlowup, GrainRecord, GrainView, NoObserver, Observer, OutputSchedule, Profile,

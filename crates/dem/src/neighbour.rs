@@ -35,6 +35,8 @@ pub(crate) struct NeighbourList {
     /// Tangential spring elongation of each pair (m), along `t = (-n_y, n_x)`
     /// with `n` pointing from `i` to `j`.
     pub hist: Vec<f64>,
+    /// Normal dashpot coefficient of each pair (kg/s), from its reduced mass.
+    pub damping: Vec<f64>,
     /// Per pair: force on `i` (x, y) and the signed tangential force.
     pub out: Vec<[f64; 3]>,
     /// Transpose row starts, `n + 1` entries.
@@ -54,6 +56,11 @@ pub(crate) struct BuildInput<'a> {
     pub pos: &'a [[f64; 2]],
     pub radius: &'a [f64],
     pub fixed: &'a [bool],
+    /// Inverse masses for the reduced mass (0 for fixed bodies).
+    pub inv_mass: &'a [f64],
+    /// `c = damping_factor * sqrt(m_eff k_n)`.
+    pub damping_factor: f64,
+    pub k_n: f64,
     pub ids: &'a [u32],
     /// Bodies `[0, n_small)` are grains in the grid, `[n_small, n)` big bodies.
     pub n_small: usize,
@@ -195,6 +202,7 @@ impl NeighbourList {
         let mut pi = Vec::with_capacity(total);
         let mut pj = Vec::with_capacity(total);
         let mut hist = Vec::with_capacity(total);
+        let mut damping = Vec::with_capacity(total);
         start.push(0u32);
         let mut i = 0u32;
         for c in &chunks {
@@ -206,6 +214,10 @@ impl NeighbourList {
             }
             pj.extend_from_slice(&c.js);
             hist.extend_from_slice(&c.hist);
+        }
+        for (&i, &j) in pi.iter().zip(&pj) {
+            let w = inp.inv_mass[i as usize] + inp.inv_mass[j as usize];
+            damping.push(inp.damping_factor * (inp.k_n / w).sqrt());
         }
 
         // Transpose: pair slots by second member, in increasing slot order.
@@ -228,6 +240,7 @@ impl NeighbourList {
         self.pi = pi;
         self.pj = pj;
         self.hist = hist;
+        self.damping = damping;
         self.out.clear();
         self.out.resize(total, [0.0; 3]);
         self.in_start = in_start;

@@ -7,9 +7,9 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
-use crate::contact::{GatherInput, Law, MaxOverlap, PairInput, gather_chunk, pair_chunk};
+use crate::contact::{GatherInput, Law, MaxOverlap, PairInput, gather_chunk, pair_rows};
 use crate::error::{BlowUpKind, DemError};
-use crate::integrate::{kick, kick_drift};
+use crate::integrate::kick_drift;
 use crate::neighbour::{BuildInput, NeighbourList, min_image};
 use crate::observe::{GrainView, Observer, OutputSchedule, Profile, surface_profile};
 use crate::params::{ContactParams, Floor, GrainParams, MAX_STABLE_DT_OVER_TC, SimParams};
@@ -299,7 +299,8 @@ impl Simulation {
         let saved = sim.force.clone();
         let saved_hist = sim.nl.hist.clone();
         let saved_wall = sim.wall_xi.clone();
-        sim.compute_forces(0.0);
+        sim.compute_forces(0.0, 0.0);
+        sim.refresh_contacts();
         sim.force = saved;
         sim.nl.hist = saved_hist;
         sim.wall_xi = saved_wall;
@@ -439,7 +440,8 @@ impl Simulation {
     fn initial_forces(&mut self) -> Result<(), DemError> {
         self.vp.copy_from_slice(&self.vel);
         self.rebuild()?;
-        let w = self.compute_forces(0.0);
+        let w = self.compute_forces(0.0, 0.0);
+        self.refresh_contacts();
         self.ke_last_check = self.kinetic_energy_j();
         if w.fraction > self.params.sim.blowup.max_overlap_fraction {
             return Err(DemError::BlowUp {
@@ -488,10 +490,14 @@ impl Simulation {
 
     fn rebuild(&mut self) -> Result<(), DemError> {
         let parallel = self.parallel();
+        let inv_mass: Vec<f64> = self.prop.iter().map(|p| p[1]).collect();
         let inp = BuildInput {
             pos: &self.pos,
             radius: &self.radius,
             fixed: &self.fixed,
+            inv_mass: &inv_mass,
+            damping_factor: self.law.damp,
+            k_n: self.law.k_n,
             ids: &self.id,
             n_small: self.n_small,
             length_m: self.params.sim.length_m,
@@ -501,8 +507,9 @@ impl Simulation {
         self.nl.build(&inp)
     }
 
-    /// Pair stage then gather stage; returns the worst overlap.
-    fn compute_forces(&mut self, dt_slip: f64) -> MaxOverlap {
+    /// Pair stage then gather stage (with the closing half kick when
+    /// `kick_dt` > 0); returns the worst overlap.
+    fn compute_forces(&mut self, dt_slip: f64, kick_dt: f64) -> MaxOverlap {
         let parallel = self.parallel();
         let sp = &self.params.sim;
         let pin = PairInput {
@@ -514,16 +521,40 @@ impl Simulation {
             dt_s: dt_slip,
         };
         let nl = &mut self.nl;
+        let n = self.id.len();
         let w_pairs = if parallel {
-            nl.pi
-                .par_chunks(PAIR_CHUNK)
-                .zip(nl.pj.par_chunks(PAIR_CHUNK))
-                .zip(nl.hist.par_chunks_mut(PAIR_CHUNK))
-                .zip(nl.out.par_chunks_mut(PAIR_CHUNK))
-                .map(|(((a, b), h), o)| pair_chunk(&pin, a, b, h, o))
+            // Row chunks holding about PAIR_CHUNK slots each.
+            let mut jobs = Vec::new();
+            let (mut pj, mut dm) = (&nl.pj[..], &nl.damping[..]);
+            let (mut hist, mut out) = (&mut nl.hist[..], &mut nl.out[..]);
+            let start = &nl.start[..];
+            let mut a = 0usize;
+            while a < n {
+                let target = start[a] as usize + PAIR_CHUNK;
+                let mut b = (a + 1).max(start.partition_point(|&s| (s as usize) < target) - 1);
+                b = b.clamp(a + 1, n);
+                let len = (start[b] - start[a]) as usize;
+                let (pj0, pj1) = pj.split_at(len);
+                let (dm0, dm1) = dm.split_at(len);
+                let (h0, h1) = std::mem::take(&mut hist).split_at_mut(len);
+                let (o0, o1) = std::mem::take(&mut out).split_at_mut(len);
+                jobs.push((a..b, pj0, dm0, h0, o0));
+                (pj, dm, hist, out) = (pj1, dm1, h1, o1);
+                a = b;
+            }
+            jobs.into_par_iter()
+                .map(|(rows, pj, dm, h, o)| pair_rows(&pin, rows, start, pj, dm, h, o))
                 .reduce(MaxOverlap::default, MaxOverlap::merge)
         } else {
-            pair_chunk(&pin, &nl.pi, &nl.pj, &mut nl.hist, &mut nl.out)
+            pair_rows(
+                &pin,
+                0..n,
+                &nl.start,
+                &nl.pj,
+                &nl.damping,
+                &mut nl.hist,
+                &mut nl.out,
+            )
         };
         let floor_y = match sp.floor {
             Floor::None => None,
@@ -547,9 +578,12 @@ impl Simulation {
             self.force
                 .par_chunks_mut(BODY_CHUNK)
                 .zip(self.wall_xi.par_chunks_mut(BODY_CHUNK))
-                .zip(self.ncontact.par_chunks_mut(BODY_CHUNK))
+                .zip(self.vel.par_chunks_mut(BODY_CHUNK))
+                .zip(self.inv.par_chunks(BODY_CHUNK))
                 .enumerate()
-                .map(|(c, ((f, w), nc))| gather_chunk(&gin, c * BODY_CHUNK, f, w, nc))
+                .map(|(c, (((f, w), v), m))| {
+                    gather_chunk(&gin, c * BODY_CHUNK, f, w, v, m, kick_dt)
+                })
                 .reduce(MaxOverlap::default, MaxOverlap::merge)
         } else {
             gather_chunk(
@@ -557,10 +591,37 @@ impl Simulation {
                 0,
                 &mut self.force,
                 &mut self.wall_xi,
-                &mut self.ncontact,
+                &mut self.vel,
+                &self.inv,
+                kick_dt,
             )
         };
         w_pairs.merge(w_bodies)
+    }
+
+    /// Recounts contacts per body (grains and walls) from the last force
+    /// evaluation; done at the end of every `step`/`run_steps` call.
+    fn refresh_contacts(&mut self) {
+        self.ncontact.iter_mut().for_each(|c| *c = 0);
+        for (k, o) in self.nl.out.iter().enumerate() {
+            if o[0] != 0.0 || o[1] != 0.0 {
+                self.ncontact[self.nl.pi[k] as usize] += 1;
+                self.ncontact[self.nl.pj[k] as usize] += 1;
+            }
+        }
+        let floor = match self.params.sim.floor {
+            Floor::Flat { y_m } => Some(y_m),
+            Floor::None => None,
+        };
+        for k in 0..self.id.len() {
+            let (r, y) = (self.radius[k], self.pos[k][1]);
+            if floor.is_some_and(|f| y - f < r) {
+                self.ncontact[k] += 1;
+            }
+            if self.params.sim.ceiling_y_m.is_some_and(|c| c - y < r) {
+                self.ncontact[k] += 1;
+            }
+        }
     }
 
     fn step_inner(&mut self) -> Result<(), DemError> {
@@ -593,16 +654,7 @@ impl Simulation {
         if !self.nl.valid || max_d2 > half_skin * half_skin {
             self.rebuild()?;
         }
-        let worst = self.compute_forces(dt);
-        if parallel {
-            self.vel
-                .par_chunks_mut(BODY_CHUNK)
-                .zip(self.force.par_chunks(BODY_CHUNK))
-                .zip(self.inv.par_chunks(BODY_CHUNK))
-                .for_each(|((v, f), m)| kick(v, f, m, dt));
-        } else {
-            kick(&mut self.vel, &self.force, &self.inv, dt);
-        }
+        let worst = self.compute_forces(dt, dt);
         self.step += 1;
         self.t += dt;
         if worst.fraction > self.params.sim.blowup.max_overlap_fraction {
@@ -670,18 +722,22 @@ impl Simulation {
 
     /// Advances one step.
     pub fn step(&mut self) -> Result<(), DemError> {
-        self.in_pool(|s| s.step_inner())
+        let r = self.in_pool(|s| s.step_inner());
+        self.refresh_contacts();
+        r
     }
 
     /// Advances `n` steps (no observer; a blow-up returns the error without
     /// calling any hook).
     pub fn run_steps(&mut self, n: u64) -> Result<(), DemError> {
-        self.in_pool(|s| {
+        let r = self.in_pool(|s| {
             for _ in 0..n {
                 s.step_inner()?;
             }
             Ok(())
-        })
+        });
+        self.refresh_contacts();
+        r
     }
 
     /// Runs for `duration_s` of simulated time (rounded to whole steps),
