@@ -67,6 +67,9 @@ impl MaxOverlap {
 
 /// Pair stage on the rows `rows`; `pj`, `damping`, `hist` and `out` are the
 /// slices of the slots of those rows, `start` the global row starts.
+/// `row_force` (one entry per row) receives the sum over each row of the
+/// force on its first member and of the tangential forces, in slot order.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn pair_rows(
     inp: &PairInput<'_>,
     rows: std::ops::Range<usize>,
@@ -75,6 +78,7 @@ pub(crate) fn pair_rows(
     damping: &[f64],
     hist: &mut [f64],
     out: &mut [[f64; 3]],
+    row_force: &mut [[f64; 3]],
 ) -> MaxOverlap {
     let l = inp.length_m;
     let half = 0.5 * l;
@@ -82,9 +86,12 @@ pub(crate) fn pair_rows(
     let dt = inp.dt_s;
     let mut worst = MaxOverlap::default();
     let base = start[rows.start] as usize;
+    let first = rows.start;
     for i in rows {
         let (a, b) = (start[i] as usize - base, start[i + 1] as usize - base);
+        let (mut sfx, mut sfy, mut sft) = (0.0, 0.0, 0.0);
         if a == b {
+            row_force[i - first] = [0.0; 3];
             continue;
         }
         let [xi, yi] = inp.pos[i];
@@ -132,8 +139,13 @@ pub(crate) fn pair_rows(
                 xi_t = -f_t / k_t;
             }
             hist[s] = xi_t;
-            out[s] = [-f_n * nx - f_t * ny, -f_n * ny + f_t * nx, f_t];
+            let (fx, fy) = (-f_n * nx - f_t * ny, -f_n * ny + f_t * nx);
+            out[s] = [fx, fy, f_t];
+            sfx += fx;
+            sfy += fy;
+            sft += f_t;
         }
+        row_force[i - first] = [sfx, sfy, sft];
     }
     worst
 }
@@ -141,6 +153,8 @@ pub(crate) fn pair_rows(
 /// Read-only data for the gather stage.
 pub(crate) struct GatherInput<'a> {
     pub nl: &'a NeighbourList,
+    /// Per-body sums over its own row (see [`pair_rows`]).
+    pub row_force: &'a [[f64; 3]],
     pub pos: &'a [[f64; 2]],
     pub vp: &'a [[f64; 3]],
     pub prop: &'a [[f64; 2]],
@@ -205,13 +219,8 @@ pub(crate) fn gather_chunk(
     {
         let i = first + k;
         let [ri, wi] = g.prop[i];
-        let (mut fx, mut fy, mut tq) = (0.0, 0.0, 0.0);
-        let (a, b) = (nl.start[i] as usize, nl.start[i + 1] as usize);
-        for o in &nl.out[a..b] {
-            fx += o[0];
-            fy += o[1];
-            tq += ri * o[2];
-        }
+        let [mut fx, mut fy, sft] = g.row_force[i];
+        let mut tq = ri * sft;
         let (a, b) = (nl.in_start[i] as usize, nl.in_start[i + 1] as usize);
         for &s in &nl.in_pair[a..b] {
             let o = nl.out[s as usize];

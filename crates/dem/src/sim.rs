@@ -97,6 +97,7 @@ pub struct Simulation {
     rot_locked: Vec<bool>,
     wall_xi: Vec<[f64; 2]>,
     ncontact: Vec<u32>,
+    row_force: Vec<[f64; 3]>,
     n_small: usize,
     nl: NeighbourList,
     skin: f64,
@@ -418,6 +419,7 @@ impl Simulation {
             rot_locked: st.rotation_locked.clone(),
             wall_xi: vec![[0.0; 2]; n],
             ncontact: vec![0; n],
+            row_force: vec![[0.0; 3]; n],
             n_small,
             nl: NeighbourList::default(),
             skin,
@@ -527,6 +529,7 @@ impl Simulation {
             let mut jobs = Vec::new();
             let (mut pj, mut dm) = (&nl.pj[..], &nl.damping[..]);
             let (mut hist, mut out) = (&mut nl.hist[..], &mut nl.out[..]);
+            let mut rf = &mut self.row_force[..];
             let start = &nl.start[..];
             let mut a = 0usize;
             while a < n {
@@ -538,12 +541,13 @@ impl Simulation {
                 let (dm0, dm1) = dm.split_at(len);
                 let (h0, h1) = std::mem::take(&mut hist).split_at_mut(len);
                 let (o0, o1) = std::mem::take(&mut out).split_at_mut(len);
-                jobs.push((a..b, pj0, dm0, h0, o0));
-                (pj, dm, hist, out) = (pj1, dm1, h1, o1);
+                let (r0, r1) = std::mem::take(&mut rf).split_at_mut(b - a);
+                jobs.push((a..b, pj0, dm0, h0, o0, r0));
+                (pj, dm, hist, out, rf) = (pj1, dm1, h1, o1, r1);
                 a = b;
             }
             jobs.into_par_iter()
-                .map(|(rows, pj, dm, h, o)| pair_rows(&pin, rows, start, pj, dm, h, o))
+                .map(|(rows, pj, dm, h, o, r)| pair_rows(&pin, rows, start, pj, dm, h, o, r))
                 .reduce(MaxOverlap::default, MaxOverlap::merge)
         } else {
             pair_rows(
@@ -554,6 +558,7 @@ impl Simulation {
                 &nl.damping,
                 &mut nl.hist,
                 &mut nl.out,
+                &mut self.row_force,
             )
         };
         let floor_y = match sp.floor {
@@ -562,6 +567,7 @@ impl Simulation {
         };
         let gin = GatherInput {
             nl: &self.nl,
+            row_force: &self.row_force,
             pos: &self.pos,
             vp: &self.vp,
             prop: &self.prop,
