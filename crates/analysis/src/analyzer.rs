@@ -55,6 +55,7 @@ pub struct RotationAnalyzer {
     gains_d: Vec<f64>,
     zd: Vec<f64>,
     zdec: Vec<f64>,
+    slope: Vec<f64>,
     spec_tmp: Vec<Complex64>,
     scratch: Vec<Complex64>,
     real_scratch: Vec<f64>,
@@ -96,6 +97,7 @@ impl RotationAnalyzer {
             gains_d: Vec::new(),
             zd: Vec::new(),
             zdec: Vec::new(),
+            slope: Vec::new(),
             spec_tmp: Vec::new(),
             scratch: Vec::new(),
             real_scratch: Vec::new(),
@@ -432,7 +434,16 @@ impl RotationAnalyzer {
             // follows these.
             if heights_ok && !crests.is_empty() {
                 let ni = n as i64;
-                let slope = |i: i64| 0.5 * (at(i + 1) - at(i - 1));
+                // central differences once, then plain indexing
+                let zh = &self.zh;
+                self.slope.clear();
+                let half_inv = 0.5 / nf;
+                self.slope.push((zh[1] - zh[n - 1]) * half_inv);
+                self.slope
+                    .extend(zh.windows(3).map(|w| (w[2] - w[0]) * half_inv));
+                self.slope.push((zh[0] - zh[n - 2]) * half_inv);
+                let sl = &self.slope;
+                let slope = |i: i64| sl[i.rem_euclid(ni) as usize];
                 // (position, extreme slope, half-maximum width in samples)
                 let extreme = |from: usize, to: usize, down: bool| -> (f64, f64, usize) {
                     let len = (to as i64 - from as i64).rem_euclid(ni).max(1);
