@@ -171,8 +171,9 @@ impl Pty {
         self._slave = None;
     }
 
-    /// Commands that arrived since the last call.
-    fn commands(&mut self) -> Vec<(u16, Option<Command>)> {
+    /// Commands that arrived since the last call, with their type byte
+    /// (kept for the NAK of a command this device does not know).
+    fn commands(&mut self) -> Vec<(u8, Option<Command>)> {
         let mut out = Vec::new();
         let Some(master) = self.master.as_mut() else {
             return out;
@@ -182,8 +183,8 @@ impl Pty {
             match master.read(&mut buf) {
                 Ok(0) | Err(_) => break,
                 Ok(n) => self.decoder.push(&buf[..n], |p| {
-                    let seq = p.get(1..3).map_or(0, |b| u16::from_le_bytes([b[0], b[1]]));
-                    out.push((seq, Command::decode(p).map(|c| c.1)));
+                    let code = p.first().copied().unwrap_or(0);
+                    out.push((code, Command::decode(p).map(|c| c.1)));
                 }),
             }
         }
@@ -286,14 +287,16 @@ impl World {
     }
 
     fn answer(&mut self, pty: &mut Pty, state: &mut DeviceState, is_arm: bool) {
-        for (_, command) in pty.commands() {
+        for (code, command) in pty.commands() {
             let seq = state.next_seq();
+            // Each device knows only its own commands.
+            let command = command.filter(|c| c.is_arm() == is_arm);
             let reply = match command {
                 None => DeviceMessage::Nak {
                     seq,
-                    command: 0,
+                    command: code,
                     code: nak::UNKNOWN_COMMAND,
-                    text: "unknown command".into(),
+                    text: format!("command 0x{code:02x} is not known to this device"),
                 },
                 Some(c @ (Command::ArmGetVersion | Command::ProfilerGetVersion)) => {
                     let (major, minor, patch) = if is_arm {

@@ -259,6 +259,11 @@ impl Command {
         }
     }
 
+    /// Whether the arm controller (rather than the profiler) takes it.
+    pub fn is_arm(self) -> bool {
+        self.code() < 0x50
+    }
+
     /// A name for error messages.
     pub fn name(self) -> &'static str {
         match self {

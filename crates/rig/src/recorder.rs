@@ -88,10 +88,16 @@ pub struct RecordOutcome {
 pub struct PortPaths {
     pub arm: PortConfig,
     pub profiler: PortConfig,
+    /// Open the ports shared rather than exclusive (`TIOCEXCL` and an
+    /// exclusive `flock`): needed for the emulator's pseudo-terminals,
+    /// whose emulator side keeps a handle open. Real devices are opened
+    /// exclusive, so a second recorder cannot steal their bytes.
+    pub shared: bool,
 }
 
 impl PortPaths {
-    /// Both ports at the given paths with default line settings.
+    /// Both ports at the given paths with default line settings, shared
+    /// (for the emulator).
     pub fn at(arm: impl Into<PathBuf>, profiler: impl Into<PathBuf>) -> Self {
         let port = |path: PathBuf| PortConfig {
             path,
@@ -103,6 +109,7 @@ impl PortPaths {
         PortPaths {
             arm: port(arm.into()),
             profiler: port(profiler.into()),
+            shared: true,
         }
     }
 }
@@ -132,7 +139,7 @@ fn port_label(port: PortName) -> &'static str {
     }
 }
 
-fn open_port(config: &PortConfig) -> Result<TTYPort, DeviceError> {
+fn open_port(config: &PortConfig, shared: bool) -> Result<TTYPort, DeviceError> {
     let io = |e: std::io::Error| DeviceError::Io {
         port: config.path.display().to_string(),
         source: e,
@@ -154,20 +161,19 @@ fn open_port(config: &PortConfig) -> Result<TTYPort, DeviceError> {
         } else {
             StopBits::One
         })
+        .exclusive(!shared)
         .timeout(Duration::from_millis(20));
-    let mut port = TTYPort::open(&builder).map_err(|e| io(e.into()))?;
-    // Other programs (the emulator's own handle) may share a pty.
-    port.set_exclusive(false).map_err(|e| io(e.into()))?;
-    Ok(port)
+    TTYPort::open(&builder).map_err(|e| io(e.into()))
 }
 
 /// Opens, identifies and starts one device.
 fn configure(
     config: &PortConfig,
+    shared: bool,
     setup: &[Command],
     timeout: Duration,
 ) -> Result<(Device<TTYPort>, String), DeviceError> {
-    let port = open_port(config)?;
+    let port = open_port(config, shared)?;
     let _ = port.clear(serialport::ClearBuffer::All);
     let mut device = Device::new(port, config.path.display().to_string());
     let mut version = String::new();
@@ -186,9 +192,11 @@ fn configure(
     Ok((device, version))
 }
 
+#[allow(clippy::too_many_arguments)]
 fn port_thread(
     port: PortName,
     config: PortConfig,
+    shared: bool,
     setup: Vec<Command>,
     stop_command: Command,
     timeout: Duration,
@@ -199,7 +207,7 @@ fn port_thread(
     let mut first = true;
     let mut backoff = Duration::from_millis(50);
     while !stop.load(Ordering::SeqCst) {
-        let (mut device, version) = match configure(&config, &setup, timeout) {
+        let (mut device, version) = match configure(&config, shared, &setup, timeout) {
             Ok(d) => d,
             Err(e) if first => {
                 let _ = tx.send(PortEvent::Fatal(e));
@@ -456,11 +464,19 @@ impl Assembler {
             start_t_s: Some(self.arm_map.map(a) - epoch_offset_s),
             period_s: Some(period),
             speed_m_s: Some(c / period),
-            dropped_samples: dropped + empty as u32,
+            dropped_samples: dropped,
             profile: BedProfile { x_m, height_m },
             wheel,
         })
     }
+}
+
+/// Cells of the recorded profile: the largest power of two not above the
+/// profiles per rotation, so every cell normally holds a measurement (and
+/// FFT-based analysis gets a friendly length). At least 16.
+fn profile_cells(profiles_per_rotation: f64) -> usize {
+    let n = profiles_per_rotation.max(16.0) as usize;
+    1 << (usize::BITS - 1 - n.leading_zeros())
 }
 
 /// Fills `None` cells by linear interpolation between the nearest known
@@ -526,8 +542,19 @@ pub fn record(
             threads_stop.clone(),
             options.command_timeout,
         );
+        let shared = ports.shared;
         std::thread::spawn(move || {
-            port_thread(port, config, setup, stop_command, timeout, epoch, tx, stop)
+            port_thread(
+                port,
+                config,
+                shared,
+                setup,
+                stop_command,
+                timeout,
+                epoch,
+                tx,
+                stop,
+            )
         })
     };
     let threads = [
@@ -635,9 +662,7 @@ fn run_recording(
         calibration,
         nominal_period_s,
         min_period_s: trigger.min_period_s.min(0.5 * nominal_period_s),
-        cells: (profiler.sample_rate_hz * nominal_period_s)
-            .round()
-            .max(16.0) as usize,
+        cells: profile_cells(profiler.sample_rate_hz * nominal_period_s),
         arm_clock: Unwrapper::new(ARM_CLOCK_MODULUS_US),
         profiler_clock: Unwrapper::new(PROFILER_CLOCK_MODULUS_US),
         arm_map: ClockMap::default(),
@@ -776,6 +801,13 @@ fn run_recording(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn profile_cells_are_a_power_of_two_not_above_the_samples() {
+        assert_eq!(profile_cells(3333.3), 2048);
+        assert_eq!(profile_cells(4096.0), 4096);
+        assert_eq!(profile_cells(3.0), 16);
+    }
 
     #[test]
     fn gaps_are_filled_around_the_track() {

@@ -1,9 +1,11 @@
 //! The subcommands. Each exists only when it works.
 
 mod check;
+mod emulate;
 mod import;
 mod inspect;
 mod recover;
+mod run;
 
 use clap::{Parser, Subcommand};
 
@@ -18,6 +20,8 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    Run(run::Args),
+    Emulate(emulate::Args),
     Import(import::Args),
     Inspect(inspect::Args),
     Recover(recover::Args),
@@ -26,9 +30,21 @@ enum Command {
 
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
+        Command::Run(args) => run::run(args),
+        Command::Emulate(args) => emulate::run(args),
         Command::Import(args) => import::run(args),
         Command::Inspect(args) => inspect::run(args),
         Command::Recover(args) => recover::run(args),
         Command::Check(args) => check::run(args),
     }
+}
+
+/// A stop flag set by Ctrl-C (SIGINT) or SIGTERM, so long work ends
+/// cleanly with everything recorded kept.
+pub fn stop_on_ctrl_c() -> anyhow::Result<std::sync::Arc<std::sync::atomic::AtomicBool>> {
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let flag = stop.clone();
+    ctrlc::set_handler(move || flag.store(true, std::sync::atomic::Ordering::SeqCst))
+        .map_err(|e| anyhow::anyhow!("cannot install the Ctrl-C handler: {e}"))?;
+    Ok(stop)
 }

@@ -1,0 +1,201 @@
+//! `washboard run`: record a session from a rig (physical or emulated).
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use anyhow::{Context, bail};
+use washboard_analysis::{AnalysisParams, Profile, RotationAnalyzer};
+use washboard_rig::emulator::Emulator;
+use washboard_rig::recorder::{self, LiveStatus, PortPaths, RecordOptions};
+use washboard_session::{RigConfig, RigKind, Rotation};
+
+/// Record a session from the rig a rig file describes.
+///
+/// For a physical rig, the serial ports of the file are opened; for the
+/// emulated rig, the emulator is started on pseudo-terminals and recorded
+/// from, in one command. Every complete rotation is appended to the
+/// session as it ends; a live line shows rotation, speed, dropped frames
+/// and the ripple count and amplitude. Ctrl-C stops cleanly (status
+/// `aborted`, everything recorded kept). A port that disappears is
+/// reopened by path; the gap goes into the event log.
+///
+/// DEM scenes and the reduced model cannot run yet.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Rig file (rig-config/*.toml).
+    rig: PathBuf,
+    /// Session directory to create.
+    #[arg(short, long)]
+    output: PathBuf,
+    /// Stop after this many complete rotations.
+    #[arg(long, conflicts_with = "duration")]
+    rotations: Option<u32>,
+    /// Stop after this many seconds.
+    #[arg(long)]
+    duration: Option<f64>,
+    /// Use this arm/trigger port instead of the rig file's.
+    #[arg(long)]
+    arm_port: Option<PathBuf>,
+    /// Use this profiler port instead of the rig file's.
+    #[arg(long)]
+    profiler_port: Option<PathBuf>,
+    /// Emulated rig only: emulated seconds per wall-clock second
+    /// (overrides the file's `speedup`).
+    #[arg(long)]
+    speedup: Option<f64>,
+    /// Replace OUTPUT if it is an existing session directory.
+    #[arg(long)]
+    force: bool,
+    /// No live status line.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let mut rig = RigConfig::load(&args.rig)?;
+    if let Some(d) = args.duration
+        && !(d.is_finite() && d > 0.0)
+    {
+        bail!("--duration {d} must be a positive number of seconds");
+    }
+    prepare_output(&args.output, args.force)?;
+    let stop = super::stop_on_ctrl_c()?;
+    let options = RecordOptions {
+        rotations: args.rotations,
+        duration_s: args.duration,
+        stop,
+        command_timeout: Duration::from_secs(1),
+    };
+    let mut emulator = None;
+    let ports = match rig.kind {
+        RigKind::Physical => {
+            let ports = rig
+                .ports
+                .clone()
+                .context("the rig file has no [ports] section")?;
+            let mut paths = PortPaths {
+                arm: ports.arm,
+                profiler: ports.profiler,
+                shared: false,
+            };
+            if let Some(p) = &args.arm_port {
+                paths.arm.path = p.clone();
+            }
+            if let Some(p) = &args.profiler_port {
+                paths.profiler.path = p.clone();
+            }
+            paths
+        }
+        RigKind::Emulated => {
+            if let (Some(speedup), Some(e)) = (args.speedup, rig.emulator.as_mut()) {
+                if !(speedup.is_finite() && speedup > 0.0) {
+                    bail!("--speedup {speedup} must be a positive number");
+                }
+                e.speedup = speedup;
+            }
+            match (&args.arm_port, &args.profiler_port) {
+                (Some(a), Some(p)) => PortPaths::at(a, p),
+                (None, None) => {
+                    let dir = std::env::temp_dir()
+                        .join(format!("washboard-emulator-{}", std::process::id()));
+                    let e = Emulator::start(&rig, &dir)
+                        .map_err(anyhow::Error::msg)
+                        .context("starting the emulated rig")?;
+                    let paths = PortPaths::at(&e.arm_path, &e.profiler_path);
+                    if !args.quiet {
+                        eprintln!(
+                            "emulated rig on {} (arm) and {} (profiler)",
+                            e.arm_path.display(),
+                            e.profiler_path.display()
+                        );
+                    }
+                    emulator = Some((e, dir));
+                    paths
+                }
+                _ => bail!("give both --arm-port and --profiler-port, or neither"),
+            }
+        }
+        RigKind::Dem | RigKind::Reduced => bail!(
+            "{}: `{}` scenes cannot run yet: the {} is not built (see the README's status table)",
+            args.rig.display(),
+            rig.kind.as_str(),
+            if rig.kind == RigKind::Dem {
+                "DEM engine"
+            } else {
+                "reduced model"
+            }
+        ),
+    };
+    let circumference = rig.circumference_m().unwrap_or(1.0);
+    let mut analyzer = RotationAnalyzer::new();
+    let params = AnalysisParams::default();
+    let quiet = args.quiet;
+    let result = recorder::record(&rig, &ports, &args.output, &options, |status, rotation| {
+        if !quiet {
+            live_line(status, rotation, circumference, &mut analyzer, &params);
+        }
+    });
+    if !quiet {
+        eprintln!();
+    }
+    if let Some((e, dir)) = emulator {
+        e.stop()
+            .map_err(anyhow::Error::msg)
+            .context("stopping the emulated rig")?;
+        let _ = std::fs::remove_dir(dir);
+    }
+    let outcome = result.with_context(|| format!("recording {}", args.output.display()))?;
+    println!(
+        "wrote session {} to {}: {} rotations, status {}, {} dropped frames, {} bad frames",
+        outcome.meta.id,
+        args.output.display(),
+        outcome.rotations,
+        outcome.meta.status.as_str(),
+        outcome.dropped_frames,
+        outcome.bad_frames
+    );
+    Ok(())
+}
+
+/// Refuses to overwrite anything but an old session (with --force).
+pub fn prepare_output(out: &Path, force: bool) -> anyhow::Result<()> {
+    if !out.exists() {
+        return Ok(());
+    }
+    if !force {
+        bail!(
+            "{}: already exists; choose another output directory or pass --force",
+            out.display()
+        );
+    }
+    if !out.join(washboard_session::store::META_FILE).is_file() {
+        bail!(
+            "{}: exists and is not a session directory; not replacing it",
+            out.display()
+        );
+    }
+    std::fs::remove_dir_all(out).with_context(|| format!("removing {}", out.display()))
+}
+
+fn live_line(
+    status: &LiveStatus,
+    rotation: &Rotation,
+    circumference_m: f64,
+    analyzer: &mut RotationAnalyzer,
+    params: &AnalysisParams,
+) {
+    let metrics = analyzer.analyze(
+        &Profile::new(&rotation.profile.height_m, circumference_m),
+        params,
+    );
+    let ripples = match (metrics.pattern, metrics.ripple_count, metrics.amplitude_m) {
+        (true, Some(n), Some(a)) => format!("{n} ripples, {:.1} mm", a * 1e3),
+        _ => "flat".to_string(),
+    };
+    eprint!(
+        "\rrotation {:>5} | {:.3} m/s | dropped {} | bad {} | {ripples}      ",
+        status.rotation, status.speed_m_s, status.dropped_frames, status.bad_frames
+    );
+    let _ = std::io::stderr().flush();
+}
