@@ -381,7 +381,8 @@ impl RotationAnalyzer {
                 .ceil()
                 .max(1.0) as i64;
             let zh = &self.zh;
-            let at = |i: i64| zh[i.rem_euclid(n as i64) as usize] / nf;
+            let inv_n = 1.0 / nf;
+            let at = |i: i64| zh[i.rem_euclid(n as i64) as usize] * inv_n;
             // The crest on the sharper profile: its maximum within `w` samples
             // of the detected crest (the detection low-pass moves the crest of
             // an asymmetric ripple by up to about a kernel width).
@@ -415,7 +416,7 @@ impl RotationAnalyzer {
             // leak into crest-tracking drift. (On the sharper profile the
             // rounded top of a ripple is flat within the noise over millimetres,
             // which makes positions noisier, not better.)
-            let k_top = ((3.0 * kc_det).ceil() as usize).min(n / 2 - 1);
+            let k_top = ((2.5 * kc_det).ceil() as usize).min(n / 2 - 1);
             self.zspec.clear();
             self.zspec
                 .extend((0..=k_top).map(|k| st.bins[k] * self.gains_d[k]));
@@ -449,12 +450,16 @@ impl RotationAnalyzer {
                     let len = (to as i64 - from as i64).rem_euclid(ni).max(1);
                     let sgn = if down { -1.0 } else { 1.0 };
                     let (mut bi, mut bv) = (from as i64, f64::MIN);
+                    let mut idx = from % n;
                     for j in 0..=len {
-                        let i = from as i64 + j;
-                        let v = sgn * slope(i);
+                        let v = sgn * sl[idx];
                         if v > bv {
                             bv = v;
-                            bi = i;
+                            bi = from as i64 + j;
+                        }
+                        idx += 1;
+                        if idx == n {
+                            idx = 0;
                         }
                     }
                     let (a, b, cc) = (sgn * slope(bi - 1), bv, sgn * slope(bi + 1));
@@ -636,12 +641,13 @@ fn refine_crest(zs: &[Complex64], k_from: usize, n: usize, x0: f64) -> f64 {
     let nf = n as f64;
     let mut x = x0;
     for _ in 0..2 {
-        let a = 2.0 * std::f64::consts::PI * x / nf;
+        let w0 = 2.0 * std::f64::consts::PI / nf;
+        let a = w0 * x;
         let step = Complex64::new(a.cos(), a.sin());
         let mut ph = Complex64::new(0.0, a * k_from as f64).exp();
         let (mut d1, mut d2) = (0.0, 0.0);
         for (k, zk) in zs.iter().enumerate().skip(k_from) {
-            let w = 2.0 * std::f64::consts::PI * k as f64 / nf;
+            let w = w0 * k as f64;
             let e = *zk * ph;
             d1 -= w * e.im;
             d2 -= w * w * e.re;

@@ -46,8 +46,12 @@ pub fn detect_crests(z: &[f64], hysteresis: f64, min_relative_height: f64) -> Ve
     let mut crests: Vec<usize> = Vec::new();
     let mut looking_for_max = true;
     let (mut ext_v, mut ext_i) = (z[g], g);
-    for step in 1..=n {
-        let i = (g + step) % n;
+    let mut i = g;
+    for _ in 1..=n {
+        i += 1;
+        if i == n {
+            i = 0;
+        }
         let v = z[i];
         if looking_for_max {
             if v > ext_v {

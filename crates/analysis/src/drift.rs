@@ -79,10 +79,11 @@ pub(crate) fn refine_xcorr(
         }
         SubsampleMethod::Newton => {
             let mut tau = best as f64;
+            let w0 = 2.0 * PI / nf;
             for _ in 0..6 {
                 let (mut d1, mut d2) = (0.0, 0.0);
                 for &(k, c) in cross {
-                    let w = 2.0 * PI * k as f64 / nf;
+                    let w = w0 * k as f64;
                     let a = w * tau;
                     let e = c * Complex64::new(a.cos(), a.sin());
                     d1 -= w * e.im;

@@ -75,11 +75,21 @@ pub(crate) fn envelope_patch(
     env.resize(n, 0.0);
     let half = w / 2;
     let mut acc: f64 = (0..w).map(|j| z[(j + n - half) % n].powi(2)).sum();
-    for (i, e) in env.iter_mut().enumerate() {
+    // Leaving and entering sample indices, wrapped by comparison (no
+    // division in the loop).
+    let mut out = (n - half % n) % n;
+    let mut inn = (out + w) % n;
+    for e in env.iter_mut() {
         *e = acc / w as f64;
-        let out = (i + n - half) % n;
-        let inn = (i + n - half + w) % n;
         acc += z[inn] * z[inn] - z[out] * z[out];
+        out += 1;
+        if out == n {
+            out = 0;
+        }
+        inn += 1;
+        if inn == n {
+            inn = 0;
+        }
     }
     let (peak_index, max_e) = env
         .iter()
@@ -111,8 +121,12 @@ pub(crate) fn envelope_patch(
     // Longest circular run above the threshold, scanning from a sample below it.
     let (mut best_start, mut best_len) = (0usize, 0usize);
     let mut run_start = None;
+    let mut i = below;
     for step in 1..=n {
-        let i = (below + step) % n;
+        i += 1;
+        if i == n {
+            i = 0;
+        }
         if env[i] > thr {
             if run_start.is_none() {
                 run_start = Some(step);

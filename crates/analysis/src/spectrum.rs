@@ -210,6 +210,7 @@ pub fn dtft_with_derivatives(y: &[f64], f: f64) -> (Complex64, Complex64, Comple
     let n = y.len();
     let nf = n as f64;
     let w = -2.0 * PI * f / nf;
+    let inv_n = 1.0 / nf;
     let step = Complex64::new(w.cos(), w.sin());
     let mut x0 = Complex64::new(0.0, 0.0);
     let mut x1 = Complex64::new(0.0, 0.0);
@@ -221,7 +222,7 @@ pub fn dtft_with_derivatives(y: &[f64], f: f64) -> (Complex64, Complex64, Comple
             ph = Complex64::new(a.cos(), a.sin());
         }
         let t = ph * v;
-        let u = i as f64 / nf; // d/df of the phase is -2 pi i u
+        let u = i as f64 * inv_n; // d/df of the phase is -2 pi i u
         x0 += t;
         x1 += t * u;
         x2 += t * (u * u);
