@@ -21,7 +21,7 @@
 //! | amplitude | amplitude of the dominant Fourier component (`fourier_amplitude_m`, a sinusoid's semi-amplitude) | mean crest height above the two adjacent troughs (`amplitude_m`, peak-to-trough) |
 //! | wavelength | `C / fft_wavenumber` | `C / ripple_count`, local crest spacing |
 //! | patch | windowed energy of the band-passed profile ([`patch`]) | gaps between crests |
-//! | drift | band-limited circular cross-correlation, Newton sub-sample refinement ([`drift_xcorr`]) | crest tracking, median displacement ([`drift_tracking`]) |
+//! | drift | band-limited circular cross-correlation, Newton sub-sample refinement ([`drift_xcorr`]) | tracking of crests or of steep (lee) faces, whichever pairs up more consistently, median displacement ([`drift_tracking`]) |
 //!
 //! Across rotations ([`analyze_session`]): drift (m per rotation, m/s),
 //! growth rate, onset by a CUSUM whose false-alarm rate is computed from
