@@ -227,11 +227,14 @@ fn run(dir: &Path, args: &[String]) -> Result<(), DemError> {
     };
     writeln!(ke, "0 {:.10e} {:.10e}", translational_ke(&sim), ycm(&sim)).unwrap();
     let mut done = 0;
+    let mut cpu = 0.0;
     while done < steps {
         let n = 1000.min(steps - done);
         let t0 = Instant::now();
+        let c0 = bench_util::thread_cpu_s().unwrap_or(0.0);
         sim.run_steps(n)?;
         wall += t0.elapsed().as_secs_f64();
+        cpu += bench_util::thread_cpu_s().unwrap_or(0.0) - c0;
         done += n;
         writeln!(
             ke,
@@ -247,14 +250,17 @@ fn run(dir: &Path, args: &[String]) -> Result<(), DemError> {
     })?;
     write_grain_csv(&dir.join("ours_final.csv"), &sim.to_grain_inits())?;
     let rate = sim.len() as f64 * steps as f64 / wall;
-    std::fs::write(dir.join("ours_rate.txt"), format!("{rate:e} {wall:e}\n")).map_err(
-        |source| DemError::Io {
-            path: dir.join("ours_rate.txt"),
-            source,
-        },
-    )?;
+    let cpu_rate = sim.len() as f64 * steps as f64 / cpu;
+    std::fs::write(
+        dir.join("ours_rate.txt"),
+        format!("{rate:e} {cpu_rate:e}\n"),
+    )
+    .map_err(|source| DemError::Io {
+        path: dir.join("ours_rate.txt"),
+        source,
+    })?;
     println!(
-        "washboard-dem: {} disks, {steps} steps in {wall:.2} s, {threads} thread(s): {rate:.3e} particle-steps/s ({} neighbour builds)",
+        "washboard-dem: {} disks, {steps} steps in {wall:.2} s wall, {cpu:.2} s CPU (main thread), {threads} thread(s): {rate:.3e} particle-steps/s wall, {cpu_rate:.3e} per CPU-s ({} neighbour builds)",
         sim.len(),
         sim.neighbour_builds()
     );
@@ -278,6 +284,7 @@ fn compare(dir: &Path) {
     // Thermo rows: step atoms ke ycm.
     let mut lmp_rows: Vec<(u64, f64, f64)> = Vec::new();
     let mut loop_time = None;
+    let mut cpu_use: Option<f64> = None;
     let mut atoms = 0usize;
     for line in log.lines() {
         let f: Vec<&str> = line.split_whitespace().collect();
@@ -294,6 +301,11 @@ fn compare(dir: &Path) {
         }
         if line.starts_with("Loop time of") {
             loop_time = f.get(3).and_then(|v| v.parse::<f64>().ok());
+        }
+        if line.contains("% CPU use") {
+            cpu_use = f
+                .first()
+                .and_then(|v| v.trim_end_matches('%').parse::<f64>().ok());
         }
     }
     let ours: Vec<(u64, f64, f64)> = std::fs::read_to_string(dir.join("ours_ke.txt"))
@@ -366,18 +378,24 @@ fn compare(dir: &Path) {
         lg.len(),
         og.len()
     );
-    let ours_rate: Option<f64> = std::fs::read_to_string(dir.join("ours_rate.txt"))
-        .ok()
-        .and_then(|s| s.split_whitespace().next().and_then(|v| v.parse().ok()));
-    if let (Some(lt), Some(or)) = (loop_time, ours_rate) {
+    let rates: Vec<f64> = std::fs::read_to_string(dir.join("ours_rate.txt"))
+        .unwrap_or_default()
+        .split_whitespace()
+        .filter_map(|v| v.parse().ok())
+        .collect();
+    if let (Some(lt), [or, ocpu]) = (loop_time, rates.as_slice()) {
         let lr = atoms as f64 * steps as f64 / lt;
+        let cu = cpu_use.unwrap_or(100.0) / 100.0;
+        let lcpu = lr / cu;
         println!(
-            "LAMMPS: {atoms} disks, {steps} steps, loop time {lt:.2} s: {lr:.3e} particle-steps/s"
+            "LAMMPS: {atoms} disks, {steps} steps, loop time {lt:.2} s ({:.1}% CPU use): {lr:.3e} particle-steps/s wall, {lcpu:.3e} per CPU-s",
+            cu * 100.0
         );
-        println!("washboard-dem: {or:.3e} particle-steps/s");
+        println!("washboard-dem: {or:.3e} particle-steps/s wall, {ocpu:.3e} per CPU-s");
         println!(
-            "speed ratio washboard-dem / LAMMPS = {:.2} (target >= 2)",
-            or / lr
+            "speed ratio washboard-dem / LAMMPS = {:.2} wall, {:.2} CPU time (target >= 2)",
+            or / lr,
+            ocpu / lcpu
         );
     } else {
         println!("missing LAMMPS loop time or our rate");

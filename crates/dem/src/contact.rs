@@ -45,6 +45,9 @@ pub(crate) struct PairInput<'a> {
     /// Time increment for the tangential springs (0 for a force evaluation
     /// that must not advance them).
     pub dt_s: f64,
+    /// Overlap fraction (of the smaller radius) above which a pair is
+    /// reported.
+    pub overlap_limit: f64,
 }
 
 /// Largest overlap fraction seen and where.
@@ -83,6 +86,8 @@ pub(crate) fn pair_rows(
     let l = inp.length_m;
     let half = 0.5 * l;
     let Law { k_n, k_t, mu, .. } = inp.law;
+    let inv_kt = 1.0 / k_t;
+    let limit = inp.overlap_limit;
     let dt = inp.dt_s;
     let mut worst = MaxOverlap::default();
     let base = start[rows.start] as usize;
@@ -113,16 +118,20 @@ pub(crate) fn pair_rows(
             }
             let d = d2.sqrt();
             let delta = rs - d;
-            let frac = if d > 0.0 {
-                delta / ri.min(rj)
-            } else {
-                f64::INFINITY
-            };
-            if frac > worst.fraction {
-                worst = MaxOverlap {
-                    fraction: frac,
-                    body: i,
+            // Blow-up watch without a division: only a pair beyond the limit
+            // computes its fraction (d = 0 gives an infinite fraction).
+            if delta > limit * ri.min(rj) {
+                let frac = if d > 0.0 {
+                    delta / ri.min(rj)
+                } else {
+                    f64::INFINITY
                 };
+                if frac > worst.fraction {
+                    worst = MaxOverlap {
+                        fraction: frac,
+                        body: i,
+                    };
+                }
             }
             let inv_d = 1.0 / d;
             let (nx, ny) = (dx * inv_d, dy * inv_d);
@@ -131,13 +140,18 @@ pub(crate) fn pair_rows(
             let vn = dvx * nx + dvy * ny;
             let vt = dvy * nx - dvx * ny + (rio + rj * oj);
             let f_n = k_n * delta + damping[s] * vn;
-            let mut xi_t = hist[s] + vt * dt;
-            let mut f_t = -k_t * xi_t;
+            // Coulomb cap, written as selects so sliding contacts cost no
+            // branch mispredictions.
+            let xi_trial = hist[s] + vt * dt;
+            let f_trial = -k_t * xi_trial;
             let cap = mu * f_n.abs();
-            if f_t.abs() > cap {
-                f_t = cap.copysign(f_t);
-                xi_t = -f_t / k_t;
-            }
+            let sliding = f_trial.abs() > cap;
+            let f_t = if sliding {
+                cap.copysign(f_trial)
+            } else {
+                f_trial
+            };
+            let xi_t = if sliding { -f_t * inv_kt } else { xi_trial };
             hist[s] = xi_t;
             let (fx, fy) = (-f_n * nx - f_t * ny, -f_n * ny + f_t * nx);
             out[s] = [fx, fy, f_t];
@@ -247,7 +261,7 @@ pub(crate) fn gather_chunk(
                             body: i,
                         };
                     }
-                } else {
+                } else if wx[0] != 0.0 {
                     wx[0] = 0.0;
                 }
             }
@@ -266,7 +280,7 @@ pub(crate) fn gather_chunk(
                             body: i,
                         };
                     }
-                } else {
+                } else if wx[1] != 0.0 {
                     wx[1] = 0.0;
                 }
             }

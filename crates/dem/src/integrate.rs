@@ -13,10 +13,8 @@
 //! has `(0, 0, 0)`, a body with imposed horizontal velocity `(0, 1/m, 1/I)`,
 //! a body with locked rotation `(1/m, 1/m, 0)`.
 
-use crate::neighbour::min_image;
-
-/// Stage 1 on a chunk of bodies; returns the largest squared displacement
-/// since the last neighbour build.
+/// Stage 1 on a chunk of bodies; returns the largest squared drift speed
+/// (so `sqrt(max) * dt` bounds every body's displacement in this step).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn kick_drift(
     pos: &mut [[f64; 2]],
@@ -24,20 +22,17 @@ pub(crate) fn kick_drift(
     vp: &mut [[f64; 3]],
     force: &[[f64; 3]],
     inv: &[[f64; 3]],
-    ref_pos: &[[f64; 2]],
     dt: f64,
     length: f64,
 ) -> f64 {
     let h = 0.5 * dt;
-    let half_l = 0.5 * length;
     let mut worst = 0.0_f64;
-    for (((((p, v), w), f), m), r) in pos
+    for ((((p, v), w), f), m) in pos
         .iter_mut()
         .zip(vel.iter_mut())
         .zip(vp.iter_mut())
         .zip(force)
         .zip(inv)
-        .zip(ref_pos)
     {
         let a = [f[0] * m[0], f[1] * m[1], f[2] * m[2]];
         v[0] += h * a[0];
@@ -55,13 +50,11 @@ pub(crate) fn kick_drift(
         p[0] = x;
         p[1] += v[1] * dt;
         *w = [v[0] + h * a[0], v[1] + h * a[1], v[2] + h * a[2]];
-        let dx = min_image(p[0] - r[0], length, half_l);
-        let dy = p[1] - r[1];
-        let d2 = dx * dx + dy * dy;
+        let v2 = v[0] * v[0] + v[1] * v[1];
         // NaN never compares greater, so a non-finite body is caught by the
         // finiteness check, not here.
-        if d2 > worst {
-            worst = d2;
+        if v2 > worst {
+            worst = v2;
         }
     }
     worst

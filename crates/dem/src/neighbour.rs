@@ -2,8 +2,9 @@
 //!
 //! The list is a half list in compressed-row form: row `i` holds the
 //! partners `j > i` (internal indices, sorted) whose distance is below
-//! `r_i + r_j + skin`. It is rebuilt when some body has moved more than
-//! `skin / 2` since the last build, so no contact can be missed in between.
+//! `r_i + r_j + skin`. It is rebuilt when some body may have moved more than
+//! `skin / 2` since the last build (bound: the sum over steps of the largest
+//! speed times dt), so no contact can be missed in between.
 //!
 //! Cells are sized for the small grains (`2 r_max + skin`), so a big body
 //! (the wheel, 12.5 grain diameters) would make them huge; big bodies are
@@ -43,8 +44,10 @@ pub(crate) struct NeighbourList {
     pub in_start: Vec<u32>,
     /// Pair slots by second member.
     pub in_pair: Vec<u32>,
-    /// Positions at the last build.
-    pub ref_pos: Vec<[f64; 2]>,
+    /// Upper bound on any body's displacement since the last build (m): the
+    /// sum over steps of the largest drift speed times dt. Cheaper than
+    /// comparing positions with a copy, and conservative.
+    pub moved_bound_m: f64,
     /// Number of builds so far.
     pub builds: u64,
     /// Whether the list matches the current bodies (false forces a build).
@@ -245,8 +248,7 @@ impl NeighbourList {
         self.out.resize(total, [0.0; 3]);
         self.in_start = in_start;
         self.in_pair = in_pair;
-        self.ref_pos.clear();
-        self.ref_pos.extend_from_slice(inp.pos);
+        self.moved_bound_m = 0.0;
         self.builds += 1;
         self.valid = true;
         Ok(())

@@ -195,8 +195,8 @@ pub struct SimParams {
     /// `-b I omega`), used only to settle beds quickly. Default 0.
     pub background_damping_1_s: f64,
     /// Worker threads for the force and integration stages; 0 = rayon's
-    /// global pool. Results do not depend on this (deterministic
-    /// reductions). Default 0.
+    /// global pool, 1 = everything on the calling thread. Results do not
+    /// depend on this (deterministic reductions). Default 0.
     pub threads: usize,
     /// Below this many bodies everything runs on the calling thread.
     /// Default 4096.

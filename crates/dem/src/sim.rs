@@ -318,7 +318,7 @@ impl Simulation {
         let sp = &params.sim;
         let c = &params.contact;
         let n = st.len();
-        let pool = if sp.threads > 0 {
+        let pool = if sp.threads > 1 {
             Some(Arc::new(
                 rayon::ThreadPoolBuilder::new()
                     .num_threads(sp.threads)
@@ -521,6 +521,7 @@ impl Simulation {
             length_m: sp.length_m,
             law: self.law,
             dt_s: dt_slip,
+            overlap_limit: sp.blowup.max_overlap_fraction,
         };
         let nl = &mut self.nl;
         let n = self.id.len();
@@ -634,15 +635,14 @@ impl Simulation {
         let dt = self.dt;
         let l = self.params.sim.length_m;
         let parallel = self.parallel();
-        let max_d2 = if parallel {
+        let max_v2 = if parallel {
             self.pos
                 .par_chunks_mut(BODY_CHUNK)
                 .zip(self.vel.par_chunks_mut(BODY_CHUNK))
                 .zip(self.vp.par_chunks_mut(BODY_CHUNK))
                 .zip(self.force.par_chunks(BODY_CHUNK))
                 .zip(self.inv.par_chunks(BODY_CHUNK))
-                .zip(self.nl.ref_pos.par_chunks(BODY_CHUNK))
-                .map(|(((((p, v), w), f), m), r)| kick_drift(p, v, w, f, m, r, dt, l))
+                .map(|((((p, v), w), f), m)| kick_drift(p, v, w, f, m, dt, l))
                 .reduce(|| 0.0, f64::max)
         } else {
             kick_drift(
@@ -651,13 +651,12 @@ impl Simulation {
                 &mut self.vp,
                 &self.force,
                 &self.inv,
-                &self.nl.ref_pos,
                 dt,
                 l,
             )
         };
-        let half_skin = 0.5 * self.skin;
-        if !self.nl.valid || max_d2 > half_skin * half_skin {
+        self.nl.moved_bound_m += max_v2.sqrt() * dt;
+        if !self.nl.valid || self.nl.moved_bound_m > 0.5 * self.skin {
             self.rebuild()?;
         }
         let worst = self.compute_forces(dt, dt);

@@ -70,3 +70,12 @@ pub fn throughput(sim: &mut Simulation, warm: u64, min_s: f64) -> Result<(f64, u
         batch = (batch * 2).min(((min_s - el) / el * steps as f64).ceil() as u64 + 1);
     }
 }
+
+/// CPU time of the calling thread (s), from /proc/thread-self/schedstat;
+/// `None` where unavailable. On this shared machine wall time includes
+/// time taken by other users' processes; CPU time does not.
+pub fn thread_cpu_s() -> Option<f64> {
+    let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    let ns: f64 = s.split_whitespace().next()?.parse().ok()?;
+    Some(ns * 1e-9)
+}
