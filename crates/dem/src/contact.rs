@@ -1,14 +1,25 @@
-//! Contact forces: grain-grain pairs from the neighbour list, then a
-//! per-body gather that adds walls and gravity.
+//! Contact forces: grain-grain pairs from the neighbour list, walls,
+//! gravity, and the closing half kick of the integrator, in one fused pass.
 //!
-//! Pair stage: each listed pair is evaluated once (half list), in parallel
-//! chunks; its force on the first member and its tangential force are
-//! stored in the pair's slot, and its tangential spring is updated in
-//! place. Gather stage: each body sums the slots of its own row and of its
-//! transposed row in a fixed order. Nobody writes another body's force, so
-//! the result is bit-identical for any number of threads. (A full list
-//! would avoid the gather but evaluates every contact twice; the half list
-//! plus gather costs one extra pass over 3 doubles per pair.)
+//! Each listed pair is evaluated once (half list). Bodies are processed in
+//! fixed chunks of [`CHUNK`] consecutive rows (independent of the thread
+//! count). Within a chunk, a pair's reaction on its second member `j` is
+//! accumulated directly into `j`'s slot of a chunk-local accumulator when
+//! `j` is in the same chunk; otherwise (the chunk boundary, the periodic
+//! seam, the big bodies stored last) it is written to the pair's output slot
+//! and `j` is *deferred*. At the end of row `i` every same-chunk reaction on
+//! `i` has arrived (they come from rows `< i`), so a body that is not
+//! deferred is finished on the spot: walls, drag, gravity, half kick. A
+//! second pass finishes the deferred bodies by subtracting their cross-chunk
+//! slots in slot order. The summation order of every force therefore
+//! depends only on the neighbour list, never on which thread ran which
+//! chunk: results are bit-identical for any number of threads, and chunks
+//! run in parallel without sharing writable memory.
+//!
+//! Force on body `i`, in this order: `((0 - same-chunk reactions in slot
+//! order) + own-row sum) - cross-chunk reactions in slot order`, then the
+//! floor, the ceiling, drag and gravity; the torque is `r_i` times the same
+//! sum of tangential forces, plus the walls'.
 //!
 //! Force law (pair of reduced mass `m`, overlap `delta`, normal `n` from
 //! `i` to `j`, approach speed `v_n = (v_i - v_j) . n`, slip speed
@@ -21,7 +32,11 @@
 //! restitution is exactly the oscillator's `e`; contact ends when the
 //! overlap does.
 
-use crate::neighbour::{NeighbourList, min_image};
+use crate::neighbour::min_image;
+
+/// Rows per chunk of the force pass (fixed, so results do not depend on
+/// the number of threads).
+pub(crate) const CHUNK: usize = 2048;
 
 /// Constants of the force law.
 #[derive(Debug, Clone, Copy)]
@@ -33,21 +48,33 @@ pub(crate) struct Law {
     pub damp: f64,
 }
 
-/// Read-only body data for the pair stage.
-pub(crate) struct PairInput<'a> {
+/// Read-only data of the force pass.
+pub(crate) struct ForceInput<'a> {
     pub pos: &'a [[f64; 2]],
     /// Velocities used by the dissipative terms (predicted full-step).
     pub vp: &'a [[f64; 3]],
     /// `[radius, inverse mass for the reduced mass (0 if fixed)]`.
     pub prop: &'a [[f64; 2]],
+    pub mass: &'a [f64],
+    pub inertia: &'a [f64],
+    pub inv: &'a [[f64; 3]],
+    pub deferred: &'a [bool],
+    /// Row starts of the neighbour list.
+    pub start: &'a [u32],
     pub length_m: f64,
     pub law: Law,
     /// Time increment for the tangential springs (0 for a force evaluation
     /// that must not advance them).
     pub dt_s: f64,
+    /// `dt` of the closing half kick (0: no kick).
+    pub kick_dt: f64,
     /// Overlap fraction (of the smaller radius) above which a pair is
     /// reported.
     pub overlap_limit: f64,
+    pub gravity: [f64; 2],
+    pub floor_y: Option<f64>,
+    pub ceiling_y: Option<f64>,
+    pub background_damping: f64,
 }
 
 /// Largest overlap fraction seen and where.
@@ -66,120 +93,26 @@ impl MaxOverlap {
             self
         }
     }
-}
-
-/// Pair stage on the rows `rows`; `pj`, `damping`, `hist` and `out` are the
-/// slices of the slots of those rows, `start` the global row starts.
-/// `row_force` (one entry per row) receives the sum over each row of the
-/// force on its first member and of the tangential forces, in slot order.
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn pair_rows(
-    inp: &PairInput<'_>,
-    rows: std::ops::Range<usize>,
-    start: &[u32],
-    pj: &[u32],
-    damping: &[f64],
-    hist: &mut [f64],
-    out: &mut [[f64; 3]],
-    row_force: &mut [[f64; 3]],
-) -> MaxOverlap {
-    let l = inp.length_m;
-    let half = 0.5 * l;
-    let Law { k_n, k_t, mu, .. } = inp.law;
-    let inv_kt = 1.0 / k_t;
-    let limit = inp.overlap_limit;
-    let dt = inp.dt_s;
-    let mut worst = MaxOverlap::default();
-    let base = start[rows.start] as usize;
-    let first = rows.start;
-    for i in rows {
-        let (a, b) = (start[i] as usize - base, start[i + 1] as usize - base);
-        let (mut sfx, mut sfy, mut sft) = (0.0, 0.0, 0.0);
-        if a == b {
-            row_force[i - first] = [0.0; 3];
-            continue;
+    fn note(&mut self, fraction: f64, body: usize) {
+        if fraction > self.fraction {
+            *self = MaxOverlap { fraction, body };
         }
-        let [xi, yi] = inp.pos[i];
-        let ri = inp.prop[i][0];
-        let [vxi, vyi, oi] = inp.vp[i];
-        let rio = ri * oi;
-        for s in a..b {
-            let j = pj[s] as usize;
-            let [xj, yj] = inp.pos[j];
-            let dx = min_image(xj - xi, l, half);
-            let dy = yj - yi;
-            let rj = inp.prop[j][0];
-            let rs = ri + rj;
-            let d2 = dx * dx + dy * dy;
-            if d2 >= rs * rs {
-                hist[s] = 0.0;
-                out[s] = [0.0; 3];
-                continue;
-            }
-            let d = d2.sqrt();
-            let delta = rs - d;
-            // Blow-up watch without a division: only a pair beyond the limit
-            // computes its fraction (d = 0 gives an infinite fraction).
-            if delta > limit * ri.min(rj) {
-                let frac = if d > 0.0 {
-                    delta / ri.min(rj)
-                } else {
-                    f64::INFINITY
-                };
-                if frac > worst.fraction {
-                    worst = MaxOverlap {
-                        fraction: frac,
-                        body: i,
-                    };
-                }
-            }
-            let inv_d = 1.0 / d;
-            let (nx, ny) = (dx * inv_d, dy * inv_d);
-            let [vxj, vyj, oj] = inp.vp[j];
-            let (dvx, dvy) = (vxi - vxj, vyi - vyj);
-            let vn = dvx * nx + dvy * ny;
-            let vt = dvy * nx - dvx * ny + (rio + rj * oj);
-            let f_n = k_n * delta + damping[s] * vn;
-            // Coulomb cap, written as selects so sliding contacts cost no
-            // branch mispredictions.
-            let xi_trial = hist[s] + vt * dt;
-            let f_trial = -k_t * xi_trial;
-            let cap = mu * f_n.abs();
-            let sliding = f_trial.abs() > cap;
-            let f_t = if sliding {
-                cap.copysign(f_trial)
-            } else {
-                f_trial
-            };
-            let xi_t = if sliding { -f_t * inv_kt } else { xi_trial };
-            hist[s] = xi_t;
-            let (fx, fy) = (-f_n * nx - f_t * ny, -f_n * ny + f_t * nx);
-            out[s] = [fx, fy, f_t];
-            sfx += fx;
-            sfy += fy;
-            sft += f_t;
-        }
-        row_force[i - first] = [sfx, sfy, sft];
     }
-    worst
 }
 
-/// Read-only data for the gather stage.
-pub(crate) struct GatherInput<'a> {
-    pub nl: &'a NeighbourList,
-    /// Per-body sums over its own row (see [`pair_rows`]).
-    pub row_force: &'a [[f64; 3]],
-    pub pos: &'a [[f64; 2]],
-    pub vp: &'a [[f64; 3]],
-    pub prop: &'a [[f64; 2]],
-    pub mass: &'a [f64],
-    pub inertia: &'a [f64],
-    pub gravity: [f64; 2],
-    pub floor_y: Option<f64>,
-    pub ceiling_y: Option<f64>,
-    pub law: Law,
-    pub dt_s: f64,
-    pub background_damping: f64,
+/// Writable slices of one chunk: slots `[start[a], start[b])`, bodies `[a, b)`.
+pub(crate) struct ChunkMut<'a> {
+    pub a: usize,
+    pub b: usize,
+    pub pj: &'a [u32],
+    pub damping: &'a [f64],
+    pub hist: &'a mut [f64],
+    pub out: &'a mut [[f64; 3]],
+    pub acc: &'a mut [[f64; 3]],
+    pub partial: &'a mut [[f64; 3]],
+    pub force: &'a mut [[f64; 3]],
+    pub wall_xi: &'a mut [[f64; 2]],
+    pub vel: &'a mut [[f64; 3]],
 }
 
 /// One flat wall contact of a body of mass `m`; returns `(f_n, f_t, new xi)`.
@@ -205,97 +138,184 @@ fn wall(
     (f_n, f_t, x)
 }
 
-/// Gather stage for bodies `[first, first + force.len())`: pair forces,
-/// walls (floor: index 0 of `wall_xi`, ceiling: index 1), gravity and
-/// background drag; then the closing half kick of velocity Verlet
-/// (`v += F inv dt/2`, fused here to save a pass over memory; skipped when
-/// `kick_dt` is 0).
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn gather_chunk(
-    g: &GatherInput<'_>,
-    first: usize,
-    force: &mut [[f64; 3]],
-    wall_xi: &mut [[f64; 2]],
-    vel: &mut [[f64; 3]],
-    inv: &[[f64; 3]],
-    kick_dt: f64,
-) -> MaxOverlap {
-    let nl = g.nl;
+/// Finishes body `i` (local index `k` in the chunk) from its summed pair
+/// force `[fx, fy, sum of tangential forces]`: walls, drag, gravity, store,
+/// half kick.
+#[inline]
+fn finish(
+    g: &ForceInput<'_>,
+    c: &mut ChunkMut<'_>,
+    i: usize,
+    k: usize,
+    p: [f64; 3],
+    worst: &mut MaxOverlap,
+) {
+    let [ri, wi] = g.prop[i];
+    let [mut fx, mut fy, st] = p;
+    let mut tq = ri * st;
+    let m = g.mass[i];
     let dt = g.dt_s;
-    let h = 0.5 * kick_dt;
+    if wi > 0.0 {
+        let y = g.pos[i][1];
+        let [vx, vy, om] = g.vp[i];
+        let wx = &mut c.wall_xi[k];
+        if let Some(yf) = g.floor_y {
+            let delta = ri - (y - yf);
+            if delta > 0.0 {
+                let (f_n, f_t, xi) = wall(&g.law, delta, -vy, vx + om * ri, wx[0], m, dt);
+                wx[0] = xi;
+                fy += f_n;
+                fx += f_t;
+                tq += ri * f_t;
+                worst.note(delta / ri, i);
+            } else if wx[0] != 0.0 {
+                wx[0] = 0.0;
+            }
+        }
+        if let Some(yc) = g.ceiling_y {
+            let delta = ri - (yc - y);
+            if delta > 0.0 {
+                let (f_n, f_t, xi) = wall(&g.law, delta, vy, vx - om * ri, wx[1], m, dt);
+                wx[1] = xi;
+                fy -= f_n;
+                fx += f_t;
+                tq -= ri * f_t;
+                worst.note(delta / ri, i);
+            } else if wx[1] != 0.0 {
+                wx[1] = 0.0;
+            }
+        }
+        if g.background_damping > 0.0 {
+            fx -= g.background_damping * m * vx;
+            fy -= g.background_damping * m * vy;
+            tq -= g.background_damping * g.inertia[i] * om;
+        }
+    }
+    fx += m * g.gravity[0];
+    fy += m * g.gravity[1];
+    c.force[k] = [fx, fy, tq];
+    let h = 0.5 * g.kick_dt;
+    let im = g.inv[i];
+    let v = &mut c.vel[k];
+    v[0] += h * fx * im[0];
+    v[1] += h * fy * im[1];
+    v[2] += h * tq * im[2];
+}
+
+/// The fused pass over one chunk (see the module docs).
+pub(crate) fn force_chunk(g: &ForceInput<'_>, mut c: ChunkMut<'_>) -> MaxOverlap {
+    let l = g.length_m;
+    let half = 0.5 * l;
+    let Law { k_n, k_t, mu, .. } = g.law;
+    let inv_kt = 1.0 / k_t;
+    let limit = g.overlap_limit;
+    let dt = g.dt_s;
     let mut worst = MaxOverlap::default();
-    for (k, (((f, wx), v), im)) in force
-        .iter_mut()
-        .zip(wall_xi.iter_mut())
-        .zip(vel.iter_mut())
-        .zip(inv)
-        .enumerate()
-    {
-        let i = first + k;
-        let [ri, wi] = g.prop[i];
-        let [mut fx, mut fy, sft] = g.row_force[i];
-        let mut tq = ri * sft;
-        let (a, b) = (nl.in_start[i] as usize, nl.in_start[i + 1] as usize);
-        for &s in &nl.in_pair[a..b] {
-            let o = nl.out[s as usize];
-            fx -= o[0];
-            fy -= o[1];
-            tq += ri * o[2];
-        }
-        let m = g.mass[i];
-        if wi > 0.0 {
-            let y = g.pos[i][1];
-            let [vx, vy, om] = g.vp[i];
-            if let Some(yf) = g.floor_y {
-                let delta = ri - (y - yf);
-                if delta > 0.0 {
-                    let (f_n, f_t, xi) = wall(&g.law, delta, -vy, vx + om * ri, wx[0], m, dt);
-                    wx[0] = xi;
-                    fy += f_n;
-                    fx += f_t;
-                    tq += ri * f_t;
-                    let frac = delta / ri;
-                    if frac > worst.fraction {
-                        worst = MaxOverlap {
-                            fraction: frac,
-                            body: i,
-                        };
-                    }
-                } else if wx[0] != 0.0 {
-                    wx[0] = 0.0;
+    let (a, b) = (c.a, c.b);
+    let base = g.start[a] as usize;
+    for i in a..b {
+        let (s0, s1) = (g.start[i] as usize - base, g.start[i + 1] as usize - base);
+        let [xi, yi] = g.pos[i];
+        let ri = g.prop[i][0];
+        let [vxi, vyi, oi] = g.vp[i];
+        let rio = ri * oi;
+        let (mut sfx, mut sfy, mut sft) = (0.0, 0.0, 0.0);
+        for s in s0..s1 {
+            let j = c.pj[s] as usize;
+            let [xj, yj] = g.pos[j];
+            let dx = min_image(xj - xi, l, half);
+            let dy = yj - yi;
+            let rj = g.prop[j][0];
+            let rs = ri + rj;
+            let d2 = dx * dx + dy * dy;
+            if d2 >= rs * rs {
+                if c.hist[s] != 0.0 {
+                    c.hist[s] = 0.0;
                 }
-            }
-            if let Some(yc) = g.ceiling_y {
-                let delta = ri - (yc - y);
-                if delta > 0.0 {
-                    let (f_n, f_t, xi) = wall(&g.law, delta, vy, vx - om * ri, wx[1], m, dt);
-                    wx[1] = xi;
-                    fy -= f_n;
-                    fx += f_t;
-                    tq -= ri * f_t;
-                    let frac = delta / ri;
-                    if frac > worst.fraction {
-                        worst = MaxOverlap {
-                            fraction: frac,
-                            body: i,
-                        };
-                    }
-                } else if wx[1] != 0.0 {
-                    wx[1] = 0.0;
+                if j >= b {
+                    c.out[s] = [0.0; 3];
                 }
+                continue;
             }
-            if g.background_damping > 0.0 {
-                fx -= g.background_damping * m * vx;
-                fy -= g.background_damping * m * vy;
-                tq -= g.background_damping * g.inertia[i] * om;
+            let d = d2.sqrt();
+            let delta = rs - d;
+            // Blow-up watch without a division: only a pair beyond the limit
+            // computes its fraction (d = 0 gives an infinite fraction).
+            if delta > limit * ri.min(rj) {
+                let frac = if d > 0.0 {
+                    delta / ri.min(rj)
+                } else {
+                    f64::INFINITY
+                };
+                worst.note(frac, i);
             }
+            let inv_d = 1.0 / d;
+            let (nx, ny) = (dx * inv_d, dy * inv_d);
+            let [vxj, vyj, oj] = g.vp[j];
+            let (dvx, dvy) = (vxi - vxj, vyi - vyj);
+            let vn = dvx * nx + dvy * ny;
+            let vt = dvy * nx - dvx * ny + (rio + rj * oj);
+            let f_n = k_n * delta + c.damping[s] * vn;
+            // Coulomb cap, written as selects so sliding contacts cost no
+            // branch mispredictions.
+            let xi_trial = c.hist[s] + vt * dt;
+            let f_trial = -k_t * xi_trial;
+            let cap = mu * f_n.abs();
+            let sliding = f_trial.abs() > cap;
+            let f_t = if sliding {
+                cap.copysign(f_trial)
+            } else {
+                f_trial
+            };
+            c.hist[s] = if sliding { -f_t * inv_kt } else { xi_trial };
+            let (fx, fy) = (-f_n * nx - f_t * ny, -f_n * ny + f_t * nx);
+            if j < b {
+                let r = &mut c.acc[j - a];
+                r[0] -= fx;
+                r[1] -= fy;
+                r[2] += f_t;
+            } else {
+                c.out[s] = [fx, fy, f_t];
+            }
+            sfx += fx;
+            sfy += fy;
+            sft += f_t;
         }
-        fx += m * g.gravity[0];
-        fy += m * g.gravity[1];
-        *f = [fx, fy, tq];
-        v[0] += h * fx * im[0];
-        v[1] += h * fy * im[1];
-        v[2] += h * tq * im[2];
+        let k = i - a;
+        let r = c.acc[k];
+        c.acc[k] = [0.0; 3];
+        let p = [r[0] + sfx, r[1] + sfy, r[2] + sft];
+        if g.deferred[i] {
+            c.partial[k] = p;
+        } else {
+            finish(g, &mut c, i, k, p, &mut worst);
+        }
+    }
+    worst
+}
+
+/// Finishes the deferred bodies of one chunk: `def` lists them (global
+/// indices, increasing) with their cross-chunk slots `def_slots[def_start]`.
+pub(crate) fn deferred_chunk(
+    g: &ForceInput<'_>,
+    mut c: ChunkMut<'_>,
+    out: &[[f64; 3]],
+    def: &[u32],
+    def_start: &[u32],
+    def_slots: &[u32],
+) -> MaxOverlap {
+    let mut worst = MaxOverlap::default();
+    for (q, &i) in def.iter().enumerate() {
+        let i = i as usize;
+        let k = i - c.a;
+        let mut p = c.partial[k];
+        for &s in &def_slots[def_start[q] as usize..def_start[q + 1] as usize] {
+            let o = out[s as usize];
+            p[0] -= o[0];
+            p[1] -= o[1];
+            p[2] += o[2];
+        }
+        finish(g, &mut c, i, k, p, &mut worst);
     }
     worst
 }

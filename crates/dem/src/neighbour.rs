@@ -16,9 +16,10 @@
 //! Tangential-spring history is keyed by the pair and carried across
 //! rebuilds by merging the old and new sorted rows.
 //!
-//! For the deterministic parallel force reduction the list also keeps its
-//! transpose (`in_start`, `in_pair`): for grain `j` the pair slots where it
-//! is the second member, in increasing slot order.
+//! For the chunked force pass (see `contact`) the list also records the
+//! *deferred* bodies: those that are the second member of a pair whose first
+//! member lies in another chunk, with those cross-chunk slots in increasing
+//! slot order.
 
 use rayon::prelude::*;
 
@@ -40,10 +41,14 @@ pub(crate) struct NeighbourList {
     pub damping: Vec<f64>,
     /// Per pair: force on `i` (x, y) and the signed tangential force.
     pub out: Vec<[f64; 3]>,
-    /// Transpose row starts, `n + 1` entries.
-    pub in_start: Vec<u32>,
-    /// Pair slots by second member.
-    pub in_pair: Vec<u32>,
+    /// Per body: has cross-chunk incoming slots.
+    pub deferred: Vec<bool>,
+    /// Deferred bodies, increasing.
+    pub def: Vec<u32>,
+    /// Starts of each deferred body's cross-chunk slots (`def.len() + 1`).
+    pub def_start: Vec<u32>,
+    /// Cross-chunk slots, grouped by deferred body, increasing within.
+    pub def_slots: Vec<u32>,
     /// Upper bound on any body's displacement since the last build (m): the
     /// sum over steps of the largest drift speed times dt. Cheaper than
     /// comparing positions with a copy, and conservative.
@@ -223,20 +228,31 @@ impl NeighbourList {
             damping.push(inp.damping_factor * (inp.k_n / w).sqrt());
         }
 
-        // Transpose: pair slots by second member, in increasing slot order.
-        let mut in_start = vec![0u32; n + 1];
-        for &j in &pj {
-            in_start[j as usize + 1] += 1;
+        // Deferred bodies and their cross-chunk slots, in slot order.
+        let chunk_of = |k: usize| k / crate::contact::CHUNK;
+        let mut count = vec![0u32; n];
+        for (&i, &j) in pi.iter().zip(&pj) {
+            if chunk_of(i as usize) != chunk_of(j as usize) {
+                count[j as usize] += 1;
+            }
         }
-        for k in 0..n {
-            in_start[k + 1] += in_start[k];
+        let deferred: Vec<bool> = count.iter().map(|&c| c > 0).collect();
+        let def: Vec<u32> = (0..n as u32).filter(|&j| deferred[j as usize]).collect();
+        let mut def_start = Vec::with_capacity(def.len() + 1);
+        def_start.push(0u32);
+        let mut offset_of = vec![0u32; n];
+        for &j in &def {
+            let s0 = *def_start.last().unwrap_or(&0);
+            offset_of[j as usize] = s0;
+            def_start.push(s0 + count[j as usize]);
         }
-        let mut fill = in_start.clone();
-        let mut in_pair = vec![0u32; total];
-        for (k, &j) in pj.iter().enumerate() {
-            let slot = &mut fill[j as usize];
-            in_pair[*slot as usize] = k as u32;
-            *slot += 1;
+        let mut def_slots = vec![0u32; *def_start.last().unwrap_or(&0) as usize];
+        for (k, (&i, &j)) in pi.iter().zip(&pj).enumerate() {
+            if chunk_of(i as usize) != chunk_of(j as usize) {
+                let o = &mut offset_of[j as usize];
+                def_slots[*o as usize] = k as u32;
+                *o += 1;
+            }
         }
 
         self.start = start;
@@ -246,8 +262,10 @@ impl NeighbourList {
         self.damping = damping;
         self.out.clear();
         self.out.resize(total, [0.0; 3]);
-        self.in_start = in_start;
-        self.in_pair = in_pair;
+        self.deferred = deferred;
+        self.def = def;
+        self.def_start = def_start;
+        self.def_slots = def_slots;
         self.moved_bound_m = 0.0;
         self.builds += 1;
         self.valid = true;

@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
-use crate::contact::{GatherInput, Law, MaxOverlap, PairInput, gather_chunk, pair_rows};
+use crate::contact::{CHUNK, ChunkMut, ForceInput, Law, MaxOverlap, deferred_chunk, force_chunk};
 use crate::error::{BlowUpKind, DemError};
 use crate::integrate::kick_drift;
 use crate::neighbour::{BuildInput, NeighbourList, min_image};
@@ -97,7 +97,8 @@ pub struct Simulation {
     rot_locked: Vec<bool>,
     wall_xi: Vec<[f64; 2]>,
     ncontact: Vec<u32>,
-    row_force: Vec<[f64; 3]>,
+    acc: Vec<[f64; 3]>,
+    partial: Vec<[f64; 3]>,
     n_small: usize,
     nl: NeighbourList,
     skin: f64,
@@ -126,7 +127,6 @@ impl std::fmt::Debug for Simulation {
     }
 }
 
-const PAIR_CHUNK: usize = 8192;
 const BODY_CHUNK: usize = 2048;
 
 fn median(v: &[f64]) -> f64 {
@@ -419,7 +419,8 @@ impl Simulation {
             rot_locked: st.rotation_locked.clone(),
             wall_xi: vec![[0.0; 2]; n],
             ncontact: vec![0; n],
-            row_force: vec![[0.0; 3]; n],
+            acc: vec![[0.0; 3]; n],
+            partial: vec![[0.0; 3]; n],
             n_small,
             nl: NeighbourList::default(),
             skin,
@@ -509,109 +510,177 @@ impl Simulation {
         self.nl.build(&inp)
     }
 
-    /// Pair stage then gather stage (with the closing half kick when
-    /// `kick_dt` > 0); returns the worst overlap.
+    /// The fused force pass (pairs, walls, gravity and the closing half
+    /// kick when `kick_dt` > 0; see `contact`); returns the worst overlap.
     fn compute_forces(&mut self, dt_slip: f64, kick_dt: f64) -> MaxOverlap {
         let parallel = self.parallel();
         let sp = &self.params.sim;
-        let pin = PairInput {
-            pos: &self.pos,
-            vp: &self.vp,
-            prop: &self.prop,
-            length_m: sp.length_m,
-            law: self.law,
-            dt_s: dt_slip,
-            overlap_limit: sp.blowup.max_overlap_fraction,
-        };
-        let nl = &mut self.nl;
         let n = self.id.len();
-        let w_pairs = if parallel {
-            // Row chunks holding about PAIR_CHUNK slots each.
-            let mut jobs = Vec::new();
-            let (mut pj, mut dm) = (&nl.pj[..], &nl.damping[..]);
-            let (mut hist, mut out) = (&mut nl.hist[..], &mut nl.out[..]);
-            let mut rf = &mut self.row_force[..];
-            let start = &nl.start[..];
-            let mut a = 0usize;
-            while a < n {
-                let target = start[a] as usize + PAIR_CHUNK;
-                let mut b = (a + 1).max(start.partition_point(|&s| (s as usize) < target) - 1);
-                b = b.clamp(a + 1, n);
-                let len = (start[b] - start[a]) as usize;
-                let (pj0, pj1) = pj.split_at(len);
-                let (dm0, dm1) = dm.split_at(len);
-                let (h0, h1) = std::mem::take(&mut hist).split_at_mut(len);
-                let (o0, o1) = std::mem::take(&mut out).split_at_mut(len);
-                let (r0, r1) = std::mem::take(&mut rf).split_at_mut(b - a);
-                jobs.push((a..b, pj0, dm0, h0, o0, r0));
-                (pj, dm, hist, out, rf) = (pj1, dm1, h1, o1, r1);
-                a = b;
-            }
-            jobs.into_par_iter()
-                .map(|(rows, pj, dm, h, o, r)| pair_rows(&pin, rows, start, pj, dm, h, o, r))
-                .reduce(MaxOverlap::default, MaxOverlap::merge)
-        } else {
-            pair_rows(
-                &pin,
-                0..n,
-                &nl.start,
-                &nl.pj,
-                &nl.damping,
-                &mut nl.hist,
-                &mut nl.out,
-                &mut self.row_force,
-            )
-        };
-        let floor_y = match sp.floor {
-            Floor::None => None,
-            Floor::Flat { y_m } => Some(y_m),
-        };
-        let gin = GatherInput {
-            nl: &self.nl,
-            row_force: &self.row_force,
+        let nl = &mut self.nl;
+        let g = ForceInput {
             pos: &self.pos,
             vp: &self.vp,
             prop: &self.prop,
             mass: &self.mass,
             inertia: &self.inertia,
-            gravity: sp.gravity_m_s2,
-            floor_y,
-            ceiling_y: sp.ceiling_y_m,
+            inv: &self.inv,
+            deferred: &nl.deferred,
+            start: &nl.start,
+            length_m: sp.length_m,
             law: self.law,
             dt_s: dt_slip,
+            kick_dt,
+            overlap_limit: sp.blowup.max_overlap_fraction,
+            gravity: sp.gravity_m_s2,
+            floor_y: match sp.floor {
+                Floor::None => None,
+                Floor::Flat { y_m } => Some(y_m),
+            },
+            ceiling_y: sp.ceiling_y_m,
             background_damping: sp.background_damping_1_s,
         };
-        let w_bodies = if parallel {
-            self.force
-                .par_chunks_mut(BODY_CHUNK)
-                .zip(self.wall_xi.par_chunks_mut(BODY_CHUNK))
-                .zip(self.vel.par_chunks_mut(BODY_CHUNK))
-                .zip(self.inv.par_chunks(BODY_CHUNK))
-                .enumerate()
-                .map(|(c, (((f, w), v), m))| {
-                    gather_chunk(&gin, c * BODY_CHUNK, f, w, v, m, kick_dt)
-                })
+        let nch = n.div_ceil(CHUNK);
+        let bounds: Vec<usize> = (0..=nch)
+            .map(|c| nl.start[(c * CHUNK).min(n)] as usize)
+            .collect();
+        let mut chunks = Vec::with_capacity(nch);
+        {
+            let (mut hist, mut out) = (&mut nl.hist[..], &mut nl.out[..]);
+            let mut acc = self.acc.chunks_mut(CHUNK);
+            let mut partial = self.partial.chunks_mut(CHUNK);
+            let mut force = self.force.chunks_mut(CHUNK);
+            let mut wall = self.wall_xi.chunks_mut(CHUNK);
+            let mut vel = self.vel.chunks_mut(CHUNK);
+            for c in 0..nch {
+                let len = bounds[c + 1] - bounds[c];
+                let (h0, h1) = std::mem::take(&mut hist).split_at_mut(len);
+                let (o0, o1) = std::mem::take(&mut out).split_at_mut(len);
+                (hist, out) = (h1, o1);
+                let (Some(ac), Some(pa), Some(fo), Some(wa), Some(ve)) = (
+                    acc.next(),
+                    partial.next(),
+                    force.next(),
+                    wall.next(),
+                    vel.next(),
+                ) else {
+                    break;
+                };
+                chunks.push(ChunkMut {
+                    a: c * CHUNK,
+                    b: ((c + 1) * CHUNK).min(n),
+                    pj: &nl.pj[bounds[c]..bounds[c + 1]],
+                    damping: &nl.damping[bounds[c]..bounds[c + 1]],
+                    hist: h0,
+                    out: o0,
+                    acc: ac,
+                    partial: pa,
+                    force: fo,
+                    wall_xi: wa,
+                    vel: ve,
+                });
+            }
+        }
+        let mut worst = if parallel {
+            chunks
+                .into_par_iter()
+                .map(|c| force_chunk(&g, c))
                 .reduce(MaxOverlap::default, MaxOverlap::merge)
         } else {
-            gather_chunk(
-                &gin,
-                0,
-                &mut self.force,
-                &mut self.wall_xi,
-                &mut self.vel,
-                &self.inv,
-                kick_dt,
-            )
+            chunks
+                .into_iter()
+                .map(|c| force_chunk(&g, c))
+                .fold(MaxOverlap::default(), MaxOverlap::merge)
         };
-        w_pairs.merge(w_bodies)
+        if !nl.def.is_empty() {
+            let out = &nl.out[..];
+            let mut jobs = Vec::new();
+            let mut partial = self.partial.chunks_mut(CHUNK);
+            let mut force = self.force.chunks_mut(CHUNK);
+            let mut wall = self.wall_xi.chunks_mut(CHUNK);
+            let mut vel = self.vel.chunks_mut(CHUNK);
+            for c in 0..nch {
+                let (a, b) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
+                let (Some(pa), Some(fo), Some(wa), Some(ve)) =
+                    (partial.next(), force.next(), wall.next(), vel.next())
+                else {
+                    break;
+                };
+                let lo = nl.def.partition_point(|&j| (j as usize) < a);
+                let hi = nl.def.partition_point(|&j| (j as usize) < b);
+                if lo == hi {
+                    continue;
+                }
+                jobs.push((
+                    ChunkMut {
+                        a,
+                        b,
+                        pj: &[],
+                        damping: &[],
+                        hist: &mut [],
+                        out: &mut [],
+                        acc: &mut [],
+                        partial: pa,
+                        force: fo,
+                        wall_xi: wa,
+                        vel: ve,
+                    },
+                    lo,
+                    hi,
+                ));
+            }
+            let run = |(c, lo, hi): (ChunkMut<'_>, usize, usize)| {
+                deferred_chunk(
+                    &g,
+                    c,
+                    out,
+                    &nl.def[lo..hi],
+                    &nl.def_start[lo..=hi],
+                    &nl.def_slots,
+                )
+            };
+            let w = if parallel {
+                jobs.into_par_iter()
+                    .map(run)
+                    .reduce(MaxOverlap::default, MaxOverlap::merge)
+            } else {
+                jobs.into_iter()
+                    .map(run)
+                    .fold(MaxOverlap::default(), MaxOverlap::merge)
+            };
+            worst = worst.merge(w);
+        }
+        worst
+    }
+
+    /// Force on the first member of listed pair `k` (x, y, tangential) and
+    /// the overlap, recomputed from the state after the last force pass
+    /// (same predicted velocities, updated spring), or `None` when the pair
+    /// does not touch.
+    fn slot_force(&self, k: usize) -> Option<([f64; 3], f64)> {
+        let l = self.params.sim.length_m;
+        let (i, j) = (self.nl.pi[k] as usize, self.nl.pj[k] as usize);
+        let dx = min_image(self.pos[j][0] - self.pos[i][0], l, 0.5 * l);
+        let dy = self.pos[j][1] - self.pos[i][1];
+        let rs = self.radius[i] + self.radius[j];
+        let d2 = dx * dx + dy * dy;
+        if d2 >= rs * rs || d2 == 0.0 {
+            return None;
+        }
+        let d = d2.sqrt();
+        let (nx, ny) = (dx / d, dy / d);
+        let (vi, vj) = (self.vp[i], self.vp[j]);
+        let vn = (vi[0] - vj[0]) * nx + (vi[1] - vj[1]) * ny;
+        let f_n = self.law.k_n * (rs - d) + self.nl.damping[k] * vn;
+        let f_t = -self.law.k_t * self.nl.hist[k];
+        Some(([-f_n * nx - f_t * ny, -f_n * ny + f_t * nx, f_t], rs - d))
     }
 
     /// Recounts contacts per body (grains and walls) from the last force
     /// evaluation; done at the end of every `step`/`run_steps` call.
     fn refresh_contacts(&mut self) {
         self.ncontact.iter_mut().for_each(|c| *c = 0);
-        for (k, o) in self.nl.out.iter().enumerate() {
-            if o[0] != 0.0 || o[1] != 0.0 {
+        for k in 0..self.nl.pj.len() {
+            if self.slot_force(k).is_some() {
                 self.ncontact[self.nl.pi[k] as usize] += 1;
                 self.ncontact[self.nl.pj[k] as usize] += 1;
             }
@@ -1096,23 +1165,19 @@ impl Simulation {
 
     /// Grain-grain contacts at the last step.
     pub fn contacts(&self) -> Vec<ContactRecord> {
-        let l = self.params.sim.length_m;
         let mut v = Vec::new();
         for k in 0..self.nl.pj.len() {
-            let o = self.nl.out[k];
-            if o[0] == 0.0 && o[1] == 0.0 {
+            let Some((o, overlap_m)) = self.slot_force(k) else {
                 continue;
-            }
+            };
             let (i, j) = (self.nl.pi[k] as usize, self.nl.pj[k] as usize);
-            let dx = min_image(self.pos[j][0] - self.pos[i][0], l, 0.5 * l);
-            let dy = self.pos[j][1] - self.pos[i][1];
             v.push(ContactRecord {
                 id_i: self.id[i],
                 id_j: self.id[j],
                 fx_on_i_n: o[0],
                 fy_on_i_n: o[1],
                 tangential_n: o[2],
-                overlap_m: self.radius[i] + self.radius[j] - dx.hypot(dy),
+                overlap_m,
             });
         }
         v
@@ -1127,7 +1192,10 @@ impl Simulation {
         for k in 0..self.nl.pj.len() {
             let (i, j) = (self.nl.pi[k] as usize, self.nl.pj[k] as usize);
             let (yi, yj) = (self.pos[i][1], self.pos[j][1]);
-            let fy_on_i = self.nl.out[k][1];
+            let Some((o, _)) = self.slot_force(k) else {
+                continue;
+            };
+            let fy_on_i = o[1];
             if yi >= y_m && yj < y_m {
                 f += fy_on_i;
             } else if yj >= y_m && yi < y_m {
