@@ -71,6 +71,8 @@ pub(crate) struct ForceInput<'a> {
     /// Overlap fraction (of the smaller radius) above which a pair is
     /// reported.
     pub overlap_limit: f64,
+    /// Smallest radius of all bodies.
+    pub min_radius: f64,
     pub gravity: [f64; 2],
     pub floor_y: Option<f64>,
     pub ceiling_y: Option<f64>,
@@ -141,7 +143,7 @@ fn wall(
 /// Finishes body `i` (local index `k` in the chunk) from its summed pair
 /// force `[fx, fy, sum of tangential forces]`: walls, drag, gravity, store,
 /// half kick.
-#[inline]
+#[inline(always)]
 fn finish(
     g: &ForceInput<'_>,
     c: &mut ChunkMut<'_>,
@@ -209,6 +211,8 @@ pub(crate) fn force_chunk(g: &ForceInput<'_>, mut c: ChunkMut<'_>) -> MaxOverlap
     let Law { k_n, k_t, mu, .. } = g.law;
     let inv_kt = 1.0 / k_t;
     let limit = g.overlap_limit;
+    // Below this no pair can exceed the limit (the smallest radius times it).
+    let limit_abs = limit * g.min_radius;
     let dt = g.dt_s;
     let mut worst = MaxOverlap::default();
     let (a, b) = (c.a, c.b);
@@ -228,26 +232,23 @@ pub(crate) fn force_chunk(g: &ForceInput<'_>, mut c: ChunkMut<'_>) -> MaxOverlap
             let rj = g.prop[j][0];
             let rs = ri + rj;
             let d2 = dx * dx + dy * dy;
-            if d2 >= rs * rs {
-                if c.hist[s] != 0.0 {
-                    c.hist[s] = 0.0;
-                }
-                if j >= b {
-                    c.out[s] = [0.0; 3];
-                }
-                continue;
-            }
+            // Branch-free: a pair that does not touch gets zero force and a
+            // reset spring through selects (the touching test is a coin flip
+            // for the branch predictor in a dense bed).
+            let touching = d2 < rs * rs;
             let d = d2.sqrt();
             let delta = rs - d;
             // Blow-up watch without a division: only a pair beyond the limit
             // computes its fraction (d = 0 gives an infinite fraction).
-            if delta > limit * ri.min(rj) {
+            if delta > limit_abs && touching {
                 let frac = if d > 0.0 {
                     delta / ri.min(rj)
                 } else {
                     f64::INFINITY
                 };
-                worst.note(frac, i);
+                if frac > limit {
+                    worst.note(frac, i);
+                }
             }
             let inv_d = 1.0 / d;
             let (nx, ny) = (dx * inv_d, dy * inv_d);
@@ -255,10 +256,14 @@ pub(crate) fn force_chunk(g: &ForceInput<'_>, mut c: ChunkMut<'_>) -> MaxOverlap
             let (dvx, dvy) = (vxi - vxj, vyi - vyj);
             let vn = dvx * nx + dvy * ny;
             let vt = dvy * nx - dvx * ny + (rio + rj * oj);
-            let f_n = k_n * delta + c.damping[s] * vn;
+            let f_n = if touching {
+                k_n * delta + c.damping[s] * vn
+            } else {
+                0.0
+            };
             // Coulomb cap, written as selects so sliding contacts cost no
             // branch mispredictions.
-            let xi_trial = c.hist[s] + vt * dt;
+            let xi_trial = if touching { c.hist[s] + vt * dt } else { 0.0 };
             let f_trial = -k_t * xi_trial;
             let cap = mu * f_n.abs();
             let sliding = f_trial.abs() > cap;

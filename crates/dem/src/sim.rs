@@ -100,6 +100,7 @@ pub struct Simulation {
     acc: Vec<[f64; 3]>,
     partial: Vec<[f64; 3]>,
     n_small: usize,
+    min_radius: f64,
     nl: NeighbourList,
     skin: f64,
     dt: f64,
@@ -422,6 +423,7 @@ impl Simulation {
             acc: vec![[0.0; 3]; n],
             partial: vec![[0.0; 3]; n],
             n_small,
+            min_radius: st.radius_m.iter().copied().fold(f64::INFINITY, f64::min),
             nl: NeighbourList::default(),
             skin,
             dt,
@@ -531,6 +533,7 @@ impl Simulation {
             dt_s: dt_slip,
             kick_dt,
             overlap_limit: sp.blowup.max_overlap_fraction,
+            min_radius: self.min_radius,
             gravity: sp.gravity_m_s2,
             floor_y: match sp.floor {
                 Floor::None => None,
