@@ -341,3 +341,126 @@ fn check_passes_every_shipped_file_and_names_the_line_of_a_bad_one() {
         "{e}"
     );
 }
+
+/// A fast emulated rig file (8x real time) in `dir`.
+fn fast_emulated_rig(dir: &Path) -> PathBuf {
+    let text = std::fs::read_to_string(root().join("rig-config/emulated.toml")).unwrap();
+    let path = dir.join("fast.toml");
+    std::fs::write(
+        &path,
+        text.replace(
+            "critical_speed_m_s = 1.5",
+            "critical_speed_m_s = 1.5\nspeedup = 8.0",
+        ),
+    )
+    .unwrap();
+    path
+}
+
+#[test]
+fn run_records_the_emulated_rig_in_one_command() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("run");
+    let rig = fast_emulated_rig(tmp.path());
+    let (stdout, stderr) = ok(&["run", s(&rig), "-o", s(&out), "--rotations", "4"]);
+    assert!(stdout.contains("4 rotations, status complete"), "{stdout}");
+    assert!(stderr.contains("rotation     3"), "live line: {stderr}");
+    let (json, _) = ok(&["inspect", s(&out), "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    assert_eq!(v["source_kind"], "emulated");
+    assert_eq!(v["rotations"], 4);
+    assert_eq!(v["samples_per_rotation"]["min"], 2048);
+    // The scenes whose engines are not built say so.
+    let e = fails(&[
+        "run",
+        "rig-config/dem-tiny.toml",
+        "-o",
+        s(&tmp.path().join("dem")),
+    ]);
+    assert!(e.contains("cannot run yet"), "{e}");
+}
+
+fn spawn_run(rig: &Path, out: &Path) -> std::process::Child {
+    Command::new(env!("CARGO_BIN_EXE_washboard"))
+        .args(["run", s(rig), "-o", s(out), "--quiet"])
+        .current_dir(root())
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap()
+}
+
+fn rotation_count(dir: &Path) -> usize {
+    Session::open(dir).map(|s| s.rotations.len()).unwrap_or(0)
+}
+
+fn wait_for_rotations(dir: &Path, n: usize) {
+    let start = std::time::Instant::now();
+    while rotation_count(dir) < n {
+        assert!(
+            start.elapsed().as_secs() < 60,
+            "no {n} rotations in {}",
+            dir.display()
+        );
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+}
+
+#[test]
+fn ctrl_c_stops_a_recording_cleanly_and_keeps_everything() {
+    let tmp = tempfile::tempdir().unwrap();
+    let rig = fast_emulated_rig(tmp.path());
+    let out = tmp.path().join("interrupted");
+    let mut child = spawn_run(&rig, &out);
+    wait_for_rotations(&out, 3);
+    let live = rotation_count(&out);
+    let pid = child.id().to_string();
+    assert!(
+        Command::new("kill")
+            .args(["-INT", &pid])
+            .status()
+            .unwrap()
+            .success()
+    );
+    let status = child.wait().unwrap();
+    assert!(status.success(), "{status:?}");
+    let s = Session::open(&out).unwrap();
+    assert_eq!(s.meta.status, washboard_session::Status::Aborted);
+    assert!(s.rotations.len() >= live);
+}
+
+#[test]
+fn sigkill_of_the_recorder_loses_no_complete_rotation() {
+    let tmp = tempfile::tempdir().unwrap();
+    let rig = fast_emulated_rig(tmp.path());
+    let mut state = std::process::id() as u64 | 1;
+    for round in 0..3 {
+        let out = tmp.path().join(format!("killed{round}"));
+        let mut child = spawn_run(&rig, &out);
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        let want = 1 + (state >> 33) as usize % 4;
+        wait_for_rotations(&out, want);
+        std::thread::sleep(std::time::Duration::from_millis((state >> 40) % 150));
+        let before = rotation_count(&out);
+        child.kill().unwrap();
+        child.wait().unwrap();
+        let (stdout, _) = ok(&["recover", s(&out)]);
+        assert!(stdout.contains("recovered"), "{stdout}");
+        let s = Session::open(&out).unwrap();
+        assert_eq!(s.meta.status, washboard_session::Status::Recovered);
+        assert!(
+            s.rotations.len() >= before,
+            "round {round}: {} < {before}",
+            s.rotations.len()
+        );
+        let numbers: Vec<u32> = s.rotations.iter().map(|r| r.rotation).collect();
+        assert_eq!(
+            numbers,
+            (0..numbers.len() as u32).collect::<Vec<_>>(),
+            "round {round}"
+        );
+        assert!(s.rotations.iter().all(|r| r.profile.x_m.len() == 2048));
+    }
+}
