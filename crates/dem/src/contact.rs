@@ -1,5 +1,5 @@
 //! Contact forces: grain-grain pairs from the neighbour list, walls,
-//! gravity, and the closing half kick of the integrator, in one fused pass.
+//! drag and gravity, in one fused pass.
 //!
 //! Each listed pair is evaluated once (half list). Bodies are processed in
 //! fixed chunks of [`CHUNK`] consecutive rows (independent of the thread
@@ -57,7 +57,6 @@ pub(crate) struct ForceInput<'a> {
     pub prop: &'a [[f64; 2]],
     pub mass: &'a [f64],
     pub inertia: &'a [f64],
-    pub inv: &'a [[f64; 3]],
     pub deferred: &'a [bool],
     /// Row starts of the neighbour list.
     pub start: &'a [u32],
@@ -66,8 +65,6 @@ pub(crate) struct ForceInput<'a> {
     /// Time increment for the tangential springs (0 for a force evaluation
     /// that must not advance them).
     pub dt_s: f64,
-    /// `dt` of the closing half kick (0: no kick).
-    pub kick_dt: f64,
     /// Overlap fraction (of the smaller radius) above which a pair is
     /// reported.
     pub overlap_limit: f64,
@@ -114,7 +111,6 @@ pub(crate) struct ChunkMut<'a> {
     pub partial: &'a mut [[f64; 3]],
     pub force: &'a mut [[f64; 3]],
     pub wall_xi: &'a mut [[f64; 2]],
-    pub vel: &'a mut [[f64; 3]],
 }
 
 /// One flat wall contact of a body of mass `m`; returns `(f_n, f_t, new xi)`.
@@ -141,8 +137,7 @@ fn wall(
 }
 
 /// Finishes body `i` (local index `k` in the chunk) from its summed pair
-/// force `[fx, fy, sum of tangential forces]`: walls, drag, gravity, store,
-/// half kick.
+/// force `[fx, fy, sum of tangential forces]`: walls, drag, gravity, store.
 #[inline(always)]
 fn finish(
     g: &ForceInput<'_>,
@@ -161,7 +156,12 @@ fn finish(
         let y = g.pos[i][1];
         let [vx, vy, om] = g.vp[i];
         let wx = &mut c.wall_xi[k];
-        if let Some(yf) = g.floor_y {
+        // A body more than a radius away from a wall cannot have touched it
+        // on the previous step, so its spring there is already zero: skip
+        // reading it (saves memory traffic for the bulk of the bed).
+        if let Some(yf) = g.floor_y
+            && y - yf < 2.0 * ri
+        {
             let delta = ri - (y - yf);
             if delta > 0.0 {
                 let (f_n, f_t, xi) = wall(&g.law, delta, -vy, vx + om * ri, wx[0], m, dt);
@@ -174,7 +174,9 @@ fn finish(
                 wx[0] = 0.0;
             }
         }
-        if let Some(yc) = g.ceiling_y {
+        if let Some(yc) = g.ceiling_y
+            && yc - y < 2.0 * ri
+        {
             let delta = ri - (yc - y);
             if delta > 0.0 {
                 let (f_n, f_t, xi) = wall(&g.law, delta, vy, vx - om * ri, wx[1], m, dt);
@@ -196,12 +198,6 @@ fn finish(
     fx += m * g.gravity[0];
     fy += m * g.gravity[1];
     c.force[k] = [fx, fy, tq];
-    let h = 0.5 * g.kick_dt;
-    let im = g.inv[i];
-    let v = &mut c.vel[k];
-    v[0] += h * fx * im[0];
-    v[1] += h * fy * im[1];
-    v[2] += h * tq * im[2];
 }
 
 /// The fused pass over one chunk (see the module docs).

@@ -6,15 +6,23 @@
 //! 2. forces from the new positions, with `v*` in the dashpots and slip
 //!    increments (second order in the dissipative terms too; plain velocity
 //!    Verlet would use the half-step velocity, which lags by `dt/2`);
-//! 3. `v += a_new dt/2` (fused into the contact gather stage).
+//! 3. `v += a_new dt/2`.
+//!
+//! Storage is the equivalent leapfrog form: the engine keeps the half-step
+//! velocity `u = v(t - dt/2)` after each step and merges step 3 with step 1
+//! of the next step (`u += a dt`), which saves a pass over memory per step.
+//! The full-step velocity `v(t) = u + a(t) dt/2` is computed whenever it is
+//! reported. Right after construction `u` is `v(t)` itself and the first
+//! kick is a half kick.
 //!
 //! Without dissipation this is exactly velocity Verlet (symplectic, second
 //! order). Constraints are inverse masses set to zero per axis: a fixed body
 //! has `(0, 0, 0)`, a body with imposed horizontal velocity `(0, 1/m, 1/I)`,
 //! a body with locked rotation `(1/m, 1/m, 0)`.
 
-/// Stage 1 on a chunk of bodies; returns the largest squared drift speed
-/// (so `sqrt(max) * dt` bounds every body's displacement in this step).
+/// Stage 1 on a chunk of bodies, with kick `kick` (`dt`, or `dt/2` for the
+/// first step); returns the largest squared drift speed (so
+/// `sqrt(max) * dt` bounds every body's displacement in this step).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn kick_drift(
     pos: &mut [[f64; 2]],
@@ -23,6 +31,7 @@ pub(crate) fn kick_drift(
     force: &[[f64; 3]],
     inv: &[[f64; 3]],
     dt: f64,
+    kick: f64,
     length: f64,
 ) -> f64 {
     let h = 0.5 * dt;
@@ -35,9 +44,9 @@ pub(crate) fn kick_drift(
         .zip(inv)
     {
         let a = [f[0] * m[0], f[1] * m[1], f[2] * m[2]];
-        v[0] += h * a[0];
-        v[1] += h * a[1];
-        v[2] += h * a[2];
+        v[0] += kick * a[0];
+        v[1] += kick * a[1];
+        v[2] += kick * a[2];
         let mut x = p[0] + v[0] * dt;
         if x >= length {
             x -= length;

@@ -32,7 +32,11 @@ pub struct GrainRecord {
 pub struct GrainView<'a> {
     pub(crate) id: &'a [u32],
     pub(crate) pos: &'a [[f64; 2]],
+    /// Stored (half-step) velocities; see `integrate`.
     pub(crate) vel: &'a [[f64; 3]],
+    pub(crate) inv: &'a [[f64; 3]],
+    /// `dt/2`, or 0 when `vel` already holds full-step velocities.
+    pub(crate) half_dt: f64,
     pub(crate) radius: &'a [f64],
     pub(crate) mass: &'a [f64],
     pub(crate) fixed: &'a [bool],
@@ -51,17 +55,27 @@ impl<'a> GrainView<'a> {
     }
     /// Body `k` (internal order).
     pub fn get(&self, k: usize) -> GrainRecord {
+        let v = self.velocity(k);
         GrainRecord {
             id: self.id[k],
             x_m: self.pos[k][0],
             y_m: self.pos[k][1],
             radius_m: self.radius[k],
-            vx_m_s: self.vel[k][0],
-            vy_m_s: self.vel[k][1],
-            omega_rad_s: self.vel[k][2],
+            vx_m_s: v[0],
+            vy_m_s: v[1],
+            omega_rad_s: v[2],
             mass_kg: self.mass[k],
             fixed: self.fixed[k],
         }
+    }
+    /// Velocity of body `k` at the current time (m/s, m/s, rad/s).
+    pub fn velocity(&self, k: usize) -> [f64; 3] {
+        let (u, f, m, h) = (self.vel[k], self.force[k], self.inv[k], self.half_dt);
+        [
+            u[0] + h * f[0] * m[0],
+            u[1] + h * f[1] * m[1],
+            u[2] + h * f[2] * m[2],
+        ]
     }
     /// All bodies.
     pub fn iter(&self) -> impl Iterator<Item = GrainRecord> + '_ {

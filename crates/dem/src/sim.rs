@@ -84,7 +84,11 @@ pub struct Simulation {
     id: Vec<u32>,
     index_of: Vec<u32>,
     pos: Vec<[f64; 2]>,
+    /// Half-step velocity `v(t - dt/2)` (see `integrate`); the full-step
+    /// velocity is `vel + force * inv * dt/2`, or `vel` itself when `fresh`.
     vel: Vec<[f64; 3]>,
+    /// No step taken since `vel` was set to full-step velocities.
+    fresh: bool,
     vp: Vec<[f64; 3]>,
     force: Vec<[f64; 3]>,
     radius: Vec<f64>,
@@ -279,6 +283,16 @@ impl Simulation {
         }
         sim.t = state.t_s;
         sim.step = state.step;
+        if state.vx_half_m_s.len() == state.len() && !state.is_empty() {
+            for k in 0..state.len() {
+                sim.vel[k] = [
+                    state.vx_half_m_s[k],
+                    state.vy_half_m_s[k],
+                    state.omega_half_rad_s[k],
+                ];
+            }
+            sim.fresh = false;
+        }
         sim.rebuild()?;
         for ((&a, &b), &xi) in state
             .contact_i
@@ -296,16 +310,11 @@ impl Simulation {
                 sim.nl.hist[slot] = s * xi;
             }
         }
-        // Pair outputs for measurements and the profile, without advancing
-        // the springs (forces themselves come from the state).
-        let saved = sim.force.clone();
-        let saved_hist = sim.nl.hist.clone();
-        let saved_wall = sim.wall_xi.clone();
-        sim.compute_forces(0.0, 0.0);
+        // The predicted velocities of the last force pass are not stored;
+        // the full-step velocities stand in for them in measurements until
+        // the next step recomputes them (forces come from the state).
+        sim.vp = (0..sim.len()).map(|k| sim.v_full(k)).collect();
         sim.refresh_contacts();
-        sim.force = saved;
-        sim.nl.hist = saved_hist;
-        sim.wall_xi = saved_wall;
         sim.ke_last_check = sim.kinetic_energy_j();
         Ok(sim)
     }
@@ -408,6 +417,7 @@ impl Simulation {
             vel: (0..n)
                 .map(|k| [st.vx_m_s[k], st.vy_m_s[k], st.omega_rad_s[k]])
                 .collect(),
+            fresh: true,
             vp: vec![[0.0; 3]; n],
             force: vec![[0.0; 3]; n],
             radius: st.radius_m.clone(),
@@ -445,7 +455,7 @@ impl Simulation {
     fn initial_forces(&mut self) -> Result<(), DemError> {
         self.vp.copy_from_slice(&self.vel);
         self.rebuild()?;
-        let w = self.compute_forces(0.0, 0.0);
+        let w = self.compute_forces(0.0);
         self.refresh_contacts();
         self.ke_last_check = self.kinetic_energy_j();
         if w.fraction > self.params.sim.blowup.max_overlap_fraction {
@@ -464,6 +474,7 @@ impl Simulation {
     fn apply_constraints(&mut self, k: usize) {
         let m = self.mass[k];
         let i = self.inertia[k];
+        let v_full = self.v_full(k);
         if self.fixed[k] {
             self.inv[k] = [0.0; 3];
             self.prop[k] = [self.radius[k], 0.0];
@@ -471,15 +482,56 @@ impl Simulation {
             return;
         }
         let mut inv = [1.0 / m, 1.0 / m, 1.0 / i];
-        if let Some(v) = self.imposed_vx[k] {
+        if self.imposed_vx[k].is_some() {
             inv[0] = 0.0;
-            self.vel[k][0] = v;
         }
         if self.rot_locked[k] {
             inv[2] = 0.0;
         }
         self.inv[k] = inv;
         self.prop[k] = [self.radius[k], 1.0 / m];
+        let mut v = v_full;
+        if let Some(vx) = self.imposed_vx[k] {
+            v[0] = vx;
+        }
+        self.set_full_velocity(k, v);
+    }
+
+    /// Full-step velocity of body `k`.
+    #[inline]
+    fn v_full(&self, k: usize) -> [f64; 3] {
+        let u = self.vel[k];
+        if self.fresh {
+            return u;
+        }
+        let h = 0.5 * self.dt;
+        let (f, m) = (self.force[k], self.inv[k]);
+        [
+            u[0] + h * f[0] * m[0],
+            u[1] + h * f[1] * m[1],
+            u[2] + h * f[2] * m[2],
+        ]
+    }
+
+    /// Sets the stored velocity so that the full-step velocity is `v`.
+    fn set_full_velocity(&mut self, k: usize, v: [f64; 3]) {
+        if self.fresh {
+            self.vel[k] = v;
+            return;
+        }
+        let h = 0.5 * self.dt;
+        let (f, m) = (self.force[k], self.inv[k]);
+        self.vel[k] = [
+            v[0] - h * f[0] * m[0],
+            v[1] - h * f[1] * m[1],
+            v[2] - h * f[2] * m[2],
+        ];
+        // Exact for constrained components (zero inverse mass).
+        for c in 0..3 {
+            if m[c] == 0.0 {
+                self.vel[k][c] = v[c];
+            }
+        }
     }
 
     fn index(&self, id: u32) -> Result<usize, DemError> {
@@ -514,7 +566,7 @@ impl Simulation {
 
     /// The fused force pass (pairs, walls, gravity and the closing half
     /// kick when `kick_dt` > 0; see `contact`); returns the worst overlap.
-    fn compute_forces(&mut self, dt_slip: f64, kick_dt: f64) -> MaxOverlap {
+    fn compute_forces(&mut self, dt_slip: f64) -> MaxOverlap {
         let parallel = self.parallel();
         let sp = &self.params.sim;
         let n = self.id.len();
@@ -525,13 +577,11 @@ impl Simulation {
             prop: &self.prop,
             mass: &self.mass,
             inertia: &self.inertia,
-            inv: &self.inv,
             deferred: &nl.deferred,
             start: &nl.start,
             length_m: sp.length_m,
             law: self.law,
             dt_s: dt_slip,
-            kick_dt,
             overlap_limit: sp.blowup.max_overlap_fraction,
             min_radius: self.min_radius,
             gravity: sp.gravity_m_s2,
@@ -553,19 +603,14 @@ impl Simulation {
             let mut partial = self.partial.chunks_mut(CHUNK);
             let mut force = self.force.chunks_mut(CHUNK);
             let mut wall = self.wall_xi.chunks_mut(CHUNK);
-            let mut vel = self.vel.chunks_mut(CHUNK);
             for c in 0..nch {
                 let len = bounds[c + 1] - bounds[c];
                 let (h0, h1) = std::mem::take(&mut hist).split_at_mut(len);
                 let (o0, o1) = std::mem::take(&mut out).split_at_mut(len);
                 (hist, out) = (h1, o1);
-                let (Some(ac), Some(pa), Some(fo), Some(wa), Some(ve)) = (
-                    acc.next(),
-                    partial.next(),
-                    force.next(),
-                    wall.next(),
-                    vel.next(),
-                ) else {
+                let (Some(ac), Some(pa), Some(fo), Some(wa)) =
+                    (acc.next(), partial.next(), force.next(), wall.next())
+                else {
                     break;
                 };
                 chunks.push(ChunkMut {
@@ -579,7 +624,6 @@ impl Simulation {
                     partial: pa,
                     force: fo,
                     wall_xi: wa,
-                    vel: ve,
                 });
             }
         }
@@ -600,11 +644,9 @@ impl Simulation {
             let mut partial = self.partial.chunks_mut(CHUNK);
             let mut force = self.force.chunks_mut(CHUNK);
             let mut wall = self.wall_xi.chunks_mut(CHUNK);
-            let mut vel = self.vel.chunks_mut(CHUNK);
             for c in 0..nch {
                 let (a, b) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
-                let (Some(pa), Some(fo), Some(wa), Some(ve)) =
-                    (partial.next(), force.next(), wall.next(), vel.next())
+                let (Some(pa), Some(fo), Some(wa)) = (partial.next(), force.next(), wall.next())
                 else {
                     break;
                 };
@@ -625,7 +667,6 @@ impl Simulation {
                         partial: pa,
                         force: fo,
                         wall_xi: wa,
-                        vel: ve,
                     },
                     lo,
                     hi,
@@ -707,6 +748,8 @@ impl Simulation {
         let dt = self.dt;
         let l = self.params.sim.length_m;
         let parallel = self.parallel();
+        let kick = if self.fresh { 0.5 * dt } else { dt };
+        self.fresh = false;
         let max_v2 = if parallel {
             self.pos
                 .par_chunks_mut(BODY_CHUNK)
@@ -714,7 +757,7 @@ impl Simulation {
                 .zip(self.vp.par_chunks_mut(BODY_CHUNK))
                 .zip(self.force.par_chunks(BODY_CHUNK))
                 .zip(self.inv.par_chunks(BODY_CHUNK))
-                .map(|((((p, v), w), f), m)| kick_drift(p, v, w, f, m, dt, l))
+                .map(|((((p, v), w), f), m)| kick_drift(p, v, w, f, m, dt, kick, l))
                 .reduce(|| 0.0, f64::max)
         } else {
             kick_drift(
@@ -724,6 +767,7 @@ impl Simulation {
                 &self.force,
                 &self.inv,
                 dt,
+                kick,
                 l,
             )
         };
@@ -731,7 +775,7 @@ impl Simulation {
         if !self.nl.valid || self.nl.moved_bound_m > 0.5 * self.skin {
             self.rebuild()?;
         }
-        let worst = self.compute_forces(dt, dt);
+        let worst = self.compute_forces(dt);
         self.step += 1;
         self.t += dt;
         if worst.fraction > self.params.sim.blowup.max_overlap_fraction {
@@ -762,7 +806,7 @@ impl Simulation {
         let mut ke = 0.0;
         let mut worst = (0.0_f64, 0usize);
         for k in 0..self.id.len() {
-            let [vx, vy, om] = self.vel[k];
+            let [vx, vy, om] = self.v_full(k);
             let [x, y] = self.pos[k];
             if !(x.is_finite()
                 && y.is_finite()
@@ -917,6 +961,8 @@ impl Simulation {
             id: &self.id,
             pos: &self.pos,
             vel: &self.vel,
+            inv: &self.inv,
+            half_dt: if self.fresh { 0.0 } else { 0.5 * self.dt },
             radius: &self.radius,
             mass: &self.mass,
             fixed: &self.fixed,
@@ -935,9 +981,9 @@ impl Simulation {
             id: self.id.clone(),
             x_m: self.pos.iter().map(|p| p[0]).collect(),
             y_m: self.pos.iter().map(|p| p[1]).collect(),
-            vx_m_s: self.vel.iter().map(|v| v[0]).collect(),
-            vy_m_s: self.vel.iter().map(|v| v[1]).collect(),
-            omega_rad_s: self.vel.iter().map(|v| v[2]).collect(),
+            vx_m_s: (0..n).map(|k| self.v_full(k)[0]).collect(),
+            vy_m_s: (0..n).map(|k| self.v_full(k)[1]).collect(),
+            omega_rad_s: (0..n).map(|k| self.v_full(k)[2]).collect(),
             radius_m: self.radius.clone(),
             mass_kg: self.mass.clone(),
             fixed: self.fixed.clone(),
@@ -950,7 +996,11 @@ impl Simulation {
             ceiling_xi_m: self.wall_xi.iter().map(|w| w[1]).collect(),
             ..State::default()
         };
-        debug_assert_eq!(st.x_m.len(), n);
+        if !self.fresh {
+            st.vx_half_m_s = self.vel.iter().map(|v| v[0]).collect();
+            st.vy_half_m_s = self.vel.iter().map(|v| v[1]).collect();
+            st.omega_half_rad_s = self.vel.iter().map(|v| v[2]).collect();
+        }
         for (k, &h) in self.nl.hist.iter().enumerate() {
             if h != 0.0 {
                 st.contact_i.push(self.id[self.nl.pi[k] as usize]);
@@ -1023,9 +1073,9 @@ impl Simulation {
                 x_m: self.pos[k][0],
                 y_m: self.pos[k][1],
                 radius_m: self.radius[k],
-                vx_m_s: self.vel[k][0],
-                vy_m_s: self.vel[k][1],
-                omega_rad_s: self.vel[k][2],
+                vx_m_s: self.v_full(k)[0],
+                vy_m_s: self.v_full(k)[1],
+                omega_rad_s: self.v_full(k)[2],
                 mass_kg: Some(self.mass[k]),
                 fixed: self.fixed[k],
             };
@@ -1068,7 +1118,7 @@ impl Simulation {
     /// Sets a body's velocity (m/s, m/s, rad/s). A fixed body ignores it.
     pub fn set_velocity(&mut self, id: u32, v: [f64; 3]) -> Result<(), DemError> {
         let k = self.index(id)?;
-        self.vel[k] = v;
+        self.set_full_velocity(k, v);
         self.apply_constraints(k);
         Ok(())
     }
@@ -1081,7 +1131,7 @@ impl Simulation {
     /// Sets all velocities of free bodies to zero (keeps imposed ones).
     pub fn zero_velocities(&mut self) {
         for k in 0..self.id.len() {
-            self.vel[k] = [0.0; 3];
+            self.set_full_velocity(k, [0.0; 3]);
             self.apply_constraints(k);
         }
         self.ke_last_check = 0.0;
@@ -1104,7 +1154,7 @@ impl Simulation {
             if self.fixed[k] {
                 continue;
             }
-            let [vx, vy, om] = self.vel[k];
+            let [vx, vy, om] = self.v_full(k);
             ke += 0.5 * self.mass[k] * (vx * vx + vy * vy) + 0.5 * self.inertia[k] * om * om;
         }
         ke
@@ -1231,7 +1281,7 @@ impl Simulation {
             let d = self.radius[k] - (self.pos[k][1] - y_m);
             if d > 0.0 {
                 let c = self.law.damp * (self.mass[k] * self.law.k_n).sqrt();
-                f += self.law.k_n * d - c * self.vel[k][1];
+                f += self.law.k_n * d - c * self.v_full(k)[1];
             }
         }
         f

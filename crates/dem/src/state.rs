@@ -3,7 +3,7 @@
 //! [`State`] holds plain `Vec` fields, one entry per body in the engine's
 //! internal order (which is kept by [`crate::Simulation::from_state`], so a
 //! resumed run is bit-identical to an uninterrupted one). The checkpoint
-//! file is little-endian: the magic `WBDEMCK1`, then the fields in the
+//! file is little-endian: the magic `WBDEMCK2`, then the fields in the
 //! order of the struct, each vector as a `u64` length followed by its
 //! elements (`bool` as one byte, `Option<f64>` as an `f64` with NaN for
 //! `None`).
@@ -13,7 +13,7 @@ use std::path::Path;
 
 use crate::error::DemError;
 
-const MAGIC: &[u8; 8] = b"WBDEMCK1";
+const MAGIC: &[u8; 8] = b"WBDEMCK2";
 
 /// Everything needed to continue a run exactly (with the same parameters).
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -56,6 +56,13 @@ pub struct State {
     pub floor_xi_m: Vec<f64>,
     /// Tangential spring against the ceiling (m).
     pub ceiling_xi_m: Vec<f64>,
+    /// Engine-internal half-step velocities `v(t - dt/2)` (empty right
+    /// after construction); kept so a resumed run is bit-identical.
+    pub vx_half_m_s: Vec<f64>,
+    /// See `vx_half_m_s`.
+    pub vy_half_m_s: Vec<f64>,
+    /// See `vx_half_m_s`.
+    pub omega_half_rad_s: Vec<f64>,
     /// Contact history: id of the first body of the pair (the one earlier
     /// in the internal order).
     pub contact_i: Vec<u32>,
@@ -141,6 +148,9 @@ impl State {
             &self.torque_n_m,
             &self.floor_xi_m,
             &self.ceiling_xi_m,
+            &self.vx_half_m_s,
+            &self.vy_half_m_s,
+            &self.omega_half_rad_s,
         ] {
             put_f64s(b, v);
         }
@@ -181,6 +191,9 @@ impl State {
         s.torque_n_m = r.f64s()?;
         s.floor_xi_m = r.f64s()?;
         s.ceiling_xi_m = r.f64s()?;
+        s.vx_half_m_s = r.f64s()?;
+        s.vy_half_m_s = r.f64s()?;
+        s.omega_half_rad_s = r.f64s()?;
         s.contact_i = r.u32s()?;
         s.contact_j = r.u32s()?;
         s.contact_xi_m = r.f64s()?;
@@ -213,6 +226,15 @@ impl State {
         ];
         for (name, l) in lens {
             if l != n {
+                return Err(format!("field {name} has {l} entries, id has {n}"));
+            }
+        }
+        for (name, l) in [
+            ("vx_half_m_s", self.vx_half_m_s.len()),
+            ("vy_half_m_s", self.vy_half_m_s.len()),
+            ("omega_half_rad_s", self.omega_half_rad_s.len()),
+        ] {
+            if l != 0 && l != n {
                 return Err(format!("field {name} has {l} entries, id has {n}"));
             }
         }
