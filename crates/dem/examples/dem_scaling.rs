@@ -49,20 +49,33 @@ fn main() -> Result<(), DemError> {
     );
     let (g, mut p) = bench_util::tiled_bed(12)?;
     let mut rates = Vec::new();
+    let mut cpu_rates = Vec::new();
     for threads in [1usize, 2] {
         p.sim.threads = threads;
         p.sim.parallel_threshold = 0;
         let mut sim = Simulation::new(&g, &p)?;
-        let (rate, _) = bench_util::throughput(&mut sim, 50, min_s)?;
+        sim.run_steps(50)?;
+        let c0 = bench_util::process_cpu_s().unwrap_or(0.0);
+        let (rate, steps) = bench_util::throughput(&mut sim, 0, min_s)?;
+        let cpu = bench_util::process_cpu_s().unwrap_or(0.0) - c0;
+        let cpu_rate = sim.len() as f64 * steps as f64 / cpu;
         println!(
-            "{} disks, {threads} thread(s): {rate:.3e} particle-steps/s",
-            sim.len()
+            "{} disks, {threads} thread(s): {rate:.3e} particle-steps/s wall, {cpu_rate:.3e} per CPU-s of all threads (load average {:.2})",
+            sim.len(),
+            bench_util::load_average().unwrap_or(f64::NAN)
         );
         rates.push(rate);
+        cpu_rates.push(cpu_rate);
     }
     println!(
-        "two threads / one thread = {:.3} (target >= 1.7)",
+        "two threads / one thread = {:.3} wall (target >= 1.7)",
         rates[1] / rates[0]
+    );
+    println!(
+        "parallel efficiency (CPU work per particle-step, 1 thread / 2 threads) = {:.3}: \
+         {:.2}x is the wall speed-up two idle cores would give",
+        cpu_rates[1] / cpu_rates[0],
+        2.0 * cpu_rates[1] / cpu_rates[0]
     );
     Ok(())
 }

@@ -1,6 +1,126 @@
 //! 2D soft-disk DEM engine for washboard-road scenes.
 //!
-//! (Model documentation is completed below.)
+//! Disks translate and rotate in a box periodic in x (length `L`), under
+//! gravity, above an optional flat frictional floor (and below an optional
+//! ceiling), among optional fixed grains, with optional big bodies (the
+//! wheel: a disk 12.5 grain diameters across, with an imposed horizontal
+//! velocity, free vertically and in rotation). The reference is Taberlet,
+//! Morris and McElwaine, PRL 2007.
+//!
+//! # Units and conventions
+//!
+//! SI throughout (m, s, kg, N, rad). `x` runs along the periodic bed in
+//! `[0, L)`, `y` up; angles and angular velocities are counter-clockwise.
+//! Every body has an id: its index in the initial list ([`GrainInit`]);
+//! the engine reorders bodies internally for memory locality and reports
+//! ids everywhere.
+//!
+//! # Model (defaults are the paper's: [`GrainParams`], [`ContactParams`])
+//!
+//! - grains: mean diameter 8 mm, uniform +-20 %, fixed areal density so
+//!   `m = 0.16 g (d / 8 mm)^2`; disk inertia `m r^2 / 2`;
+//! - normal force: linear spring-dashpot `F_n = k_n delta + c_ij v_n`,
+//!   `k_n = 40 kN/m`, with the dashpot of each pair from its reduced mass,
+//!   `c_ij = 2 sqrt(m_ij k_n) (-ln e)/sqrt(pi^2 + ln^2 e)`, so every pair
+//!   (grain-grain, grain-wheel, grain-wall with `m_ij = m`, grain-fixed
+//!   grain with `m_ij = m`) rebounds with the same `e = 0.5`; not clipped
+//!   at zero, contact ends when the overlap does;
+//! - tangential force: Cundall-Strack spring on the accumulated slip,
+//!   `k_t = 2/7 k_n` (equal normal/tangential frequencies for spheres and
+//!   LAMMPS's default, see [`ContactParams::k_t_over_k_n`]), capped at
+//!   `mu |F_n|`, `mu = 0.3`; the history is keyed by pair and survives
+//!   neighbour-list rebuilds;
+//! - integration: velocity Verlet (stored in leapfrog form), dashpots and
+//!   slip increments evaluated with the predicted full-step velocity
+//!   (module docs of `integrate`);
+//! - time step: `dt = t_c / 50`, `t_c = pi / sqrt(k_n/m - c^2/(4 m^2))` of
+//!   the lightest pair ([`SimParams::steps_per_collision`]);
+//! - neighbour search: cell grid over the grains plus a Verlet skin of
+//!   0.25 d, rebuilt when a bound on the largest displacement exceeds half
+//!   the skin; big bodies stay out of the grid and are tested against every
+//!   grain at each rebuild, so the wheel does not inflate the cells.
+//!
+//! # Pipeline and determinism
+//!
+//! A step is `integrate::kick_drift` (half kick merged with the previous
+//! closing kick, drift, predicted velocity), `neighbour` rebuild when
+//! needed, then the fused `contact` pass (pairs, walls, drag, gravity) in
+//! fixed chunks of 2,048 rows run in parallel with rayon. The summation order
+//! of every force depends only on the neighbour list, never on the threads:
+//! results are bit-identical for any thread count, and a run resumed from a
+//! [`State`] checkpoint is bit-identical to an uninterrupted one (tests
+//! `results_do_not_depend_on_thread_count`, `checkpoint_resume_is_bit_identical`).
+//!
+//! # Use
+//!
+//! ```no_run
+//! use washboard_dem::*;
+//! # fn main() -> Result<(), DemError> {
+//! let mut p = DemParams::default();
+//! p.sim.length_m = 300.0 * p.grain.diameter_m;
+//! // A settled bed (or Simulation::new(&grains, &p) from a grain table).
+//! let (bed, _report) = make_bed(&BedParams::default(), &p)?;
+//! // Add a wheel: 12.5 d across, 1/5 of the grain density.
+//! let mut grains = bed.to_grain_inits();
+//! let r = 12.5 * p.grain.diameter_m / 2.0;
+//! grains.push(GrainInit {
+//!     x_m: 0.1,
+//!     y_m: 0.3,
+//!     radius_m: r,
+//!     mass_kg: Some(0.2 * p.grain.mass_of_diameter(2.0 * r)),
+//!     ..GrainInit::default()
+//! });
+//! let wheel = (grains.len() - 1) as u32;
+//! let mut sim = Simulation::new(&grains, &p)?;
+//! sim.set_imposed_vx(wheel, Some(2.0))?;
+//! let schedule = OutputSchedule {
+//!     profile_interval_s: Some(0.01),
+//!     snapshot_interval_s: Some(0.1),
+//!     ..OutputSchedule::default()
+//! };
+//! let mut out = CheckpointOnBlowup {
+//!     inner: Recorder::default(),
+//!     path: "blowup.ck".into(),
+//!     write_error: None,
+//! };
+//! sim.run(1.0, &schedule, &mut out)?;
+//! sim.state().write_checkpoint(std::path::Path::new("run.ck"))?;
+//! # Ok(())
+//! # }
+//! ```
+//!
+//! # Blow-up detection
+//!
+//! Every step: an overlap above 0.3 of the smaller radius. Every 10 steps: a
+//! non-finite position or velocity, or a kinetic energy more than 10 times
+//! the previous check's plus a floor (`N m g d`). The run stops with
+//! [`DemError::BlowUp`] naming the step and the grain, after handing the
+//! state to [`Observer::blowup`] (the checkpoint hook). A time step above
+//! [`MAX_STABLE_DT_OVER_TC`] `t_c` is refused unless `force_dt` is set.
+//!
+//! # Measured limits (this 2-core machine, shared; commands in the examples)
+//!
+//! `cargo run --release -p washboard-dem --example dem_timestep`:
+//! restitution error 1.6e-3 at the default `dt = t_c/50`, 9.8e-3 at
+//! `t_c/20`, 4 % at `t_c/10` (second order); elastic-gas energy drift
+//! 1.5e-4 at `t_c/50`, 2e-5 at `t_c/100`; a settled bed and the gas are
+//! stable up to `dt = t_c/3` and blow up at `t_c/2.5` (bed) and `t_c/1.5`
+//! (gas): the refusal limit is 0.3 `t_c`.
+//!
+//! `cargo run --release -p washboard-dem --example dem_scaling`: about 38 ns
+//! per particle-step at 2,000 disks (in cache) and 43-46 ns from 25,000 to
+//! 200,000, one thread (spread 1.22-1.25 over the range, at the 25 % target;
+//! the machine's load moves it by several percent). Two threads do the same
+//! CPU work per particle-step as one (parallel efficiency 0.99), but the
+//! wall-clock speed-up could not be shown while the other users of the
+//! machine kept its two cores busy (measured 1.0x at load average 3).
+//!
+//! `scripts/lammps/compare.sh` (25,000-disk settled bed with small random
+//! velocities, 4,000 steps, one thread each, same grain table, parameters
+//! converted as documented in `examples/dem_lammps.rs`): 2.2e7 against
+//! 1.1e7 particle-steps per second for LAMMPS 2021 `gran/hooke/history`,
+//! ratio 2.0-2.1; kinetic energy within 1 % of LAMMPS's at every 1,000
+//! steps, centre-of-mass height within 0.3 um, bed height within 3 um.
 
 #![warn(missing_docs)]
 
