@@ -54,6 +54,9 @@ pub struct SyntheticBed {
     critical_speed_m_s: f64,
     ripples: Vec<Ripple>,
     rotation: u32,
+    /// The patch has spread round the whole track; from then on ripples
+    /// only merge.
+    covered: bool,
     rng: Rng,
 }
 
@@ -70,6 +73,7 @@ impl SyntheticBed {
             critical_speed_m_s,
             ripples: Vec::new(),
             rotation: 0,
+            covered: false,
             rng: Rng::new(seed),
         }
     }
@@ -127,8 +131,10 @@ impl SyntheticBed {
                 (next - self.ripples[i].x_m).rem_euclid(c)
             })
             .collect();
+        self.covered |= gaps.iter().all(|&g| g <= 2.0 * lambda0);
         if let Some((i, &gap)) = gaps.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1))
             && gap > 2.0 * lambda0
+            && !self.covered
         {
             let jitter = 1.0 + 0.15 * (self.rng.uniform() - 0.5);
             self.ripples.push(Ripple {
@@ -148,7 +154,6 @@ impl SyntheticBed {
         // closer than 0.8 saturated wavelengths to the one ahead merges
         // into it now and then (3 % a rotation), keeping its sand.
         let lambda_sat = self.saturated_wavelength_m();
-        let spread_done = gaps.iter().all(|&g| g <= 2.0 * lambda0);
         let mut merged = true;
         while merged && self.ripples.len() > 1 {
             merged = false;
@@ -157,7 +162,7 @@ impl SyntheticBed {
             for i in 0..n {
                 let j = (i + 1) % n;
                 let gap = (self.ripples[j].x_m - self.ripples[i].x_m).rem_euclid(c);
-                if spread_done && gap < 0.8 * lambda_sat && self.rng.uniform() < 0.03 {
+                if self.covered && gap < 0.8 * lambda_sat && self.rng.uniform() < 0.03 {
                     let small = self.ripples[i].amplitude_m;
                     let big = &mut self.ripples[j];
                     big.amplitude_m = (big.amplitude_m.powi(2) + small.powi(2)).sqrt();
@@ -214,6 +219,12 @@ mod tests {
         let last = counts[counts.len() - 1];
         assert!(peak >= 8, "the patch spread to {peak} ripples");
         assert!(last < peak, "no coarsening: {peak} -> {last}");
+        // Once spread, the count only falls.
+        let top_at = counts.iter().position(|&n| n == peak).unwrap_or(0);
+        assert!(
+            counts[top_at..].windows(2).all(|w| w[1] <= w[0]),
+            "{counts:?}"
+        );
         let top = (0..3000)
             .map(|i| fast.height_m(i as f64 * 1e-3))
             .fold(0.0, f64::max);

@@ -412,7 +412,9 @@ impl Assembler {
                 self.nominal_period_s
             ));
         }
-        // Profile: bin averages on an even grid, gaps filled linearly.
+        // Profile: averages in cells centred on the even grid x_i = i C / N
+        // (the grid the analysis expects, so it needs no interpolation,
+        // which would low-pass the noise), gaps filled linearly.
         let n = self.cells;
         let mut sum = vec![0.0; n];
         let mut count = vec![0u32; n];
@@ -424,7 +426,7 @@ impl Assembler {
             self.profiles.pop_front();
             let phase = (host - ha) / (hb - ha);
             let x = self.calibration.profiler_x_m(phase);
-            let i = ((x / c * n as f64) as usize).min(n - 1);
+            let i = cell_of(x, c, n);
             sum[i] += h;
             count[i] += 1;
         }
@@ -442,7 +444,7 @@ impl Assembler {
             .collect();
         fill_periodic_gaps(&mut height);
         let height_m: Vec<f64> = height.into_iter().map(|h| h.unwrap_or(0.0)).collect();
-        let x_m: Vec<f64> = (0..n).map(|i| (i as f64 + 0.5) * c / n as f64).collect();
+        let x_m: Vec<f64> = (0..n).map(|i| i as f64 * c / n as f64).collect();
 
         // Wheel track, from samples in the same clock as the triggers.
         let mut wheel = WheelTrack::default();
@@ -451,7 +453,7 @@ impl Assembler {
                 let phase = (t - a) / period;
                 let x = self.calibration.wheel_x_m(phase);
                 let z = self.calibration.wheel_bottom_m(counts);
-                let i = ((x / c * n as f64) as usize).min(n - 1);
+                let i = cell_of(x, c, n);
                 wheel.t_s.push(t - a);
                 wheel.x_m.push(x);
                 wheel.z_m.push(z);
@@ -477,6 +479,11 @@ impl Assembler {
 fn profile_cells(profiles_per_rotation: f64) -> usize {
     let n = profiles_per_rotation.max(16.0) as usize;
     1 << (usize::BITS - 1 - n.leading_zeros())
+}
+
+/// The cell of `x_m` on a track of `n` cells centred on `i C / n`.
+fn cell_of(x_m: f64, circumference_m: f64, n: usize) -> usize {
+    ((x_m / circumference_m * n as f64).round() as usize) % n
 }
 
 /// Fills `None` cells by linear interpolation between the nearest known

@@ -381,3 +381,53 @@ fn bool_column(frame: &DataFrame, name: &str, path: &Path) -> Result<Vec<bool>> 
     let values = c.bool().map_err(|_| wrong_type(path, name, c, "bool"))?;
     no_nulls(values.iter().collect(), path, name)
 }
+
+/// A column of a derived table (analysis results beside a session).
+#[derive(Debug, Clone, PartialEq)]
+pub enum ColumnData {
+    F64(Vec<Option<f64>>),
+    U32(Vec<Option<u32>>),
+    Bool(Vec<Option<bool>>),
+    Text(Vec<Option<String>>),
+}
+
+impl ColumnData {
+    fn len(&self) -> usize {
+        match self {
+            ColumnData::F64(v) => v.len(),
+            ColumnData::U32(v) => v.len(),
+            ColumnData::Bool(v) => v.len(),
+            ColumnData::Text(v) => v.len(),
+        }
+    }
+}
+
+/// Writes named columns as one Parquet table, atomically. All columns
+/// must have the same length.
+pub fn write_columns(path: &Path, columns: Vec<(&str, ColumnData)>) -> Result<()> {
+    let height = columns.first().map_or(0, |c| c.1.len());
+    if let Some((name, c)) = columns.iter().find(|c| c.1.len() != height) {
+        return Err(Error::table(
+            path,
+            format!(
+                "column `{name}` has {} rows, the first column {height}",
+                c.len()
+            ),
+        ));
+    }
+    let columns = columns
+        .into_iter()
+        .map(|(name, data)| match data {
+            ColumnData::F64(v) => Column::new(name.into(), v),
+            ColumnData::U32(v) => Column::new(name.into(), v),
+            ColumnData::Bool(v) => Column::new(name.into(), v),
+            ColumnData::Text(v) => Column::new(name.into(), v),
+        })
+        .collect();
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let name = path
+        .file_name()
+        .and_then(|n| n.to_str())
+        .unwrap_or("table.parquet");
+    write_table(dir, name, DataFrame::new(height, columns))
+}

@@ -1,5 +1,6 @@
 //! The subcommands. Each exists only when it works.
 
+mod analyze;
 mod check;
 mod emulate;
 mod import;
@@ -24,6 +25,7 @@ enum Command {
     Emulate(emulate::Args),
     Import(import::Args),
     Inspect(inspect::Args),
+    Analyze(analyze::Args),
     Recover(recover::Args),
     Check(check::Args),
 }
@@ -34,6 +36,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Emulate(args) => emulate::run(args),
         Command::Import(args) => import::run(args),
         Command::Inspect(args) => inspect::run(args),
+        Command::Analyze(args) => analyze::run(args),
         Command::Recover(args) => recover::run(args),
         Command::Check(args) => check::run(args),
     }

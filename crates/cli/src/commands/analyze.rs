@@ -1,0 +1,560 @@
+//! `washboard analyze`: ripple metrics and events for sessions, and the
+//! cross-session sweep (bifurcation, v_c, scaling collapse). This is the
+//! glue between sessions and the analysis crate: it resamples profiles
+//! onto the even grid the analysis expects and writes its results.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use serde::Serialize;
+use washboard_analysis::{
+    AnalysisParams, CoarseningKind, Profile, SessionAnalysis, airborne_fraction_from_contact,
+    analyze_session, fit_critical_speed, froude_number, scaled_wavelength,
+};
+use washboard_session::Session;
+use washboard_session::tables::{ColumnData, write_columns};
+
+/// Ripple count, amplitude, wavelength, drift, growth, onset and
+/// coarsening for each session; across several sessions, the sweep.
+///
+/// Writes SESSION/analysis/metrics.parquet (one row per rotation),
+/// events.parquet (onset, merges, splits) and summary.json, and prints a
+/// table. With several sessions, also the sweep table (saturated
+/// amplitude and wavelength against speed, the critical speed v_c with its
+/// uncertainty, and lambda/(v^2/g) against the Froude number) into
+/// --sweep-dir. The same for rig, emulated, DEM, reduced-model and
+/// imported sessions.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Session directories.
+    #[arg(required = true)]
+    sessions: Vec<PathBuf>,
+    /// Print a JSON array, one object per session, instead of the table.
+    #[arg(long)]
+    json: bool,
+    /// Where the sweep results go when several sessions are given.
+    #[arg(long, default_value = "washboard-sweep")]
+    sweep_dir: PathBuf,
+    /// 2D bed density for the Froude number (3D density times wheel
+    /// width), when the session does not state one.
+    #[arg(long, default_value_t = 30.0)]
+    bed_density_kg_per_m: f64,
+    /// Fraction of the last rotations averaged as the saturated state.
+    #[arg(long, default_value_t = 0.25)]
+    saturated_fraction: f64,
+}
+
+/// The facts of the last rotation that scripts read.
+#[derive(Debug, Clone, Serialize)]
+struct LastRotation {
+    rotation: u32,
+    pattern: bool,
+    ripple_count: Option<u32>,
+    wavelength_m: Option<f64>,
+    amplitude_m: Option<f64>,
+    drift_m_per_rotation: Option<f64>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+struct OnsetSummary {
+    rotation: u32,
+    alarm_rotation: u32,
+    position_m: Option<f64>,
+    false_alarm_per_rotation: f64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+struct EventRow {
+    kind: &'static str,
+    rotation: u32,
+    count_before: Option<u32>,
+    count_after: Option<u32>,
+    position_m: Option<f64>,
+}
+
+/// Everything `analyze` says about one session.
+#[derive(Debug, Clone, Serialize)]
+struct SessionSummary {
+    session: String,
+    id: String,
+    source_kind: String,
+    rotations: usize,
+    // The last rotation's facts, flat, as scripts expect them ...
+    pattern: Option<bool>,
+    ripple_count: Option<u32>,
+    wavelength_m: Option<f64>,
+    amplitude_m: Option<f64>,
+    drift_m_per_rotation: Option<f64>,
+    // ... and the same nested.
+    last_rotation: Option<LastRotation>,
+    speed_m_s: Option<f64>,
+    wheel_mass_kg: Option<f64>,
+    saturated_amplitude_m: Option<f64>,
+    saturated_wavelength_m: Option<f64>,
+    onset: Option<OnsetSummary>,
+    events: Vec<EventRow>,
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    if !(args.saturated_fraction > 0.0 && args.saturated_fraction <= 1.0) {
+        anyhow::bail!(
+            "--saturated-fraction {} must be in (0, 1]",
+            args.saturated_fraction
+        );
+    }
+    let params = AnalysisParams::default();
+    let mut summaries = Vec::new();
+    for dir in &args.sessions {
+        let session =
+            Session::open(dir).with_context(|| format!("reading session {}", dir.display()))?;
+        let summary = analyze_one(&session, &params, args.saturated_fraction)
+            .with_context(|| format!("analysing session {}", dir.display()))?;
+        write_json(&dir.join("analysis").join("summary.json"), &summary)?;
+        summaries.push(summary);
+    }
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&summaries)?);
+    } else {
+        print_table(&summaries);
+    }
+    if summaries.len() > 1 {
+        sweep(&summaries, &args)?;
+    }
+    Ok(())
+}
+
+/// Heights on the even grid `x_i = i C / N` the analysis expects, by
+/// periodic linear interpolation (a copy when the profile already is on
+/// it, as recorded and simulated sessions are). Interpolation between
+/// samples low-passes the noise, which makes the noise floor look lower
+/// than it is; profiles off the grid are therefore analysed with a
+/// slightly optimistic detection threshold.
+fn even_grid(x_m: &[f64], height_m: &[f64], circumference_m: f64) -> Vec<f64> {
+    let n = x_m.len();
+    let dx = circumference_m / n.max(1) as f64;
+    let already = x_m
+        .iter()
+        .enumerate()
+        .all(|(i, &x)| (x - i as f64 * dx).abs() <= 1e-9 * circumference_m);
+    if already || n < 2 {
+        return height_m.to_vec();
+    }
+    let mut j = 0usize;
+    (0..n)
+        .map(|i| {
+            let x = i as f64 * dx;
+            // The last sample at or before x (x_m is increasing).
+            while j + 1 < n && x_m[j + 1] <= x {
+                j += 1;
+            }
+            let (lo, hi) = if x < x_m[0] {
+                (n - 1, 0)
+            } else {
+                (j, (j + 1) % n)
+            };
+            let (x0, mut x1) = (x_m[lo], x_m[hi]);
+            let mut xq = x;
+            if x1 <= x0 {
+                x1 += circumference_m;
+                if xq < x0 {
+                    xq += circumference_m;
+                }
+            }
+            let f = if x1 > x0 {
+                ((xq - x0) / (x1 - x0)).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            height_m[lo] + (height_m[hi] - height_m[lo]) * f
+        })
+        .collect()
+}
+
+fn analyze_one(
+    session: &Session,
+    params: &AnalysisParams,
+    saturated_fraction: f64,
+) -> anyhow::Result<SessionSummary> {
+    let c = session.meta.run.circumference_m;
+    let grids: Vec<Vec<f64>> = session
+        .rotations
+        .iter()
+        .map(|r| even_grid(&r.profile.x_m, &r.profile.height_m, c))
+        .collect();
+    let input: Vec<(u32, Profile<'_>, f64)> = session
+        .rotations
+        .iter()
+        .zip(&grids)
+        .map(|(r, h)| {
+            (
+                r.rotation,
+                Profile::new(h, c),
+                r.period_s.unwrap_or(f64::NAN),
+            )
+        })
+        .collect();
+    let analysis = analyze_session(&input, params);
+    write_tables(session, &analysis)?;
+
+    let last = analysis.rotations.last().map(|r| LastRotation {
+        rotation: r.rotation,
+        pattern: r.metrics.pattern,
+        ripple_count: r.metrics.ripple_count,
+        wavelength_m: r.metrics.wavelength_m,
+        amplitude_m: r.metrics.amplitude_m,
+        drift_m_per_rotation: r.drift_m_per_rotation,
+    });
+    let tail = ((analysis.rotations.len() as f64 * saturated_fraction).ceil() as usize).max(1);
+    let tail = &analysis.rotations[analysis.rotations.len().saturating_sub(tail)..];
+    let mean = |values: Vec<f64>| {
+        (!values.is_empty()).then(|| values.iter().sum::<f64>() / values.len() as f64)
+    };
+    // No pattern in a rotation counts as zero amplitude: below v_c the
+    // saturated amplitude is zero, not undefined.
+    let saturated_amplitude_m = mean(
+        tail.iter()
+            .map(|r| {
+                if r.metrics.pattern {
+                    r.metrics.amplitude_m.unwrap_or(0.0)
+                } else {
+                    0.0
+                }
+            })
+            .collect(),
+    );
+    let saturated_wavelength_m = mean(tail.iter().filter_map(|r| r.metrics.wavelength_m).collect());
+    let speeds: Vec<f64> = session
+        .rotations
+        .iter()
+        .filter_map(|r| r.speed_m_s)
+        .collect();
+    let speed_m_s = mean(speeds).or(session.meta.run.speed_m_s);
+    Ok(SessionSummary {
+        session: session.dir.display().to_string(),
+        id: session.meta.id.clone(),
+        source_kind: session.meta.source.kind.as_str().to_string(),
+        rotations: session.rotations.len(),
+        pattern: last.as_ref().map(|l| l.pattern),
+        ripple_count: last.as_ref().and_then(|l| l.ripple_count),
+        wavelength_m: last.as_ref().and_then(|l| l.wavelength_m),
+        amplitude_m: last.as_ref().and_then(|l| l.amplitude_m),
+        drift_m_per_rotation: last.as_ref().and_then(|l| l.drift_m_per_rotation),
+        last_rotation: last,
+        speed_m_s,
+        wheel_mass_kg: session.meta.run.wheel_mass_kg,
+        saturated_amplitude_m,
+        saturated_wavelength_m,
+        onset: analysis.onset.as_ref().map(|o| OnsetSummary {
+            rotation: o.rotation,
+            alarm_rotation: o.alarm_rotation,
+            position_m: o.position_m,
+            false_alarm_per_rotation: o.false_alarm_per_rotation,
+        }),
+        events: event_rows(&analysis),
+    })
+}
+
+fn event_rows(analysis: &SessionAnalysis) -> Vec<EventRow> {
+    let mut rows: Vec<EventRow> = analysis
+        .onset
+        .iter()
+        .map(|o| EventRow {
+            kind: "onset",
+            rotation: o.rotation,
+            count_before: None,
+            count_after: None,
+            position_m: o.position_m,
+        })
+        .collect();
+    rows.extend(analysis.coarsening.iter().map(|e| EventRow {
+        kind: match e.kind {
+            CoarseningKind::Merge => "merge",
+            CoarseningKind::Split => "split",
+        },
+        rotation: e.rotation,
+        count_before: Some(e.count_before),
+        count_after: Some(e.count_after),
+        position_m: e.position_m,
+    }));
+    rows
+}
+
+fn write_tables(session: &Session, analysis: &SessionAnalysis) -> anyhow::Result<()> {
+    let dir = session.dir.join("analysis");
+    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    let r = &analysis.rotations;
+    let f = |get: &dyn Fn(&washboard_analysis::RotationRecord) -> Option<f64>| {
+        ColumnData::F64(r.iter().map(get).collect())
+    };
+    let airborne: Vec<Option<f64>> = session
+        .rotations
+        .iter()
+        .map(|rot| airborne_fraction_from_contact(&rot.wheel.in_contact))
+        .collect();
+    write_columns(
+        &dir.join("metrics.parquet"),
+        vec![
+            (
+                "rotation",
+                ColumnData::U32(r.iter().map(|x| Some(x.rotation)).collect()),
+            ),
+            (
+                "pattern",
+                ColumnData::Bool(r.iter().map(|x| Some(x.metrics.pattern)).collect()),
+            ),
+            (
+                "ripple_count",
+                ColumnData::U32(r.iter().map(|x| x.metrics.ripple_count).collect()),
+            ),
+            ("fft_wavenumber", f(&|x| x.metrics.fft_wavenumber)),
+            ("wavelength_m", f(&|x| x.metrics.wavelength_m)),
+            ("fft_wavelength_m", f(&|x| x.metrics.fft_wavelength_m)),
+            (
+                "mean_crest_spacing_m",
+                f(&|x| x.metrics.mean_crest_spacing_m),
+            ),
+            ("amplitude_m", f(&|x| x.metrics.amplitude_m)),
+            ("fourier_amplitude_m", f(&|x| x.metrics.fourier_amplitude_m)),
+            ("drift_m_per_rotation", f(&|x| x.drift_m_per_rotation)),
+            (
+                "drift_tracking_m_per_rotation",
+                f(&|x| x.drift_tracking_m_per_rotation),
+            ),
+            ("drift_m_s", f(&|x| x.drift_m_s)),
+            (
+                "growth_rate_per_rotation",
+                f(&|x| x.growth_rate_per_rotation),
+            ),
+            ("patch_start_m", f(&|x| x.metrics.patch.map(|p| p.start_m))),
+            (
+                "patch_length_m",
+                f(&|x| x.metrics.patch.map(|p| p.length_m)),
+            ),
+            ("noise_floor_m", f(&|x| Some(x.metrics.noise_floor_m))),
+            ("airborne_fraction", ColumnData::F64(airborne)),
+        ],
+    )?;
+    let events = event_rows(analysis);
+    write_columns(
+        &dir.join("events.parquet"),
+        vec![
+            (
+                "kind",
+                ColumnData::Text(events.iter().map(|e| Some(e.kind.to_string())).collect()),
+            ),
+            (
+                "rotation",
+                ColumnData::U32(events.iter().map(|e| Some(e.rotation)).collect()),
+            ),
+            (
+                "count_before",
+                ColumnData::U32(events.iter().map(|e| e.count_before).collect()),
+            ),
+            (
+                "count_after",
+                ColumnData::U32(events.iter().map(|e| e.count_after).collect()),
+            ),
+            (
+                "position_m",
+                ColumnData::F64(events.iter().map(|e| e.position_m).collect()),
+            ),
+        ],
+    )?;
+    Ok(())
+}
+
+fn mm(v: Option<f64>) -> String {
+    v.map_or("-".into(), |v| format!("{:.1}", v * 1e3))
+}
+
+fn print_table(summaries: &[SessionSummary]) {
+    println!(
+        "{:<32} {:>9} {:>7} {:>7} {:>9} {:>8} {:>10} {:>7} {:>7}",
+        "session",
+        "rotations",
+        "pattern",
+        "ripples",
+        "lambda mm",
+        "amp mm",
+        "drift mm/r",
+        "onset",
+        "merges"
+    );
+    for s in summaries {
+        let onset = s
+            .onset
+            .as_ref()
+            .map_or("-".into(), |o| o.rotation.to_string());
+        let merges = s.events.iter().filter(|e| e.kind == "merge").count();
+        println!(
+            "{:<32} {:>9} {:>7} {:>7} {:>9} {:>8} {:>10} {:>7} {:>7}",
+            truncate(&s.session, 32),
+            s.rotations,
+            s.pattern
+                .map_or("-".into(), |p| if p { "yes" } else { "no" }.to_string()),
+            s.ripple_count.map_or("-".into(), |n| n.to_string()),
+            mm(s.wavelength_m),
+            mm(s.amplitude_m),
+            mm(s.drift_m_per_rotation),
+            onset,
+            merges
+        );
+    }
+}
+
+fn truncate(s: &str, n: usize) -> String {
+    let chars: Vec<char> = s.chars().collect();
+    if chars.len() <= n {
+        s.to_string()
+    } else {
+        format!(
+            "...{}",
+            chars[chars.len() - (n - 3)..].iter().collect::<String>()
+        )
+    }
+}
+
+#[derive(Debug, Serialize)]
+struct SweepRow {
+    session: String,
+    speed_m_s: Option<f64>,
+    wheel_mass_kg: Option<f64>,
+    saturated_amplitude_m: Option<f64>,
+    saturated_wavelength_m: Option<f64>,
+    froude: Option<f64>,
+    scaled_wavelength: Option<f64>,
+}
+
+#[derive(Debug, Serialize)]
+struct SweepResult {
+    rows: Vec<SweepRow>,
+    critical_speed_m_s: Option<f64>,
+    critical_speed_uncertainty_m_s: Option<f64>,
+}
+
+fn sweep(summaries: &[SessionSummary], args: &Args) -> anyhow::Result<()> {
+    const G: f64 = 9.81;
+    let rows: Vec<SweepRow> = summaries
+        .iter()
+        .map(|s| SweepRow {
+            session: s.session.clone(),
+            speed_m_s: s.speed_m_s,
+            wheel_mass_kg: s.wheel_mass_kg,
+            saturated_amplitude_m: s.saturated_amplitude_m,
+            saturated_wavelength_m: s.saturated_wavelength_m,
+            froude: match (s.speed_m_s, s.wheel_mass_kg) {
+                (Some(v), Some(m)) => froude_number(v, G, args.bed_density_kg_per_m, m),
+                _ => None,
+            },
+            scaled_wavelength: match (s.saturated_wavelength_m, s.speed_m_s) {
+                (Some(l), Some(v)) => scaled_wavelength(l, v, G),
+                _ => None,
+            },
+        })
+        .collect();
+    let points: Vec<(f64, f64)> = rows
+        .iter()
+        .filter_map(|r| Some((r.speed_m_s?, r.saturated_amplitude_m?)))
+        .collect();
+    let fit = fit_critical_speed(&points);
+    let dir = &args.sweep_dir;
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    write_columns(
+        &dir.join("sweep.parquet"),
+        vec![
+            (
+                "session",
+                ColumnData::Text(rows.iter().map(|r| Some(r.session.clone())).collect()),
+            ),
+            (
+                "speed_m_s",
+                ColumnData::F64(rows.iter().map(|r| r.speed_m_s).collect()),
+            ),
+            (
+                "wheel_mass_kg",
+                ColumnData::F64(rows.iter().map(|r| r.wheel_mass_kg).collect()),
+            ),
+            (
+                "saturated_amplitude_m",
+                ColumnData::F64(rows.iter().map(|r| r.saturated_amplitude_m).collect()),
+            ),
+            (
+                "saturated_wavelength_m",
+                ColumnData::F64(rows.iter().map(|r| r.saturated_wavelength_m).collect()),
+            ),
+            (
+                "froude",
+                ColumnData::F64(rows.iter().map(|r| r.froude).collect()),
+            ),
+            (
+                "scaled_wavelength",
+                ColumnData::F64(rows.iter().map(|r| r.scaled_wavelength).collect()),
+            ),
+        ],
+    )?;
+    let result = SweepResult {
+        critical_speed_m_s: fit.as_ref().map(|f| f.v_c_m_s),
+        critical_speed_uncertainty_m_s: fit.as_ref().map(|f| f.uncertainty_m_s),
+        rows,
+    };
+    write_json(&dir.join("sweep.json"), &result)?;
+    eprintln!();
+    eprintln!(
+        "sweep over {} sessions, written to {}",
+        summaries.len(),
+        dir.display()
+    );
+    eprintln!(
+        "{:>10} {:>12} {:>12} {:>8} {:>14}",
+        "v m/s", "A_sat mm", "lambda mm", "Fr", "lambda/(v^2/g)"
+    );
+    for r in &result.rows {
+        let f = |v: Option<f64>, scale: f64| v.map_or("-".into(), |v| format!("{:.3}", v * scale));
+        eprintln!(
+            "{:>10} {:>12} {:>12} {:>8} {:>14}",
+            f(r.speed_m_s, 1.0),
+            f(r.saturated_amplitude_m, 1e3),
+            f(r.saturated_wavelength_m, 1e3),
+            f(r.froude, 1.0),
+            f(r.scaled_wavelength, 1.0)
+        );
+    }
+    match fit {
+        Some(f) => eprintln!(
+            "critical speed v_c = {:.3} +- {:.3} m/s",
+            f.v_c_m_s, f.uncertainty_m_s
+        ),
+        None => {
+            eprintln!("critical speed: not determined (needs sessions on both sides of the onset)")
+        }
+    }
+    Ok(())
+}
+
+fn write_json(path: &Path, value: &impl Serialize) -> anyhow::Result<()> {
+    let text = serde_json::to_string_pretty(value)?;
+    std::fs::write(path, text + "\n").with_context(|| format!("writing {}", path.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn resampling_moves_half_cell_samples_onto_the_even_grid() {
+        let c = 1.0;
+        let n = 8;
+        let x: Vec<f64> = (0..n).map(|i| (i as f64 + 0.5) / n as f64).collect();
+        let h: Vec<f64> = x.iter().map(|&x| x).collect(); // a ramp, wrapping at 1
+        let g = even_grid(&x, &h, c);
+        // Interior points interpolate the ramp; x = 0 lies between the
+        // last sample (0.9375) and the first (0.0625) across the wrap.
+        for (i, v) in g.iter().enumerate().skip(1) {
+            assert!((v - i as f64 / n as f64).abs() < 1e-12, "{i}: {v}");
+        }
+        assert!((g[0] - 0.5).abs() < 1e-12);
+        // An even grid is copied as it is.
+        let even: Vec<f64> = (0..n).map(|i| i as f64 / n as f64).collect();
+        assert_eq!(even_grid(&even, &h, c), h);
+    }
+}
