@@ -464,3 +464,56 @@ fn sigkill_of_the_recorder_loses_no_complete_rotation() {
         assert!(s.rotations.iter().all(|r| r.profile.x_m.len() == 2048));
     }
 }
+
+#[test]
+fn analyze_reports_the_fixture_truth_and_writes_its_tables() {
+    let tmp = tempfile::tempdir().unwrap();
+    let a = tmp.path().join("a");
+    let b = tmp.path().join("b");
+    ok(&["import", "fixtures/import/ripples.csv", "-o", s(&a)]);
+    ok(&[
+        "import",
+        "fixtures/import/profile-mm.tsv",
+        "-o",
+        s(&b),
+        "--x-col",
+        "0",
+        "--height-col",
+        "1",
+        "--x-unit",
+        "mm",
+        "--height-unit",
+        "mm",
+    ]);
+    let sweep = tmp.path().join("sweep");
+    let (json, stderr) = ok(&["analyze", s(&a), s(&b), "--json", "--sweep-dir", s(&sweep)]);
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    // fixtures/make_import_fixtures.py: 8 ripples, 4 + rotation mm high,
+    // drifting 12 mm per rotation; the TSV holds one rotation of 7.
+    assert_eq!(v[0]["rotations"], 6);
+    assert_eq!(v[0]["pattern"], true);
+    assert_eq!(v[0]["ripple_count"], 8);
+    assert_eq!(v[0]["last_rotation"]["ripple_count"], 8);
+    let c = 2.0 * std::f64::consts::PI * 0.48;
+    assert!((v[0]["wavelength_m"].as_f64().unwrap() - c / 8.0).abs() < 1e-9);
+    assert!((v[0]["amplitude_m"].as_f64().unwrap() - 0.009).abs() < 0.001);
+    assert!((v[0]["drift_m_per_rotation"].as_f64().unwrap() - 0.012).abs() < 0.001);
+    assert_eq!(v[1]["rotations"], 1);
+    assert_eq!(v[1]["ripple_count"], 7);
+    assert!(
+        v[1]["drift_m_per_rotation"].is_null(),
+        "one rotation has no drift"
+    );
+    for f in ["metrics.parquet", "events.parquet", "summary.json"] {
+        assert!(a.join("analysis").join(f).is_file(), "{f}");
+    }
+    let table = washboard_session::tables::read_table(&a.join("analysis/metrics.parquet")).unwrap();
+    assert_eq!(table.height(), 6);
+    assert!(sweep.join("sweep.parquet").is_file() && sweep.join("sweep.json").is_file());
+    assert!(
+        stderr.contains("not determined"),
+        "imports have no speed: {stderr}"
+    );
+    // The session itself still reads (its tables untouched).
+    assert_eq!(Session::open(&a).unwrap().rotations.len(), 6);
+}
