@@ -3,7 +3,7 @@
 //! clock wraps and drift.
 #![allow(clippy::unwrap_used)]
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::{Duration, Instant};
 
 use washboard_rig::device::{Device, DeviceError};
@@ -26,7 +26,7 @@ fn rig_with(speedup: f64, faults: FaultConfig) -> RigConfig {
     rig
 }
 
-fn open(path: &PathBuf) -> Device<serialport::TTYPort> {
+fn open(path: &Path) -> Device<serialport::TTYPort> {
     let builder = serialport::new(path.to_string_lossy(), 921_600)
         .exclusive(false)
         .timeout(Duration::from_millis(20));

@@ -545,7 +545,7 @@ mod tests {
         let c = 1.0;
         let n = 8;
         let x: Vec<f64> = (0..n).map(|i| (i as f64 + 0.5) / n as f64).collect();
-        let h: Vec<f64> = x.iter().map(|&x| x).collect(); // a ramp, wrapping at 1
+        let h: Vec<f64> = x.clone(); // a ramp, wrapping at 1
         let g = even_grid(&x, &h, c);
         // Interior points interpolate the ramp; x = 0 lies between the
         // last sample (0.9375) and the first (0.0625) across the wrap.
