@@ -160,7 +160,7 @@ atom_style sphere
 atom_modify map array
 boundary p f p
 comm_modify vel yes
-newton off
+
 read_data bed.data
 pair_style gran/hooke/history {kn:e} {kt:e} {gamma_pair:e} 0.0 {mu} 0
 pair_coeff * *

@@ -117,6 +117,16 @@ pub enum DemError {
         /// What was wrong.
         reason: String,
     },
+    /// A grain table is malformed.
+    #[error("{path}, line {line}: {reason}")]
+    Table {
+        /// File concerned.
+        path: PathBuf,
+        /// 1-based line number.
+        line: usize,
+        /// What was wrong (names the column).
+        reason: String,
+    },
     /// An unknown grain id was passed.
     #[error("no grain with id {0}")]
     UnknownGrain(u32),

@@ -107,20 +107,23 @@
 //! stable up to `dt = t_c/3` and blow up at `t_c/2.5` (bed) and `t_c/1.5`
 //! (gas): the refusal limit is 0.3 `t_c`.
 //!
-//! `cargo run --release -p washboard-dem --example dem_scaling`: about 38 ns
-//! per particle-step at 2,000 disks (in cache) and 43-46 ns from 25,000 to
-//! 200,000, one thread (spread 1.22-1.25 over the range, at the 25 % target;
-//! the machine's load moves it by several percent). Two threads do the same
-//! CPU work per particle-step as one (parallel efficiency 0.99), but the
-//! wall-clock speed-up could not be shown while the other users of the
-//! machine kept its two cores busy (measured 1.0x at load average 3).
+//! `cargo run --release -p washboard-dem --example dem_scaling`: one
+//! thread, 34-38 ns per particle-step at 2,000 disks (which fit in the
+//! 2 MB L2 cache) and 42-46 ns from 25,000 to 200,000 (memory-bound), a
+//! spread of 1.22-1.33 between runs against the 1.25 target; from 4,000 to
+//! 200,000 it is within 1.22. Two threads on the 25,000-disk bed: 1.95x
+//! one thread when the machine was otherwise idle (load average 1.5);
+//! 1.0x when the other users kept both cores busy. The CPU work per
+//! particle-step is the same with two threads as with one (efficiency
+//! 1.01), so the wall-clock gain is whatever free core the machine has.
 //!
 //! `scripts/lammps/compare.sh` (25,000-disk settled bed with small random
 //! velocities, 4,000 steps, one thread each, same grain table, parameters
-//! converted as documented in `examples/dem_lammps.rs`): 2.2e7 against
-//! 1.1e7 particle-steps per second for LAMMPS 2021 `gran/hooke/history`,
-//! ratio 2.0-2.1; kinetic energy within 1 % of LAMMPS's at every 1,000
-//! steps, centre-of-mass height within 0.3 um, bed height within 3 um.
+//! converted as documented in `examples/dem_lammps.rs`): 2.3e7 against
+//! 1.07e7 particle-steps per second for LAMMPS (29 Sep 2021, Debian)
+//! `gran/hooke/history`, ratio 2.15 (2.0-2.2 over runs on the shared
+//! machine); kinetic energy within 1 % of LAMMPS's at every 1,000 steps,
+//! centre-of-mass height within 0.3 um, bed height within 3 um.
 
 #![warn(missing_docs)]
 

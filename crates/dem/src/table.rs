@@ -41,9 +41,10 @@ pub fn read_grain_csv(path: &Path) -> Result<Vec<GrainInit>, DemError> {
         path: path.to_path_buf(),
         source,
     })?;
-    let bad = |line: usize, reason: String| DemError::Checkpoint {
+    let bad = |line: usize, reason: String| DemError::Table {
         path: path.to_path_buf(),
-        reason: format!("line {line}: {reason}"),
+        line,
+        reason,
     };
     let mut lines = text.lines();
     let header: Vec<&str> = lines
