@@ -517,3 +517,58 @@ fn analyze_reports_the_fixture_truth_and_writes_its_tables() {
     // The session itself still reads (its tables untouched).
     assert_eq!(Session::open(&a).unwrap().rotations.len(), 6);
 }
+
+#[test]
+fn emulate_serves_a_recorder_in_another_process() {
+    let tmp = tempfile::tempdir().unwrap();
+    let rig = fast_emulated_rig(tmp.path());
+    let ports = tmp.path().join("ports");
+    let mut emulator = Command::new(env!("CARGO_BIN_EXE_washboard"))
+        .args(["emulate", s(&rig), "--dir", s(&ports), "--duration", "30"])
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let start = std::time::Instant::now();
+    while !(ports.join("arm").exists() && ports.join("profiler").exists()) {
+        assert!(
+            start.elapsed().as_secs() < 20,
+            "the emulator did not create its ports"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let out = tmp.path().join("s");
+    let (stdout, _) = ok(&[
+        "run",
+        s(&rig),
+        "-o",
+        s(&out),
+        "--rotations",
+        "2",
+        "--arm-port",
+        s(&ports.join("arm")),
+        "--profiler-port",
+        s(&ports.join("profiler")),
+        "--quiet",
+    ]);
+    assert!(stdout.contains("2 rotations, status complete"), "{stdout}");
+    emulator.kill().unwrap();
+    emulator.wait().unwrap();
+}
+
+#[test]
+fn a_missing_port_is_an_error_naming_it_and_no_session_is_left() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("s");
+    let e = fails(&[
+        "run",
+        "rig-config/paper-rig.toml",
+        "-o",
+        s(&out),
+        "--arm-port",
+        "/dev/washboard-no-such-port",
+        "--rotations",
+        "1",
+    ]);
+    assert!(e.contains("/dev/washboard-no-such-port"), "{e}");
+    assert!(!out.exists());
+}
