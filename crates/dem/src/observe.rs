@@ -273,3 +273,50 @@ pub(crate) fn surface_profile(
     }
     Profile { x_m, height_m: h }
 }
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use crate::{DemParams, GrainInit, Simulation};
+
+    #[test]
+    fn profile_is_the_top_of_resting_grains_and_ignores_flying_ones() {
+        let mut p = DemParams::default();
+        p.sim.length_m = 0.1;
+        p.sim.force_dt = true;
+        let r = 4e-3;
+        let g = [
+            // Resting on the floor (touching it) at x = 0.02.
+            GrainInit {
+                x_m: 0.02,
+                y_m: r - 1e-7,
+                radius_m: r,
+                ..GrainInit::default()
+            },
+            // Flying at x = 0.06: not part of the surface.
+            GrainInit {
+                x_m: 0.06,
+                y_m: 0.05,
+                radius_m: r,
+                ..GrainInit::default()
+            },
+            // Resting across the periodic seam.
+            GrainInit {
+                x_m: 0.099,
+                y_m: r - 1e-7,
+                radius_m: r,
+                ..GrainInit::default()
+            },
+        ];
+        let sim = Simulation::new(&g, &p).unwrap();
+        let prof = sim.surface_profile(1e-3);
+        assert_eq!(prof.x_m.len(), 100);
+        let at = |x: f64| prof.height_m[(x / 1e-3) as usize];
+        let expect = (r - 1e-7) + (r * r - 0.0005f64.powi(2)).sqrt();
+        assert!((at(0.0205) - expect).abs() < 1e-12);
+        assert_eq!(at(0.0605), 0.0, "flying grain ignored");
+        assert!(at(0.0015) > 0.0, "seam grain covers x = 1.5 mm");
+        assert!(at(0.0985) > 0.0);
+        assert!((at(0.0995) - expect).abs() < 1e-9);
+    }
+}
