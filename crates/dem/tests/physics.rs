@@ -131,7 +131,9 @@ fn elastic_gas_conserves_energy() {
     // (At the default t_c/50 the error is ~2e-4: each contact's onset is a
     // kink in the force, which leaves an O(dt^2) energy error per collision
     // that random-walks; see the dem_timestep example for the whole curve.)
-    let (g, mut p) = gas(8, 3);
+    // Release builds (`cargo test --release`) run a bigger gas, 14 x 14.
+    let side = if cfg!(debug_assertions) { 8 } else { 14 };
+    let (g, mut p) = gas(side, 3);
     p.sim.steps_per_collision = 100.0;
     let mut sim = Simulation::new(&g, &p).unwrap();
     let e0 = sim.total_energy_j();
