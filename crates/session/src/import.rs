@@ -362,6 +362,11 @@ fn inferred_in_m(value: f64, unit: PositionUnit) -> f64 {
 }
 
 fn read_file(path: &Path, opts: &ImportOptions) -> Result<FileSamples> {
+    read_raw_table(path)?.samples(path, opts)
+}
+
+/// Reads a delimited text or Parquet file into text cells.
+pub(crate) fn read_raw_table(path: &Path) -> Result<RawTable> {
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
     let is_parquet = bytes.starts_with(b"PAR1")
         || path
@@ -382,16 +387,16 @@ fn read_file(path: &Path, opts: &ImportOptions) -> Result<FileSamples> {
         })?;
         text_table(path, &text)?
     };
-    table.samples(path, opts)
+    Ok(table)
 }
 
 /// A file read as text cells, before the columns are chosen.
-struct RawTable {
-    header: Option<Vec<String>>,
+pub(crate) struct RawTable {
+    pub(crate) header: Option<Vec<String>>,
     /// (1-based line or row number, cells)
-    rows: Vec<(usize, Vec<String>)>,
+    pub(crate) rows: Vec<(usize, Vec<String>)>,
     /// "line" for text, "row" for Parquet.
-    unit: &'static str,
+    pub(crate) unit: &'static str,
 }
 
 #[derive(Clone, Copy)]

@@ -14,14 +14,17 @@
 //! file    = header record*
 //! header  = "WBJRNL" version:u16             (8 bytes, version 1)
 //! record  = "WREC" len:u32 crc32:u32 payload  (payload is `len` bytes)
-//! payload = 0x01 rotation | 0x02 event
+//! payload = 0x01 rotation | 0x02 event | 0x03 snapshot
 //! rotation = number:u32 flags:u8 [start_t_s:f64] [period_s:f64] [speed_m_s:f64]
 //!            dropped:u32 n:u32 x_m:f64*n height_m:f64*n
 //!            m:u32 t_s:f64*m x_m:f64*m z_m:f64*m in_contact:u8*m
 //!            (flags bits 0, 1, 2: start, period, speed present)
 //! event    = the event as UTF-8 TOML text
+//! snapshot = t_s:f64 n:u32 id:u32*n x_m y_m radius_m vx_m_s vy_m_s omega_rad_s:f64*n each
+//!            mass_kg:f64*n (NaN where absent) fixed:u8*n
 //! ```
 
+use crate::grains::{GrainRow, Snapshot};
 use crate::meta::Event;
 use crate::rotation::{BedProfile, Rotation, WheelTrack};
 
@@ -35,12 +38,14 @@ const MAX_PAYLOAD: usize = 1 << 30;
 
 const TAG_ROTATION: u8 = 1;
 const TAG_EVENT: u8 = 2;
+const TAG_SNAPSHOT: u8 = 3;
 
 /// What a journal record holds.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Entry {
     Rotation(Rotation),
     Event(Event),
+    Snapshot(Snapshot),
 }
 
 /// Encodes one record, header and CRC included.
@@ -54,6 +59,10 @@ pub(crate) fn encode(entry: &Entry) -> Vec<u8> {
         Entry::Event(e) => {
             payload.push(TAG_EVENT);
             payload.extend_from_slice(toml::to_string(e).unwrap_or_default().as_bytes());
+        }
+        Entry::Snapshot(snap) => {
+            payload.push(TAG_SNAPSHOT);
+            encode_snapshot(snap, &mut payload);
         }
     }
     let mut record = Vec::with_capacity(RECORD_HEAD + payload.len());
@@ -84,6 +93,52 @@ fn encode_rotation(r: &Rotation, out: &mut Vec<u8>) {
     put_f64s(out, &r.wheel.x_m);
     put_f64s(out, &r.wheel.z_m);
     out.extend(r.wheel.in_contact.iter().map(|&c| u8::from(c)));
+}
+
+fn encode_snapshot(s: &Snapshot, out: &mut Vec<u8>) {
+    out.extend_from_slice(&s.t_s.to_le_bytes());
+    put_len(out, s.grains.len());
+    for id in &s.ids {
+        out.extend_from_slice(&id.to_le_bytes());
+    }
+    let columns: [fn(&GrainRow) -> f64; 7] = [
+        |g| g.x_m,
+        |g| g.y_m,
+        |g| g.radius_m,
+        |g| g.vx_m_s,
+        |g| g.vy_m_s,
+        |g| g.omega_rad_s,
+        |g| g.mass_kg.unwrap_or(f64::NAN),
+    ];
+    for get in columns {
+        let values: Vec<f64> = s.grains.iter().map(get).collect();
+        put_f64s(out, &values);
+    }
+    out.extend(s.grains.iter().map(|g| u8::from(g.fixed)));
+}
+
+fn decode_snapshot(cur: &mut Cursor) -> Option<Snapshot> {
+    let t_s = cur.f64()?;
+    let n = cur.u32()? as usize;
+    let ids = (0..n).map(|_| cur.u32()).collect::<Option<Vec<u32>>>()?;
+    let mut columns = Vec::with_capacity(7);
+    for _ in 0..7 {
+        columns.push(cur.f64s(n)?);
+    }
+    let fixed = cur.take(n)?.to_vec();
+    let grains = (0..n)
+        .map(|i| GrainRow {
+            x_m: columns[0][i],
+            y_m: columns[1][i],
+            radius_m: columns[2][i],
+            vx_m_s: columns[3][i],
+            vy_m_s: columns[4][i],
+            omega_rad_s: columns[5][i],
+            mass_kg: Some(columns[6][i]).filter(|m| !m.is_nan()),
+            fixed: fixed[i] != 0,
+        })
+        .collect();
+    Some(Snapshot { t_s, ids, grains })
 }
 
 fn put_len(out: &mut Vec<u8>, n: usize) {
@@ -208,6 +263,11 @@ fn decode_payload(payload: &[u8]) -> Option<Entry> {
             let text = std::str::from_utf8(rest).ok()?;
             toml::from_str(text).ok().map(Entry::Event)
         }
+        TAG_SNAPSHOT => {
+            let mut cur = Cursor { bytes: rest };
+            let s = decode_snapshot(&mut cur)?;
+            cur.bytes.is_empty().then_some(Entry::Snapshot(s))
+        }
         _ => None,
     }
 }
@@ -326,7 +386,28 @@ mod tests {
 
     #[test]
     fn records_round_trip() {
+        let snapshot = Snapshot {
+            t_s: 0.25,
+            ids: vec![3, 9],
+            grains: vec![
+                GrainRow {
+                    x_m: 0.1,
+                    y_m: 0.2,
+                    radius_m: 0.004,
+                    mass_kg: Some(1.6e-4),
+                    ..GrainRow::default()
+                },
+                GrainRow {
+                    vx_m_s: -1.5,
+                    omega_rad_s: 3.0,
+                    radius_m: 0.0035,
+                    fixed: true,
+                    ..GrainRow::default()
+                },
+            ],
+        };
         let entries = vec![
+            Entry::Snapshot(snapshot),
             Entry::Rotation(rotation(0, 10)),
             Entry::Event(crate::meta::Event::now(
                 crate::meta::EventKind::Info,
@@ -336,10 +417,11 @@ mod tests {
         ];
         let got = decode(&journal(&entries)).unwrap();
         assert!(got.damage.is_empty());
-        // Events go through TOML at microsecond precision; compare rotations.
-        assert_eq!(got.entries.len(), 3);
+        // Events go through TOML at microsecond precision; compare the rest.
+        assert_eq!(got.entries.len(), 4);
         assert_eq!(got.entries[0], entries[0]);
-        assert_eq!(got.entries[2], entries[2]);
+        assert_eq!(got.entries[1], entries[1]);
+        assert_eq!(got.entries[3], entries[3]);
     }
 
     #[test]

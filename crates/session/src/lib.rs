@@ -14,6 +14,7 @@
 pub mod config;
 pub mod error;
 mod fsutil;
+pub mod grains;
 pub mod import;
 pub mod journal;
 pub mod meta;

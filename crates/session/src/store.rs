@@ -7,6 +7,7 @@
 //!   rotations.parquet   written on close or recovery
 //!   profiles.parquet
 //!   wheel.parquet
+//!   grains.parquet      DEM grain snapshots, when there are any
 //! ```
 
 use std::fs::{self, File, OpenOptions};
@@ -15,12 +16,15 @@ use std::path::{Path, PathBuf};
 
 use crate::error::{Error, Result};
 use crate::fsutil;
+use crate::grains::Snapshot;
 use crate::journal::{self, Damage, Entry};
 use crate::meta::{Event, EventKind, RunParameters, SessionMeta, Source, Status};
 use crate::rotation::Rotation;
 use crate::tables;
 
 pub const META_FILE: &str = "session.toml";
+/// Grain snapshots of DEM sessions.
+pub const GRAINS_FILE: &str = "grains.parquet";
 
 /// Appends rotations to a new session, one durable record at a time.
 ///
@@ -125,6 +129,22 @@ impl SessionWriter {
         Ok(())
     }
 
+    /// Appends a grain snapshot (DEM sessions), durably.
+    pub fn append_snapshot(&mut self, snapshot: &Snapshot) -> Result<()> {
+        if snapshot.ids.len() != snapshot.grains.len() {
+            return Err(Error::invalid(
+                self.dir.join(journal::FILE_NAME),
+                format!(
+                    "snapshot at t = {} s has {} ids for {} grains",
+                    snapshot.t_s,
+                    snapshot.ids.len(),
+                    snapshot.grains.len()
+                ),
+            ));
+        }
+        self.write_record(&Entry::Snapshot(snapshot.clone()))
+    }
+
     /// Adds an entry to the event log, durably.
     pub fn log(&mut self, event: Event) -> Result<()> {
         self.write_record(&Entry::Event(event))
@@ -189,7 +209,7 @@ fn finalize(dir: &Path, status: Status, _lock: File) -> Result<Recovery> {
     let mut meta = read_meta(dir)?;
     let mut extra_events = Vec::new();
     let journal_path = dir.join(journal::FILE_NAME);
-    let (rotations, events, damage) = read_journal(&journal_path)?;
+    let (rotations, events, snapshots, damage) = read_journal(&journal_path)?;
     for d in &damage {
         let what = if d.at_end {
             "torn tail (a record the writer did not finish)"
@@ -214,6 +234,12 @@ fn finalize(dir: &Path, status: Status, _lock: File) -> Result<Recovery> {
         ));
     }
     meta.tables = tables::write_all(dir, &rotations)?;
+    if !snapshots.is_empty() {
+        let path = dir.join(GRAINS_FILE);
+        crate::grains::write_snapshots(&path, &snapshots)?;
+        meta.tables
+            .insert(GRAINS_FILE.to_string(), tables::digest(&path)?);
+    }
     meta.events.extend(events);
     meta.events.extend(extra_events);
     meta.status = status;
@@ -227,7 +253,7 @@ fn finalize(dir: &Path, status: Status, _lock: File) -> Result<Recovery> {
     })
 }
 
-type JournalParts = (Vec<Rotation>, Vec<Event>, Vec<Damage>);
+type JournalParts = (Vec<Rotation>, Vec<Event>, Vec<Snapshot>, Vec<Damage>);
 
 fn read_journal(path: &Path) -> Result<JournalParts> {
     let bytes = fs::read(path).map_err(|e| Error::io(path, e))?;
@@ -237,13 +263,15 @@ fn read_journal(path: &Path) -> Result<JournalParts> {
     })?;
     let mut rotations = Vec::new();
     let mut events = Vec::new();
+    let mut snapshots = Vec::new();
     for entry in contents.entries {
         match entry {
             Entry::Rotation(r) => rotations.push(r),
             Entry::Event(e) => events.push(e),
+            Entry::Snapshot(s) => snapshots.push(s),
         }
     }
-    Ok((rotations, events, contents.damage))
+    Ok((rotations, events, snapshots, contents.damage))
 }
 
 fn read_meta(dir: &Path) -> Result<SessionMeta> {
@@ -285,12 +313,25 @@ pub struct Session {
 }
 
 impl Session {
+    /// The grain snapshots of a closed DEM session (empty when it has none),
+    /// checked against their recorded digest.
+    pub fn snapshots(&self) -> Result<Vec<Snapshot>> {
+        let path = self.dir.join(GRAINS_FILE);
+        match self.meta.tables.get(GRAINS_FILE) {
+            None => Ok(Vec::new()),
+            Some(expected) => {
+                tables::verify(&path, Some(expected))?;
+                crate::grains::read_snapshots(&path)
+            }
+        }
+    }
+
     /// Reads a session. A closed one is read from its Parquet tables; one
     /// still recording (or whose writer died) from its journal, read-only.
     pub fn open(dir: &Path) -> Result<Session> {
         let mut meta = read_meta(dir)?;
         let (rotations, live_damage) = if meta.status == Status::Recording {
-            let (rotations, events, damage) = read_journal(&dir.join(journal::FILE_NAME))?;
+            let (rotations, events, _, damage) = read_journal(&dir.join(journal::FILE_NAME))?;
             meta.events.extend(events);
             (rotations, damage)
         } else {

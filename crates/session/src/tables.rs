@@ -131,7 +131,7 @@ pub(crate) fn write_all(
 }
 
 /// Size and CRC-32 of a file.
-fn digest(path: &Path) -> Result<TableDigest> {
+pub(crate) fn digest(path: &Path) -> Result<TableDigest> {
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
     Ok(TableDigest {
         bytes: bytes.len() as u64,
@@ -140,7 +140,7 @@ fn digest(path: &Path) -> Result<TableDigest> {
 }
 
 /// Checks a table against the digest `session.toml` recorded for it.
-fn verify(path: &Path, expected: Option<&TableDigest>) -> Result<()> {
+pub(crate) fn verify(path: &Path, expected: Option<&TableDigest>) -> Result<()> {
     let Some(expected) = expected else {
         return Ok(());
     };

@@ -299,3 +299,51 @@ fn creating_over_a_non_empty_directory_is_refused() {
         "data"
     );
 }
+
+#[test]
+fn grain_snapshots_round_trip_and_grain_tables_name_bad_lines() {
+    use washboard_session::grains::{GrainRow, Snapshot, read_grain_table};
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("dem");
+    let snap = |t: f64| Snapshot {
+        t_s: t,
+        ids: vec![0, 1, 2],
+        grains: (0..3)
+            .map(|i| GrainRow {
+                x_m: 0.01 * f64::from(i) + t,
+                y_m: 0.004,
+                radius_m: 0.004,
+                vx_m_s: t,
+                mass_kg: (i != 1).then_some(1.6e-4),
+                fixed: i == 2,
+                ..GrainRow::default()
+            })
+            .collect(),
+    };
+    let mut w = SessionWriter::create(&dir, source(), run()).unwrap();
+    w.append_snapshot(&snap(0.0)).unwrap();
+    w.append(&rotation(0, 8)).unwrap();
+    w.append_snapshot(&snap(0.5)).unwrap();
+    w.finish(Status::Complete).unwrap();
+    let s = Session::open(&dir).unwrap();
+    assert_eq!(s.snapshots().unwrap(), vec![snap(0.0), snap(0.5)]);
+    assert!(s.meta.tables.contains_key("grains.parquet"));
+
+    let csv = tmp.path().join("bed.csv");
+    fs::write(
+        &csv,
+        "x_m,y_m,radius_m,fixed\n0.0,0.004,0.004,1\n0.01,0.004,-0.004,0\n",
+    )
+    .unwrap();
+    let e = read_grain_table(&csv).unwrap_err().to_string();
+    assert!(e.contains("bed.csv:3:") && e.contains("radius_m"), "{e}");
+    fs::write(
+        &csv,
+        "x_m,y_m,radius_m,fixed\n0.0,0.004,0.004,1\n0.01,0.012,0.004,0\n",
+    )
+    .unwrap();
+    let grains = read_grain_table(&csv).unwrap();
+    assert_eq!(grains.len(), 2);
+    assert!(grains[0].fixed && !grains[1].fixed);
+    assert_eq!(grains[1].mass_kg, None);
+}
