@@ -370,14 +370,21 @@ fn run_records_the_emulated_rig_in_one_command() {
     assert_eq!(v["source_kind"], "emulated");
     assert_eq!(v["rotations"], 4);
     assert_eq!(v["samples_per_rotation"]["min"], 2048);
-    // The scenes whose engines are not built say so.
+    // What is not built yet says so.
+    let e = fails(&[
+        "run",
+        "rig-config/reduced-paper.toml",
+        "-o",
+        s(&tmp.path().join("reduced")),
+    ]);
+    assert!(e.contains("cannot run yet"), "{e}");
     let e = fails(&[
         "run",
         "rig-config/dem-tiny.toml",
         "-o",
         s(&tmp.path().join("dem")),
     ]);
-    assert!(e.contains("cannot run yet"), "{e}");
+    assert!(e.contains("not built yet"), "{e}");
 }
 
 fn spawn_run(rig: &Path, out: &Path) -> std::process::Child {
@@ -571,4 +578,76 @@ fn a_missing_port_is_an_error_naming_it_and_no_session_is_left() {
     ]);
     assert!(e.contains("/dev/washboard-no-such-port"), "{e}");
     assert!(!out.exists());
+}
+
+#[test]
+fn run_settles_a_dem_bed_into_a_session_with_snapshots() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scene = tmp.path().join("settle.toml");
+    std::fs::write(
+        &scene,
+        "kind = \"dem\"\nname = \"tiny settle\"\n[dem]\nperiodic_length_m = 0.16\nbed_thickness_diameters = 3.0\nduration_s = 0.02\nsnapshot_interval_s = 0.01\nseed = 5\n",
+    )
+    .unwrap();
+    let out = tmp.path().join("dem");
+    let (stdout, _) = ok(&["run", s(&scene), "-o", s(&out), "--quiet"]);
+    assert!(stdout.contains("particle-steps/s"), "{stdout}");
+    let session = Session::open(&out).unwrap();
+    assert_eq!(session.meta.source.kind, washboard_session::SourceKind::Dem);
+    assert_eq!(session.meta.run.circumference_m, 0.16);
+    let snapshots = session.snapshots().unwrap();
+    assert_eq!(snapshots.len(), 3, "t = 0, 0.01, 0.02");
+    let n = snapshots[0].grains.len();
+    assert!(n > 20);
+    for snap in &snapshots {
+        assert_eq!(snap.grains.len(), n, "grain count conserved");
+        assert!(
+            snap.grains
+                .iter()
+                .all(|g| g.y_m > 0.0 && (0.0..0.16).contains(&g.x_m)),
+            "inside the box"
+        );
+    }
+    // The bed surface as rotations: about three diameters high.
+    let r = &session.rotations[session.rotations.len() - 1];
+    let mean = r.profile.height_m.iter().sum::<f64>() / r.profile.height_m.len() as f64;
+    assert!((0.012..0.04).contains(&mean), "mean surface {mean} m");
+
+    // From a grain table, relative to the scene file: three grains fall.
+    std::fs::write(
+        tmp.path().join("three.csv"),
+        "x_m,y_m,radius_m,vx_m_s\n0.02,0.05,0.004,0\n0.06,0.05,0.004,0.1\n0.10,0.08,0.004,0\n",
+    )
+    .unwrap();
+    let scene = tmp.path().join("drop.toml");
+    std::fs::write(
+        &scene,
+        "kind = \"dem\"\nname = \"drop\"\n[dem]\nperiodic_length_m = 0.16\ninitial_grains = \"three.csv\"\nduration_s = 0.05\nsnapshot_interval_s = 0.05\n",
+    )
+    .unwrap();
+    let out = tmp.path().join("drop");
+    ok(&["run", s(&scene), "-o", s(&out), "--quiet"]);
+    let snaps = Session::open(&out).unwrap().snapshots().unwrap();
+    assert_eq!(snaps.len(), 2);
+    // Free fall for 0.05 s: y = 0.05 - g t^2 / 2 for the first grain.
+    let g0 = &snaps[1].grains[0];
+    assert!(
+        (g0.y_m - (0.05 - 0.5 * 9.81 * 0.05 * 0.05)).abs() < 1e-4,
+        "{}",
+        g0.y_m
+    );
+    // A bad table names its line.
+    std::fs::write(
+        tmp.path().join("three.csv"),
+        "x_m,y_m,radius_m\n0.02,0.05,oops\n",
+    )
+    .unwrap();
+    let e = fails(&[
+        "run",
+        s(&scene),
+        "-o",
+        s(&tmp.path().join("bad")),
+        "--quiet",
+    ]);
+    assert!(e.contains("three.csv:2:"), "{e}");
 }

@@ -439,9 +439,10 @@ pub struct DemConfig {
     /// Default: `disk`.
     #[serde(default)]
     pub wheel_shape: WheelShape,
-    /// Imposed horizontal wheel speed.
-    #[serde(deserialize_with = "non_negative")]
-    pub wheel_speed_m_s: f64,
+    /// Imposed horizontal wheel speed; scenes without the wheel (a bed
+    /// settling, grains dropped) leave it out. Default: none.
+    #[serde(default, deserialize_with = "optional_non_negative")]
+    pub wheel_speed_m_s: Option<f64>,
     /// Simulated time, when the run is not counted in passes. Default: none.
     #[serde(default, deserialize_with = "optional_positive")]
     pub duration_s: Option<f64>,

@@ -7,6 +7,7 @@ mod import;
 mod inspect;
 mod recover;
 mod run;
+mod run_dem;
 
 use clap::{Parser, Subcommand};
 

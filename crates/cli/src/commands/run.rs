@@ -20,7 +20,10 @@ use washboard_session::{RigConfig, RigKind, Rotation};
 /// `aborted`, everything recorded kept). A port that disappears is
 /// reopened by path; the gap goes into the event log.
 ///
-/// DEM scenes and the reduced model cannot run yet.
+/// A DEM scene (kind `dem`) is run for its `duration_s` with a progress
+/// bar: grain snapshots every `snapshot_interval_s` and the bed surface
+/// profile as the session's rotations. Runs counted in passes of the
+/// wheel, and the reduced model, cannot run yet.
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Rig file (rig-config/*.toml).
@@ -60,6 +63,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         bail!("--duration {d} must be a positive number of seconds");
     }
     prepare_output(&args.output, args.force)?;
+    if rig.kind == RigKind::Dem {
+        // Ctrl-C ends a DEM run at once; the journal keeps every profile
+        // and snapshot written, and `washboard recover` closes it.
+        return super::run_dem::run(&rig, &args.rig, &args.output, args.quiet);
+    }
     let stop = super::stop_on_ctrl_c()?;
     let options = RecordOptions {
         rotations: args.rotations,
@@ -116,15 +124,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 _ => bail!("give both --arm-port and --profiler-port, or neither"),
             }
         }
-        RigKind::Dem | RigKind::Reduced => bail!(
-            "{}: `{}` scenes cannot run yet: the {} is not built (see the README's status table)",
-            args.rig.display(),
-            rig.kind.as_str(),
-            if rig.kind == RigKind::Dem {
-                "DEM engine"
-            } else {
-                "reduced model"
-            }
+        RigKind::Dem => bail!("DEM scenes are run before the rig set-up (internal error)"),
+        RigKind::Reduced => bail!(
+            "{}: `reduced` scenes cannot run yet: the reduced model is not built (see the README's status table)",
+            args.rig.display()
         ),
     };
     let circumference = rig.circumference_m().unwrap_or(1.0);
