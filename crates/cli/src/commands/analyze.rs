@@ -123,24 +123,28 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Heights on the even grid `x_i = i C / N` the analysis expects, by
-/// periodic linear interpolation (a copy when the profile already is on
-/// it, as recorded and simulated sessions are). Interpolation between
-/// samples low-passes the noise, which makes the noise floor look lower
-/// than it is; profiles off the grid are therefore analysed with a
-/// slightly optimistic detection threshold.
-fn even_grid(x_m: &[f64], height_m: &[f64], circumference_m: f64) -> Vec<f64> {
+/// Heights on the even grid the analysis expects, and the position of its
+/// first sample. A profile evenly spaced from some `x0` (the DEM's bin
+/// centres sit half a bin in) is used as it is, with positions shifted by
+/// `x0`; anything else is interpolated periodically onto `x_i = i C / N`.
+/// Interpolation between samples low-passes the noise, so the noise floor
+/// of such profiles looks lower than it is and detection is optimistic.
+fn even_grid(x_m: &[f64], height_m: &[f64], circumference_m: f64) -> (Vec<f64>, f64) {
     let n = x_m.len();
     let dx = circumference_m / n.max(1) as f64;
-    let already = x_m
-        .iter()
-        .enumerate()
-        .all(|(i, &x)| (x - i as f64 * dx).abs() <= 1e-9 * circumference_m);
-    if already || n < 2 {
-        return height_m.to_vec();
+    let x0 = x_m.first().copied().unwrap_or(0.0);
+    let tolerance = 1e-9 * circumference_m;
+    let even = x0 >= 0.0
+        && x0 < dx
+        && x_m
+            .iter()
+            .enumerate()
+            .all(|(i, &x)| (x - x0 - i as f64 * dx).abs() <= tolerance);
+    if even || n < 2 {
+        return (height_m.to_vec(), if n < 2 { 0.0 } else { x0 });
     }
     let mut j = 0usize;
-    (0..n)
+    let grid = (0..n)
         .map(|i| {
             let x = i as f64 * dx;
             // The last sample at or before x (x_m is increasing).
@@ -167,7 +171,8 @@ fn even_grid(x_m: &[f64], height_m: &[f64], circumference_m: f64) -> Vec<f64> {
             };
             height_m[lo] + (height_m[hi] - height_m[lo]) * f
         })
-        .collect()
+        .collect();
+    (grid, 0.0)
 }
 
 fn analyze_one(
@@ -176,7 +181,8 @@ fn analyze_one(
     saturated_fraction: f64,
 ) -> anyhow::Result<SessionSummary> {
     let c = session.meta.run.circumference_m;
-    let grids: Vec<Vec<f64>> = session
+    let params = &params_for(session, params);
+    let grids: Vec<(Vec<f64>, f64)> = session
         .rotations
         .iter()
         .map(|r| even_grid(&r.profile.x_m, &r.profile.height_m, c))
@@ -185,7 +191,7 @@ fn analyze_one(
         .rotations
         .iter()
         .zip(&grids)
-        .map(|(r, h)| {
+        .map(|(r, (h, _))| {
             (
                 r.rotation,
                 Profile::new(h, c),
@@ -193,7 +199,10 @@ fn analyze_one(
             )
         })
         .collect();
-    let analysis = analyze_session(&input, params);
+    let mut analysis = analyze_session(&input, params);
+    // Positions back onto the session's track coordinate.
+    let offset_m = grids.first().map_or(0.0, |g| g.1);
+    shift_positions(&mut analysis, offset_m, c);
     write_tables(session, &analysis)?;
 
     let last = analysis.rotations.last().map(|r| LastRotation {
@@ -252,6 +261,52 @@ fn analyze_one(
         }),
         events: event_rows(&analysis),
     })
+}
+
+/// The analysis settings for one session. A DEM bed's surface is bumpy on
+/// the scale of its grains, which is texture, not ripples: the shortest
+/// wavelength searched is raised to six mean grain diameters.
+fn params_for(session: &Session, params: &AnalysisParams) -> AnalysisParams {
+    let mut p = params.clone();
+    if session.meta.source.kind == washboard_session::SourceKind::Dem {
+        let d = session
+            .meta
+            .source
+            .description
+            .get("dem")
+            .and_then(|dem| dem.get("grain_diameter_m"))
+            .and_then(toml::Value::as_float)
+            .unwrap_or(0.008);
+        p.min_wavelength_m = p.min_wavelength_m.max(6.0 * d);
+    }
+    p
+}
+
+/// Adds the grid's origin to every position the analysis reports.
+fn shift_positions(analysis: &mut SessionAnalysis, offset_m: f64, circumference_m: f64) {
+    if offset_m == 0.0 {
+        return;
+    }
+    let shift = |x: &mut f64| *x = (*x + offset_m).rem_euclid(circumference_m);
+    for r in &mut analysis.rotations {
+        let m = &mut r.metrics;
+        m.crest_positions_m.iter_mut().for_each(shift);
+        m.steep_face_positions_m.iter_mut().for_each(shift);
+        for p in [&mut m.patch, &mut m.crest_patch].into_iter().flatten() {
+            shift(&mut p.start_m);
+        }
+        if let Some(x) = m.energy_peak_position_m.as_mut() {
+            shift(x);
+        }
+    }
+    if let Some(x) = analysis.onset.as_mut().and_then(|o| o.position_m.as_mut()) {
+        shift(x);
+    }
+    for e in &mut analysis.coarsening {
+        if let Some(x) = e.position_m.as_mut() {
+            shift(x);
+        }
+    }
 }
 
 fn event_rows(analysis: &SessionAnalysis) -> Vec<EventRow> {
@@ -541,20 +596,23 @@ mod tests {
     use super::*;
 
     #[test]
-    fn resampling_moves_half_cell_samples_onto_the_even_grid() {
+    fn uneven_profiles_are_interpolated_and_shifted_grids_kept() {
         let c = 1.0;
         let n = 8;
-        let x: Vec<f64> = (0..n).map(|i| (i as f64 + 0.5) / n as f64).collect();
+        // Uneven: every other sample nudged.
+        let x: Vec<f64> = (0..n)
+            .map(|i| (i as f64 + 0.3 * (i % 2) as f64) / n as f64)
+            .collect();
         let h: Vec<f64> = x.clone(); // a ramp, wrapping at 1
-        let g = even_grid(&x, &h, c);
-        // Interior points interpolate the ramp; x = 0 lies between the
-        // last sample (0.9375) and the first (0.0625) across the wrap.
-        for (i, v) in g.iter().enumerate().skip(1) {
+        let (g, origin) = even_grid(&x, &h, c);
+        assert_eq!(origin, 0.0);
+        for (i, v) in g.iter().enumerate() {
             assert!((v - i as f64 / n as f64).abs() < 1e-12, "{i}: {v}");
         }
-        assert!((g[0] - 0.5).abs() < 1e-12);
-        // An even grid is copied as it is.
-        let even: Vec<f64> = (0..n).map(|i| i as f64 / n as f64).collect();
-        assert_eq!(even_grid(&even, &h, c), h);
+        // Evenly spaced from half a bin: kept, with its origin.
+        let centres: Vec<f64> = (0..n).map(|i| (i as f64 + 0.5) / n as f64).collect();
+        let (g, origin) = even_grid(&centres, &h, c);
+        assert_eq!(g, h);
+        assert!((origin - 0.5 / n as f64).abs() < 1e-15);
     }
 }
