@@ -386,7 +386,7 @@ impl Assembler {
 
     /// Builds the rotation between triggers `a` and `b` (device seconds),
     /// or says why there is none.
-    fn build(&mut self, a: f64, b: f64, epoch_offset_s: f64) -> Result<Rotation, String> {
+    fn build(&mut self, a: f64, b: f64, created_offset_s: f64) -> Result<Rotation, String> {
         let period = b - a;
         let number = match self.previous {
             None => 0,
@@ -463,7 +463,9 @@ impl Assembler {
         }
         Ok(Rotation {
             rotation: number,
-            start_t_s: Some(self.arm_map.map(a) - epoch_offset_s),
+            // Host seconds since the session was created (the clock maps
+            // count from the recorder's start, a little earlier).
+            start_t_s: Some(self.arm_map.map(a) - created_offset_s),
             period_s: Some(period),
             speed_m_s: Some(c / period),
             dropped_samples: dropped,
@@ -658,7 +660,7 @@ fn run_recording(
         gravity_m_s2: None,
     };
     let mut writer = SessionWriter::create(out, source, run)?;
-    let epoch_offset_s = 0.0;
+    let created_offset_s = epoch.elapsed().as_secs_f64();
     for (port, version) in &versions {
         writer.log(Event::now(
             EventKind::Info,
@@ -766,7 +768,7 @@ fn run_recording(
             None => {}
         }
         while let Some((a, b)) = asm.next_window() {
-            match asm.build(a, b, epoch_offset_s) {
+            match asm.build(a, b, created_offset_s) {
                 Ok(rotation) => {
                     writer.append(&rotation)?;
                     status.rotation = rotation.rotation;

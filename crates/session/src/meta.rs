@@ -115,6 +115,20 @@ pub enum EventKind {
     Recovered,
 }
 
+impl EventKind {
+    /// The name used in `session.toml`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            EventKind::Info => "info",
+            EventKind::Warning => "warning",
+            EventKind::Gap => "gap",
+            EventKind::Reconnect => "reconnect",
+            EventKind::TornTail => "torn_tail",
+            EventKind::Recovered => "recovered",
+        }
+    }
+}
+
 /// One entry of the event log.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -286,6 +300,25 @@ mod tests {
         );
         let back = SessionMeta::parse(&text, Path::new("session.toml")).unwrap();
         assert_eq!(back, meta);
+    }
+
+    #[test]
+    fn event_kind_names_match_the_file_format() {
+        for kind in [
+            EventKind::Info,
+            EventKind::Warning,
+            EventKind::Gap,
+            EventKind::Reconnect,
+            EventKind::TornTail,
+            EventKind::Recovered,
+        ] {
+            let e = Event::now(kind, "x");
+            let text = toml::to_string(&e).unwrap();
+            assert!(
+                text.contains(&format!("kind = \"{}\"", kind.as_str())),
+                "{text}"
+            );
+        }
     }
 
     #[test]

@@ -59,21 +59,10 @@ impl From<&Event> for EventSummary {
     fn from(e: &Event) -> Self {
         EventSummary {
             t: e.t.to_rfc3339_opts(chrono::SecondsFormat::Micros, true),
-            kind: serde_plain_kind(e.kind).to_string(),
+            kind: e.kind.as_str().to_string(),
             rotation: e.rotation,
             message: e.message.clone(),
         }
-    }
-}
-
-fn serde_plain_kind(kind: EventKind) -> &'static str {
-    match kind {
-        EventKind::Info => "info",
-        EventKind::Warning => "warning",
-        EventKind::Gap => "gap",
-        EventKind::Reconnect => "reconnect",
-        EventKind::TornTail => "torn_tail",
-        EventKind::Recovered => "recovered",
     }
 }
 
