@@ -298,13 +298,12 @@ impl World {
                     code: nak::UNKNOWN_COMMAND,
                     text: format!("command 0x{code:02x} is not known to this device"),
                 },
-                Some(c @ (Command::ArmGetVersion | Command::ProfilerGetVersion)) => {
+                Some(Command::ArmGetVersion | Command::ProfilerGetVersion) => {
                     let (major, minor, patch) = if is_arm {
                         ARM_VERSION
                     } else {
                         PROFILER_VERSION
                     };
-                    let _ = c;
                     DeviceMessage::Version {
                         seq,
                         major,
@@ -318,9 +317,18 @@ impl World {
                         .into(),
                     }
                 }
-                Some(c @ Command::ArmSetRate { rate_hz }) if is_arm => {
-                    if (1000..=5000).contains(&rate_hz) {
-                        self.adc_rate_hz = f64::from(rate_hz);
+                Some(
+                    c @ (Command::ArmSetRate { rate_hz } | Command::ProfilerSetRate { rate_hz }),
+                ) => {
+                    // The arm ADC runs at 1 to 5 kHz; the profiler at any rate.
+                    let range = if is_arm { 1000..=5000 } else { 1..=u16::MAX };
+                    if range.contains(&rate_hz) {
+                        let hz = f64::from(rate_hz);
+                        if is_arm {
+                            self.adc_rate_hz = hz;
+                        } else {
+                            self.profiler_rate_hz = hz;
+                        }
                         DeviceMessage::Ack {
                             seq,
                             command: c.code(),
@@ -330,23 +338,11 @@ impl World {
                             seq,
                             command: c.code(),
                             code: nak::BAD_ARGUMENT,
-                            text: format!("rate {rate_hz} Hz outside 1000..5000"),
-                        }
-                    }
-                }
-                Some(c @ Command::ProfilerSetRate { rate_hz }) if !is_arm => {
-                    if rate_hz > 0 {
-                        self.profiler_rate_hz = f64::from(rate_hz);
-                        DeviceMessage::Ack {
-                            seq,
-                            command: c.code(),
-                        }
-                    } else {
-                        DeviceMessage::Nak {
-                            seq,
-                            command: c.code(),
-                            code: nak::BAD_ARGUMENT,
-                            text: "rate 0".into(),
+                            text: format!(
+                                "rate {rate_hz} Hz outside {}..{}",
+                                range.start(),
+                                range.end()
+                            ),
                         }
                     }
                 }
@@ -364,15 +360,9 @@ impl World {
                         command: c.code(),
                     }
                 }
-                Some(c @ Command::ProfilerSetExposure { .. }) if !is_arm => DeviceMessage::Ack {
+                Some(c @ Command::ProfilerSetExposure { .. }) => DeviceMessage::Ack {
                     seq,
                     command: c.code(),
-                },
-                Some(c) => DeviceMessage::Nak {
-                    seq,
-                    command: c.code(),
-                    code: nak::UNKNOWN_COMMAND,
-                    text: format!("{} is not a command of this device", c.name()),
                 },
             };
             pty.send(&encode_frame(&reply.encode()));
