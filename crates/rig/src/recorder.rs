@@ -626,13 +626,15 @@ fn run_recording(
     epoch: Instant,
     on_rotation: &mut impl FnMut(&LiveStatus, &Rotation),
 ) -> Result<RecordOutcome, RecordError> {
-    // Both devices must answer before a session exists.
+    // Both devices must answer before a session exists; when one or both
+    // fail, every failure is reported, not just the first to arrive.
     let mut versions = Vec::new();
+    let mut failures: Vec<DeviceError> = Vec::new();
     let mut early = Vec::new();
-    while versions.len() < 2 {
+    while versions.len() + failures.len() < 2 {
         match rx.recv_timeout(Duration::from_secs(10)) {
             Ok(PortEvent::Up { port, version }) => versions.push((port, version)),
-            Ok(PortEvent::Fatal(e)) => return Err(e.into()),
+            Ok(PortEvent::Fatal(e)) => failures.push(e),
             Ok(other) => early.push(other),
             Err(_) => {
                 return Err(RecordError::Setup(
@@ -640,6 +642,13 @@ fn run_recording(
                 ));
             }
         }
+    }
+    if failures.len() == 1 {
+        return Err(failures.remove(0).into());
+    }
+    if !failures.is_empty() {
+        let all: Vec<String> = failures.iter().map(ToString::to_string).collect();
+        return Err(RecordError::Setup(all.join("; ")));
     }
     let nominal_period_s = 1.0 / table.rotation_hz;
     let source = Source {
