@@ -590,6 +590,24 @@ fn a_missing_port_is_an_error_naming_it_and_no_session_is_left() {
     ]);
     assert!(e.contains("/dev/washboard-no-such-port"), "{e}");
     assert!(!out.exists());
+    // --force does not lose the session it was to replace when the run fails.
+    ok(&["import", "fixtures/import/ripples.csv", "-o", s(&out)]);
+    let id = Session::open(&out).unwrap().meta.id;
+    fails(&[
+        "run",
+        "rig-config/paper-rig.toml",
+        "-o",
+        s(&out),
+        "--arm-port",
+        "/dev/washboard-no-such-port",
+        "--force",
+    ]);
+    assert_eq!(Session::open(&out).unwrap().meta.id, id);
+    assert_eq!(
+        std::fs::read_dir(tmp.path()).unwrap().count(),
+        1,
+        "nothing left aside"
+    );
 }
 
 #[test]

@@ -56,18 +56,25 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let mut rig = RigConfig::load(&args.rig)?;
+    let rig = RigConfig::load(&args.rig)?;
     if let Some(d) = args.duration
         && !(d.is_finite() && d > 0.0)
     {
         bail!("--duration {d} must be a positive number of seconds");
     }
-    prepare_output(&args.output, args.force)?;
-    if rig.kind == RigKind::Dem {
+    let previous = set_aside(&args.output, args.force)?;
+    let result = if rig.kind == RigKind::Dem {
         // Ctrl-C ends a DEM run at once; the journal keeps every profile
         // and snapshot written, and `washboard recover` closes it.
-        return super::run_dem::run(&rig, &args.rig, &args.output, args.quiet);
-    }
+        super::run_dem::run(&rig, &args.rig, &args.output, args.quiet)
+    } else {
+        record_rig(&args, rig)
+    };
+    settle_previous(previous, &args.output, result.is_ok())?;
+    result
+}
+
+fn record_rig(args: &Args, mut rig: RigConfig) -> anyhow::Result<()> {
     let stop = super::stop_on_ctrl_c()?;
     let options = RecordOptions {
         rotations: args.rotations,
@@ -161,10 +168,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Refuses to overwrite anything but an old session (with --force).
-pub fn prepare_output(out: &Path, force: bool) -> anyhow::Result<()> {
+/// With `--force`, an old session at `out` is moved aside (never deleted
+/// before the new run has succeeded); anything else in the way is refused.
+fn set_aside(out: &Path, force: bool) -> anyhow::Result<Option<PathBuf>> {
     if !out.exists() {
-        return Ok(());
+        return Ok(None);
     }
     if !force {
         bail!(
@@ -178,7 +186,33 @@ pub fn prepare_output(out: &Path, force: bool) -> anyhow::Result<()> {
             out.display()
         );
     }
-    std::fs::remove_dir_all(out).with_context(|| format!("removing {}", out.display()))
+    let name = out
+        .file_name()
+        .and_then(|n| n.to_str())
+        .unwrap_or("session");
+    let aside = out.with_file_name(format!(".{name}.replaced-{}", std::process::id()));
+    std::fs::rename(out, &aside).with_context(|| format!("moving {} aside", out.display()))?;
+    Ok(Some(aside))
+}
+
+/// After the run: the old session goes if the new one succeeded, and
+/// comes back if the run failed before writing anything.
+fn settle_previous(previous: Option<PathBuf>, out: &Path, succeeded: bool) -> anyhow::Result<()> {
+    let Some(old) = previous else {
+        return Ok(());
+    };
+    if succeeded {
+        std::fs::remove_dir_all(&old)
+            .with_context(|| format!("removing the replaced session {}", old.display()))
+    } else if !out.exists() {
+        std::fs::rename(&old, out).with_context(|| format!("restoring {}", out.display()))
+    } else {
+        eprintln!(
+            "note: the session this run was to replace is kept at {}",
+            old.display()
+        );
+        Ok(())
+    }
 }
 
 fn live_line(
