@@ -14,7 +14,7 @@ use std::str::FromStr;
 use crate::error::{Error, Result};
 use crate::meta::{Event, EventKind, RunParameters, SessionMeta, Source, SourceKind, Status};
 use crate::rotation::{BedProfile, Rotation};
-use crate::store::{META_FILE, SessionWriter};
+use crate::store::SessionWriter;
 
 /// A column chosen by header name or by 0-based index.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -658,20 +658,7 @@ pub fn import(
     replace: bool,
 ) -> Result<(SessionMeta, Imported)> {
     let imported = read_files(files, opts)?;
-    if out.exists() {
-        if !replace {
-            return Err(Error::state(
-                out,
-                "already exists; choose another output directory or pass --force",
-            ));
-        }
-        if !out.join(META_FILE).is_file() {
-            return Err(Error::state(
-                out,
-                "exists and is not a session directory; not replacing it",
-            ));
-        }
-    }
+    crate::store::check_replaceable(out, replace)?;
     let parent = out
         .parent()
         .filter(|p| !p.as_os_str().is_empty())

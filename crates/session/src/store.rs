@@ -166,6 +166,28 @@ impl SessionWriter {
     }
 }
 
+/// Whether a new session may be written at `out`: `Ok(false)` when
+/// nothing is there, `Ok(true)` when an old session is there and `replace`
+/// allows replacing it; an error for anything else in the way.
+pub fn check_replaceable(out: &Path, replace: bool) -> Result<bool> {
+    if !out.exists() {
+        return Ok(false);
+    }
+    if !replace {
+        return Err(Error::state(
+            out,
+            "already exists; choose another output directory or pass --force",
+        ));
+    }
+    if !out.join(META_FILE).is_file() {
+        return Err(Error::state(
+            out,
+            "exists and is not a session directory; not replacing it",
+        ));
+    }
+    Ok(true)
+}
+
 /// What `recover` found.
 #[derive(Debug, Clone)]
 pub struct Recovery {

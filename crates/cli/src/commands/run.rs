@@ -171,20 +171,8 @@ fn record_rig(args: &Args, mut rig: RigConfig) -> anyhow::Result<()> {
 /// With `--force`, an old session at `out` is moved aside (never deleted
 /// before the new run has succeeded); anything else in the way is refused.
 fn set_aside(out: &Path, force: bool) -> anyhow::Result<Option<PathBuf>> {
-    if !out.exists() {
+    if !washboard_session::store::check_replaceable(out, force)? {
         return Ok(None);
-    }
-    if !force {
-        bail!(
-            "{}: already exists; choose another output directory or pass --force",
-            out.display()
-        );
-    }
-    if !out.join(washboard_session::store::META_FILE).is_file() {
-        bail!(
-            "{}: exists and is not a session directory; not replacing it",
-            out.display()
-        );
     }
     let name = out
         .file_name()
