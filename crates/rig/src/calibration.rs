@@ -26,15 +26,11 @@ pub struct Calibration {
 impl Calibration {
     /// The calibration of a physical or emulated rig file.
     pub fn from_rig(rig: &RigConfig) -> Result<Self, String> {
-        let missing = |s: &str| format!("the rig file has no [{s}] section");
-        let table = rig.table.as_ref().ok_or_else(|| missing("table"))?;
-        let arm = rig.arm.clone().ok_or_else(|| missing("arm"))?;
-        let wheel = rig.wheel.as_ref().ok_or_else(|| missing("wheel"))?;
-        let profiler = rig.profiler.as_ref().ok_or_else(|| missing("profiler"))?;
-        let trigger = rig.trigger.as_ref().ok_or_else(|| missing("trigger"))?;
+        let rig = rig.rig_sections()?;
+        let (table, wheel, profiler, trigger) = (rig.table, rig.wheel, rig.profiler, rig.trigger);
         Ok(Calibration {
             circumference_m: table.circumference_m(),
-            arm,
+            arm: rig.arm.clone(),
             wheel_radius_m: wheel.diameter_m / 2.0,
             profiler: profiler.calibration.clone(),
             profiler_lead_turns: (profiler.angle_deg - trigger.wheel_angle_deg) / 360.0,

@@ -53,15 +53,10 @@ impl Emulator {
             .clone()
             .ok_or_else(|| "the rig file has no [emulator] section".to_string())?;
         let calibration = Calibration::from_rig(rig)?;
-        let table = rig
-            .table
-            .clone()
-            .ok_or("the rig file has no [table] section")?;
-        let profiler_rate_hz = rig.profiler.as_ref().map_or(1000.0, |p| p.sample_rate_hz);
-        let points = rig
-            .profiler
-            .as_ref()
-            .map_or(1, |p| p.points_per_profile.clamp(1, 255) as usize);
+        let sections = rig.rig_sections()?;
+        let table = sections.table.clone();
+        let profiler_rate_hz = sections.profiler.sample_rate_hz;
+        let points = sections.profiler.points_per_profile.clamp(1, 255) as usize;
         std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
         let arm_path = dir.join("arm");
         let profiler_path = dir.join("profiler");
@@ -78,7 +73,7 @@ impl Emulator {
             rng: Rng::new(config.seed ^ 0xA5A5),
             calibration,
             period_s: 1.0 / table.rotation_hz,
-            adc_rate_hz: rig.arm.as_ref().map_or(2000.0, |a| a.sample_rate_hz),
+            adc_rate_hz: sections.arm.sample_rate_hz,
             profiler_rate_hz,
             points,
             config,

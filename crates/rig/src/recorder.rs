@@ -521,22 +521,13 @@ pub fn record(
     mut on_rotation: impl FnMut(&LiveStatus, &Rotation),
 ) -> Result<RecordOutcome, RecordError> {
     let calibration = Calibration::from_rig(rig).map_err(RecordError::Setup)?;
-    let table = rig
-        .table
-        .clone()
-        .ok_or_else(|| RecordError::Setup("the rig file has no [table]".into()))?;
-    let profiler = rig
-        .profiler
-        .clone()
-        .ok_or_else(|| RecordError::Setup("the rig file has no [profiler]".into()))?;
-    let arm = rig
-        .arm
-        .clone()
-        .ok_or_else(|| RecordError::Setup("the rig file has no [arm]".into()))?;
-    let trigger = rig
-        .trigger
-        .clone()
-        .ok_or_else(|| RecordError::Setup("the rig file has no [trigger]".into()))?;
+    let sections = rig.rig_sections().map_err(RecordError::Setup)?;
+    let (table, profiler, arm, trigger) = (
+        sections.table.clone(),
+        sections.profiler.clone(),
+        sections.arm.clone(),
+        sections.trigger.clone(),
+    );
     let epoch = Instant::now();
     let threads_stop = Arc::new(AtomicBool::new(false));
     let (tx, rx) = mpsc::channel();

@@ -680,6 +680,32 @@ impl RigConfig {
     }
 }
 
+/// The sections every rig (physical or emulated) has.
+#[derive(Debug, Clone, Copy)]
+pub struct RigSections<'a> {
+    pub table: &'a TableConfig,
+    pub wheel: &'a WheelConfig,
+    pub arm: &'a ArmConfig,
+    pub profiler: &'a ProfilerConfig,
+    pub trigger: &'a TriggerConfig,
+}
+
+impl RigConfig {
+    /// The rig's sections, or which one is missing. Parsing guarantees them
+    /// for `physical` and `emulated` files; a config built in code, or of
+    /// another kind, may lack them.
+    pub fn rig_sections(&self) -> std::result::Result<RigSections<'_>, String> {
+        let missing = |s: &str| format!("the rig file has no [{s}] section");
+        Ok(RigSections {
+            table: self.table.as_ref().ok_or_else(|| missing("table"))?,
+            wheel: self.wheel.as_ref().ok_or_else(|| missing("wheel"))?,
+            arm: self.arm.as_ref().ok_or_else(|| missing("arm"))?,
+            profiler: self.profiler.as_ref().ok_or_else(|| missing("profiler"))?,
+            trigger: self.trigger.as_ref().ok_or_else(|| missing("trigger"))?,
+        })
+    }
+}
+
 /// An error found after parsing, located at the first line that sets `key`.
 fn semantic_error(path: &Path, text: &str, key: &str, message: String) -> Error {
     let offset = text
