@@ -28,7 +28,8 @@ use crate::grains::{GrainRow, Snapshot};
 use crate::meta::Event;
 use crate::rotation::{BedProfile, Rotation, WheelTrack};
 
-pub(crate) const FILE_NAME: &str = "journal.wbj";
+/// The journal's name inside a session directory (present only while recording).
+pub const FILE_NAME: &str = "journal.wbj";
 pub(crate) const HEADER: &[u8; 8] = b"WBJRNL\x01\x00";
 const RECORD_MAGIC: &[u8; 4] = b"WREC";
 const RECORD_HEAD: usize = 12;

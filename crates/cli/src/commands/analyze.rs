@@ -74,23 +74,23 @@ struct EventRow {
 
 /// Everything `analyze` says about one session.
 #[derive(Debug, Clone, Serialize)]
-struct SessionSummary {
+pub(super) struct SessionSummary {
     session: String,
     id: String,
     source_kind: String,
-    rotations: usize,
+    pub(super) rotations: usize,
     // The last rotation's facts, flat, as scripts expect them ...
-    pattern: Option<bool>,
-    ripple_count: Option<u32>,
+    pub(super) pattern: Option<bool>,
+    pub(super) ripple_count: Option<u32>,
     wavelength_m: Option<f64>,
     amplitude_m: Option<f64>,
     drift_m_per_rotation: Option<f64>,
     // ... and the same nested.
     last_rotation: Option<LastRotation>,
-    speed_m_s: Option<f64>,
-    wheel_mass_kg: Option<f64>,
-    saturated_amplitude_m: Option<f64>,
-    saturated_wavelength_m: Option<f64>,
+    pub(super) speed_m_s: Option<f64>,
+    pub(super) wheel_mass_kg: Option<f64>,
+    pub(super) saturated_amplitude_m: Option<f64>,
+    pub(super) saturated_wavelength_m: Option<f64>,
     onset: Option<OnsetSummary>,
     events: Vec<EventRow>,
 }
@@ -175,7 +175,7 @@ fn even_grid(x_m: &[f64], height_m: &[f64], circumference_m: f64) -> (Vec<f64>, 
     (grid, 0.0)
 }
 
-fn analyze_one(
+pub(super) fn analyze_one(
     session: &Session,
     params: &AnalysisParams,
     saturated_fraction: f64,
@@ -586,7 +586,7 @@ fn sweep(summaries: &[SessionSummary], args: &Args) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn write_json(path: &Path, value: &impl Serialize) -> anyhow::Result<()> {
+pub(super) fn write_json(path: &Path, value: &impl Serialize) -> anyhow::Result<()> {
     let text = serde_json::to_string_pretty(value)?;
     std::fs::write(path, text + "\n").with_context(|| format!("writing {}", path.display()))
 }

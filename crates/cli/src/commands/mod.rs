@@ -8,6 +8,10 @@ mod inspect;
 mod recover;
 mod run;
 mod run_dem;
+mod sweep;
+mod sweep_collect;
+mod sweep_slurm;
+mod sweep_spec;
 
 use clap::{Parser, Subcommand};
 
@@ -29,6 +33,7 @@ enum Command {
     Analyze(analyze::Args),
     Recover(recover::Args),
     Check(check::Args),
+    Sweep(sweep::Args),
 }
 
 pub fn run(cli: Cli) -> anyhow::Result<()> {
@@ -40,6 +45,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Analyze(args) => analyze::run(args),
         Command::Recover(args) => recover::run(args),
         Command::Check(args) => check::run(args),
+        Command::Sweep(args) => sweep::run(args),
     }
 }
 

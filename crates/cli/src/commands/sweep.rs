@@ -1,0 +1,545 @@
+//! `washboard sweep`: parameter scans of a scene, run locally by a bounded
+//! pool of `washboard run` processes or emitted as a Slurm job array, and
+//! collected into one table with the cross-session analysis.
+//!
+//! A sweep directory holds `sweep.toml` (the spec, the scene and the runs'
+//! names) and one directory per run under `runs/`: its `scene.toml` (the
+//! base scene with the run's values, reproducible alone), `run.toml` (its
+//! parameters and the options of `washboard run`), `log.txt` (the run's
+//! output) and `session/`. Whether a run is done is read off its
+//! session's status, so a sweep started again skips what is complete and
+//! redoes what was left half-written.
+
+use std::collections::VecDeque;
+use std::fs::File;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::sync::atomic::Ordering;
+use std::sync::{Mutex, mpsc};
+
+use anyhow::{Context, bail};
+use indicatif::{ProgressBar, ProgressStyle};
+use serde::{Deserialize, Serialize};
+use washboard_session::{SessionMeta, Status};
+
+use super::sweep_spec::{Plan, RunOptions, describe};
+
+/// Run a scene over a grid or list of parameter sets and seeds.
+///
+/// SPEC is a TOML file: `scene` (the base scene, relative to the spec),
+/// `[grid]` lists of values for dotted scene keys (every combination
+/// runs, e.g. `table.rotation_hz = [0.3, 0.4]`), `[[set]]` tables of
+/// explicit values (each crossed with the grid), `seeds` (each parameter
+/// set once per seed), `[run]` options of `washboard run` (`rotations`,
+/// `duration_s`) and `[slurm]` resources (`time`, `cpus_per_task`, `mem`,
+/// `partition`, `account`, `max_parallel`, `extra`). Every run's scene is
+/// checked before anything runs; a bad value is an error naming the
+/// spec's line.
+///
+/// Runs go to OUTPUT/runs/NAME (scene.toml, run.toml, log.txt, session/),
+/// at most -j at a time, with a progress bar over the whole sweep.
+/// Complete sessions are skipped, so a sweep run again resumes; a session
+/// left `recording` or `aborted` is redone. A failed run is reported with
+/// its parameters and log, the others go on, and the exit status is 1.
+///
+/// `--emit slurm DIR` prepares the same run directories in DIR and writes
+/// DIR/sweep.sbatch, a job array with one task per run, for `sbatch`.
+/// `washboard sweep collect DIR` then gathers the sessions into one table.
+#[derive(Debug, clap::Args)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
+pub struct Args {
+    #[command(subcommand)]
+    command: Option<SweepCommand>,
+    /// Sweep spec (TOML).
+    #[arg(required = true)]
+    spec: Option<PathBuf>,
+    /// Sweep directory. Default: the spec's `output`, else a directory
+    /// named after the spec, beside it.
+    #[arg(short, long)]
+    output: Option<PathBuf>,
+    /// Runs at once. Default: one per core.
+    #[arg(short, long)]
+    jobs: Option<usize>,
+    /// Write a batch script instead of running: `--emit slurm DIR`.
+    #[arg(long, num_args = 2, value_names = ["FORMAT", "DIR"])]
+    emit: Option<Vec<String>>,
+    /// With --emit: the washboard binary the tasks call. Default: this
+    /// one (it must be reachable from the compute nodes).
+    #[arg(long, requires = "emit")]
+    washboard: Option<PathBuf>,
+    /// Check the spec and list the runs, without running anything.
+    #[arg(long)]
+    dry_run: bool,
+}
+
+#[derive(Debug, clap::Subcommand)]
+enum SweepCommand {
+    Collect(super::sweep_collect::Args),
+    /// Run one run directory of a sweep (what each Slurm array task does).
+    #[command(hide = true)]
+    Task {
+        /// A run directory: OUTPUT/runs/NAME.
+        run_dir: PathBuf,
+    },
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    match args.command {
+        Some(SweepCommand::Collect(c)) => return super::sweep_collect::run(c),
+        Some(SweepCommand::Task { run_dir }) => return task(&run_dir),
+        None => {}
+    }
+    let Some(spec) = &args.spec else {
+        bail!("give a sweep spec, or `collect DIR`");
+    };
+    let plan = Plan::load(spec)?;
+    if args.dry_run {
+        println!("{} runs of {}:", plan.runs.len(), plan.scene_path.display());
+        for r in &plan.runs {
+            println!("  {:<40} {}", r.name, describe(&r.parameters));
+        }
+        return Ok(());
+    }
+    if let Some(emit) = &args.emit {
+        let [format, dir] = emit.as_slice() else {
+            bail!("--emit takes a format and a directory: --emit slurm DIR");
+        };
+        if format != "slurm" {
+            bail!("--emit {format}: the only batch format is `slurm`");
+        }
+        let dir = PathBuf::from(dir);
+        let exe = match &args.washboard {
+            Some(p) => std::path::absolute(p)?,
+            None => std::env::current_exe().context("finding the washboard binary")?,
+        };
+        let runs = prepare(&plan, &dir)?;
+        let script = super::sweep_slurm::write_script(&plan, &dir, &runs, &exe)?;
+        println!(
+            "wrote {} ({} array tasks, one per run)\nsubmit with: sbatch {}\nthen: washboard sweep collect {}",
+            script.display(),
+            runs.len(),
+            script.display(),
+            dir.display()
+        );
+        return Ok(());
+    }
+    let dir = match (&args.output, &plan.output) {
+        (Some(o), _) => o.clone(),
+        (None, Some(o)) => o.clone(),
+        (None, None) => default_output(spec),
+    };
+    let jobs = match args.jobs {
+        Some(0) => bail!("-j 0: at least one run at a time"),
+        Some(j) => j,
+        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
+    };
+    let runs = prepare(&plan, &dir)?;
+    let exe = std::env::current_exe().context("finding the washboard binary")?;
+    run_local(&plan, &dir, &runs, &exe, jobs)
+}
+
+/// `sweeps/vc.toml` -> `sweeps/vc`.
+fn default_output(spec: &Path) -> PathBuf {
+    let stem = spec.file_stem().map_or("sweep".into(), |s| s.to_os_string());
+    spec.with_file_name(stem)
+}
+
+/// The index of a sweep directory.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepIndex {
+    /// The spec it was made from.
+    pub spec: PathBuf,
+    /// The base scene.
+    pub scene: PathBuf,
+    /// The swept keys, in column order.
+    pub keys: Vec<String>,
+    /// Run directory names under `runs/`.
+    pub runs: Vec<String>,
+}
+
+pub const INDEX_FILE: &str = "sweep.toml";
+pub const RUNS_DIR: &str = "runs";
+
+/// `run.toml` in a run directory.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunFile {
+    pub name: String,
+    /// Options of `washboard run`.
+    #[serde(default)]
+    pub run: RunOptions,
+    /// Dotted scene key to value.
+    pub parameters: toml::Table,
+}
+
+impl SweepIndex {
+    pub fn load(dir: &Path) -> anyhow::Result<SweepIndex> {
+        let path = dir.join(INDEX_FILE);
+        let text = std::fs::read_to_string(&path).with_context(|| {
+            format!(
+                "reading {} (is {} a sweep directory?)",
+                path.display(),
+                dir.display()
+            )
+        })?;
+        toml::from_str(&text).with_context(|| format!("reading {}", path.display()))
+    }
+}
+
+impl RunFile {
+    pub fn load(run_dir: &Path) -> anyhow::Result<RunFile> {
+        let path = run_dir.join("run.toml");
+        let text = std::fs::read_to_string(&path)
+            .with_context(|| format!("reading {}", path.display()))?;
+        toml::from_str(&text).with_context(|| format!("reading {}", path.display()))
+    }
+}
+
+fn write_atomic(path: &Path, text: &str) -> anyhow::Result<()> {
+    let tmp = path.with_extension("toml.tmp");
+    std::fs::write(&tmp, text).with_context(|| format!("writing {}", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("writing {}", path.display()))
+}
+
+/// Creates (or checks) every run directory and the index, before anything
+/// runs. A run directory whose scene differs from what the spec makes now
+/// is refused: its session belongs to another sweep.
+pub fn prepare(plan: &Plan, dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
+    let runs_dir = dir.join(RUNS_DIR);
+    let mut out = Vec::with_capacity(plan.runs.len());
+    for r in &plan.runs {
+        let run_dir = runs_dir.join(&r.name);
+        let scene = run_dir.join("scene.toml");
+        // Compared as TOML, so the comment header (which names the spec
+        // and scene as given) does not matter.
+        if let Ok(old) = std::fs::read_to_string(&scene)
+            && toml::from_str::<toml::Table>(&old).ok()
+                != toml::from_str::<toml::Table>(&r.scene_text).ok()
+        {
+            bail!(
+                "{} was made from a different scene or spec than {} makes now; sweep into another directory, or remove it",
+                scene.display(),
+                plan.spec_path.display()
+            );
+        }
+        out.push(run_dir);
+    }
+    std::fs::create_dir_all(&runs_dir).with_context(|| format!("creating {}", runs_dir.display()))?;
+    for (r, run_dir) in plan.runs.iter().zip(&out) {
+        std::fs::create_dir_all(run_dir)
+            .with_context(|| format!("creating {}", run_dir.display()))?;
+        write_atomic(&run_dir.join("scene.toml"), &r.scene_text)?;
+        let file = RunFile {
+            name: r.name.clone(),
+            run: plan.run_options.clone(),
+            parameters: r.parameters.iter().cloned().collect(),
+        };
+        write_atomic(&run_dir.join("run.toml"), &toml::to_string(&file)?)?;
+    }
+    let index = SweepIndex {
+        spec: std::path::absolute(&plan.spec_path)?,
+        scene: std::path::absolute(&plan.scene_path)?,
+        keys: plan.keys.clone(),
+        runs: plan.runs.iter().map(|r| r.name.clone()).collect(),
+    };
+    write_atomic(&dir.join(INDEX_FILE), &toml::to_string(&index)?)?;
+    Ok(out)
+}
+
+/// Where a run stands, read off its session.
+#[derive(Debug, Clone, PartialEq)]
+pub enum RunState {
+    /// No session yet.
+    Fresh,
+    /// A complete session: nothing to do.
+    Complete,
+    /// A session left half-written (`recording` by a writer that died,
+    /// `aborted`, `recovered`) or unreadable: redone.
+    Partial(String),
+    /// A writer holds the session's journal: another process is running it.
+    Live,
+}
+
+/// The state of the session in `run_dir/session`.
+pub fn state(run_dir: &Path) -> RunState {
+    let session = run_dir.join("session");
+    let meta_path = session.join(washboard_session::store::META_FILE);
+    if !meta_path.exists() {
+        return RunState::Fresh;
+    }
+    let meta = match std::fs::read_to_string(&meta_path)
+        .map_err(|e| e.to_string())
+        .and_then(|t| SessionMeta::parse(&t, &meta_path).map_err(|e| e.to_string()))
+    {
+        Ok(m) => m,
+        Err(e) => return RunState::Partial(format!("unreadable session.toml: {e}")),
+    };
+    match meta.status {
+        Status::Complete => RunState::Complete,
+        Status::Recording => {
+            let journal = session.join(washboard_session::journal::FILE_NAME);
+            match File::open(&journal) {
+                // The writer holds an exclusive lock while it lives.
+                Ok(f) if f.try_lock().is_err() => RunState::Live,
+                _ => RunState::Partial("left recording by a run that died".into()),
+            }
+        }
+        other => RunState::Partial(format!("left {}", other.as_str())),
+    }
+}
+
+/// What happened to one run.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Outcome {
+    /// Already complete.
+    Skipped,
+    /// Ran now; `redone` when it replaced a half-written session.
+    Ran { redone: bool },
+    /// Another process is writing it.
+    Busy,
+    /// The run failed; the last line of its log says why.
+    Failed { log: PathBuf, reason: String },
+}
+
+/// Runs one run directory unless it is complete: `washboard run` as a
+/// child process, output into `log.txt`.
+pub fn execute(exe: &Path, run_dir: &Path, options: &RunOptions) -> anyhow::Result<Outcome> {
+    let session = run_dir.join("session");
+    let redone = match state(run_dir) {
+        RunState::Complete => return Ok(Outcome::Skipped),
+        RunState::Live => return Ok(Outcome::Busy),
+        RunState::Fresh => {
+            // A directory without session.toml is a run that died before
+            // writing anything: nothing in it to keep.
+            if session.exists() {
+                std::fs::remove_dir_all(&session)
+                    .with_context(|| format!("removing the empty {}", session.display()))?;
+            }
+            false
+        }
+        RunState::Partial(_) => true,
+    };
+    let log_path = run_dir.join("log.txt");
+    let mut log =
+        File::create(&log_path).with_context(|| format!("creating {}", log_path.display()))?;
+    let mut cmd = Command::new(exe);
+    cmd.arg("run")
+        .arg(run_dir.join("scene.toml"))
+        .arg("-o")
+        .arg(&session)
+        .arg("--quiet")
+        .args(options.args());
+    if redone {
+        // `run --force` moves the old session aside and drops it only
+        // when the new one succeeded.
+        cmd.arg("--force");
+    }
+    writeln!(log, "washboard sweep: {cmd:?}")?;
+    log.flush()?;
+    let status = cmd
+        .stdin(Stdio::null())
+        .stdout(Stdio::from(log.try_clone()?))
+        .stderr(Stdio::from(log))
+        .status()
+        .with_context(|| format!("starting {}", exe.display()))?;
+    let reason = if !status.success() {
+        last_line(&log_path).unwrap_or_else(|| format!("exit status {status}"))
+    } else {
+        match state(run_dir) {
+            RunState::Complete => return Ok(Outcome::Ran { redone }),
+            other => format!("the run ended but its session is not complete ({other:?})"),
+        }
+    };
+    Ok(Outcome::Failed {
+        log: log_path,
+        reason,
+    })
+}
+
+/// The last non-empty line of a log (where `washboard` prints its error).
+fn last_line(path: &Path) -> Option<String> {
+    let text = std::fs::read_to_string(path).ok()?;
+    text.lines()
+        .rev()
+        .map(str::trim)
+        .find(|l| !l.is_empty())
+        .map(str::to_string)
+}
+
+/// `washboard sweep task RUN_DIR`: one Slurm array task.
+fn task(run_dir: &Path) -> anyhow::Result<()> {
+    let file = RunFile::load(run_dir)?;
+    let exe = std::env::current_exe().context("finding the washboard binary")?;
+    let what = describe(&file.parameters.clone().into_iter().collect::<Vec<_>>());
+    match execute(&exe, run_dir, &file.run)? {
+        Outcome::Skipped => println!("{}: already complete ({what})", file.name),
+        Outcome::Ran { redone } => println!(
+            "{}: {} ({what})",
+            file.name,
+            if redone { "redone" } else { "done" }
+        ),
+        Outcome::Busy => bail!("{}: another process is running it", run_dir.display()),
+        Outcome::Failed { log, reason } => {
+            bail!("run {} ({what}) failed: {reason} (log: {})", file.name, log.display())
+        }
+    }
+    Ok(())
+}
+
+/// The bounded pool: `jobs` workers take runs off a queue; the main
+/// thread draws the progress bar and reports failures as they come.
+fn run_local(
+    plan: &Plan,
+    dir: &Path,
+    runs: &[PathBuf],
+    exe: &Path,
+    jobs: usize,
+) -> anyhow::Result<()> {
+    let total = runs.len();
+    let pending: VecDeque<usize> = (0..total)
+        .filter(|&i| state(&runs[i]) != RunState::Complete)
+        .collect();
+    let already = total - pending.len();
+    eprintln!(
+        "sweep of {total} runs into {}: {already} already complete, {} to run{}",
+        dir.display(),
+        pending.len(),
+        if pending.is_empty() {
+            String::new()
+        } else {
+            format!(", {} at a time", jobs.min(pending.len()))
+        }
+    );
+    let bar = ProgressBar::new(total as u64);
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} runs [{elapsed_precise}, ETA {eta}] {msg}",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar.set_position(already as u64);
+    let stop = super::stop_on_ctrl_c()?;
+    let queue = Mutex::new(pending);
+    let (tx, rx) = mpsc::channel::<(usize, anyhow::Result<Outcome>)>();
+    let (mut ran, mut redone, mut failed, mut busy) = (0usize, 0usize, Vec::new(), 0usize);
+    std::thread::scope(|s| {
+        for _ in 0..jobs {
+            let tx = tx.clone();
+            let (queue, stop) = (&queue, stop.clone());
+            let options = &plan.run_options;
+            s.spawn(move || {
+                loop {
+                    if stop.load(Ordering::SeqCst) {
+                        break;
+                    }
+                    let next = match queue.lock() {
+                        Ok(mut q) => q.pop_front(),
+                        Err(_) => None,
+                    };
+                    let Some(i) = next else { break };
+                    let outcome = execute(exe, &runs[i], options);
+                    if tx.send((i, outcome)).is_err() {
+                        break;
+                    }
+                }
+            });
+        }
+        drop(tx);
+        for (i, outcome) in rx {
+            let p = &plan.runs[i];
+            match outcome {
+                Ok(Outcome::Skipped) => {}
+                Ok(Outcome::Ran { redone: r }) => {
+                    ran += 1;
+                    redone += usize::from(r);
+                }
+                Ok(Outcome::Busy) => {
+                    busy += 1;
+                    bar.println(format!(
+                        "run {} is being written by another process; left alone",
+                        p.name
+                    ));
+                }
+                Ok(Outcome::Failed { log, reason }) => {
+                    bar.println(format!(
+                        "run {} ({}) failed: {reason}\n  log: {}",
+                        p.name,
+                        describe(&p.parameters),
+                        log.display()
+                    ));
+                    failed.push(p.name.clone());
+                }
+                Err(e) => {
+                    bar.println(format!("run {} could not start: {e:#}", p.name));
+                    failed.push(p.name.clone());
+                }
+            }
+            bar.inc(1);
+            bar.set_message(if failed.is_empty() {
+                String::new()
+            } else {
+                format!("{} failed", failed.len())
+            });
+        }
+    });
+    bar.finish_and_clear();
+    let not_run = total - already - ran - failed.len() - busy;
+    eprintln!(
+        "sweep: {ran} run now ({redone} of them redone), {already} already complete, {} failed{}",
+        failed.len(),
+        if not_run > 0 {
+            format!(", {not_run} not started (interrupted)")
+        } else {
+            String::new()
+        }
+    );
+    if !failed.is_empty() || busy > 0 || not_run > 0 {
+        bail!(
+            "{} of {total} runs are not complete; run the sweep again to resume, then `washboard sweep collect {}`",
+            failed.len() + busy + not_run,
+            dir.display()
+        );
+    }
+    eprintln!("collect with: washboard sweep collect {}", dir.display());
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+
+    fn write_meta(run_dir: &Path, status: &str) {
+        let session = run_dir.join("session");
+        std::fs::create_dir_all(&session).unwrap();
+        let meta = format!(
+            "format = 1\nid = \"x\"\ncreated = \"2026-01-01T00:00:00Z\"\nstatus = \"{status}\"\n[source]\nkind = \"dem\"\nname = \"t\"\n[run]\ncircumference_m = 1.0\n"
+        );
+        std::fs::write(session.join("session.toml"), meta).unwrap();
+    }
+
+    #[test]
+    fn states_are_read_off_the_session_status() {
+        let tmp = tempfile::tempdir().unwrap();
+        let r = tmp.path();
+        assert_eq!(state(r), RunState::Fresh);
+        write_meta(r, "complete");
+        assert_eq!(state(r), RunState::Complete);
+        write_meta(r, "aborted");
+        assert!(matches!(state(r), RunState::Partial(m) if m.contains("aborted")));
+        // Recording, with nobody holding the journal: a run that died.
+        write_meta(r, "recording");
+        let journal = r.join("session").join(washboard_session::journal::FILE_NAME);
+        std::fs::write(&journal, b"").unwrap();
+        assert!(matches!(state(r), RunState::Partial(m) if m.contains("died")));
+        // With a live writer holding the lock.
+        let f = File::open(&journal).unwrap();
+        f.lock().unwrap();
+        assert_eq!(state(r), RunState::Live);
+        drop(f);
+        std::fs::write(r.join("session").join("session.toml"), "garbage").unwrap();
+        assert!(matches!(state(r), RunState::Partial(m) if m.contains("unreadable")));
+    }
+}
