@@ -681,3 +681,247 @@ fn run_settles_a_dem_bed_into_a_session_with_snapshots() {
     ]);
     assert!(e.contains("three.csv:2:"), "{e}");
 }
+
+/// A DEM bed settling for a few milliseconds: the fastest scene that runs
+/// (until the reduced model is on main).
+fn tiny_dem_scene(dir: &Path) -> PathBuf {
+    let scene = dir.join("scene.toml");
+    std::fs::write(
+        &scene,
+        "kind = \"dem\"\nname = \"tiny settle\"\n[dem]\nperiodic_length_m = 0.16\nbed_thickness_diameters = 3.0\nduration_s = 0.01\nseed = 5\n",
+    )
+    .unwrap();
+    scene
+}
+
+fn session_field(session: &Path, key: &str) -> String {
+    let text = std::fs::read_to_string(session.join("session.toml")).unwrap();
+    let table: toml::Table = toml::from_str(&text).unwrap();
+    table[key].as_str().unwrap().to_string()
+}
+
+#[test]
+fn sweep_runs_a_grid_locally_resumes_and_collects_one_table() {
+    let tmp = tempfile::tempdir().unwrap();
+    tiny_dem_scene(tmp.path());
+    let spec = tmp.path().join("spec.toml");
+    std::fs::write(
+        &spec,
+        "scene = \"scene.toml\"\nseeds = [1, 2]\n[grid]\ndem.restitution = [0.5, 0.9]\n",
+    )
+    .unwrap();
+    let out = tmp.path().join("out");
+    let (_, stderr) = ok(&["sweep", s(&spec), "-o", s(&out), "-j", "2"]);
+    assert!(stderr.contains("4 to run, 2 at a time"), "{stderr}");
+    let runs = out.join("runs");
+    let names = [
+        "restitution=0.5_seed=1",
+        "restitution=0.5_seed=2",
+        "restitution=0.9_seed=1",
+        "restitution=0.9_seed=2",
+    ];
+    for name in names {
+        let session = runs.join(name).join("session");
+        assert_eq!(session_field(&session, "status"), "complete", "{name}");
+        // Each run's scene stands alone and carries its values.
+        let scene = std::fs::read_to_string(runs.join(name).join("scene.toml")).unwrap();
+        let scene: toml::Table = toml::from_str(&scene).unwrap();
+        let dem = scene["dem"].as_table().unwrap();
+        assert_eq!(
+            dem["restitution"].as_float().unwrap().to_string(),
+            name[12..15]
+        );
+        assert_eq!(dem["seed"].as_integer().unwrap().to_string(), name[21..]);
+    }
+    // The sessions differ by seed: the settled beds are not the same.
+    let profile = |name: &str| {
+        Session::open(&runs.join(name).join("session"))
+            .unwrap()
+            .rotations[0]
+            .profile
+            .height_m
+            .clone()
+    };
+    assert_ne!(profile(names[0]), profile(names[1]));
+
+    // Resume: one run left `recording` (its writer died), one never
+    // written; the two complete ones are kept as they are.
+    let kept_id = session_field(&runs.join(names[2]).join("session"), "id");
+    let half = runs.join(names[0]).join("session").join("session.toml");
+    let text = std::fs::read_to_string(&half).unwrap();
+    std::fs::write(
+        &half,
+        text.replace("status = \"complete\"", "status = \"recording\""),
+    )
+    .unwrap();
+    std::fs::remove_dir_all(runs.join(names[3]).join("session")).unwrap();
+    let (_, stderr) = ok(&["sweep", s(&spec), "-o", s(&out)]);
+    assert!(stderr.contains("2 already complete, 2 to run"), "{stderr}");
+    assert!(stderr.contains("1 of them redone"), "{stderr}");
+    assert_eq!(
+        session_field(&runs.join(names[2]).join("session"), "id"),
+        kept_id
+    );
+    for name in [names[0], names[3]] {
+        assert_eq!(
+            session_field(&runs.join(name).join("session"), "status"),
+            "complete"
+        );
+    }
+    let (_, stderr) = ok(&["sweep", s(&spec), "-o", s(&out)]);
+    assert!(stderr.contains("4 already complete, 0 to run"), "{stderr}");
+
+    // A changed scene does not silently reuse sessions made from the old one.
+    let scene = tmp.path().join("scene.toml");
+    let text = std::fs::read_to_string(&scene).unwrap();
+    std::fs::write(
+        &scene,
+        text.replace("duration_s = 0.01", "duration_s = 0.02"),
+    )
+    .unwrap();
+    let e = fails(&["sweep", s(&spec), "-o", s(&out)]);
+    assert!(e.contains("different scene"), "{e}");
+    std::fs::write(&scene, text).unwrap();
+
+    // Collect: one row per run, parameters as columns, Parquet and CSV.
+    let (stdout, _) = ok(&["sweep", "collect", s(&out)]);
+    assert!(stdout.contains("4 of 4 runs complete"), "{stdout}");
+    let csv = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(
+        &header[..4],
+        ["run", "status", "dem.restitution", "dem.seed"]
+    );
+    assert!(header.contains(&"saturated_amplitude_m") && header.contains(&"froude"));
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 4);
+    for (row, name) in rows.iter().zip(names) {
+        assert_eq!(row[0], name);
+        assert_eq!(row[1], "complete");
+        let rotations: u32 = row[4].parse().unwrap();
+        assert!(rotations > 0);
+    }
+    let table = washboard_session::tables::read_table(&out.join("sweep.parquet")).unwrap();
+    assert_eq!(table.height(), 4);
+    assert_eq!(table.width(), header.len());
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("sweep.json")).unwrap()).unwrap();
+    assert_eq!(summary["complete"], 4);
+    // Restitution splits the runs into two v_c groups (seeds do not).
+    assert_eq!(summary["groups"].as_array().unwrap().len(), 2);
+}
+
+#[test]
+fn a_failed_run_is_reported_with_its_parameters_and_log_and_the_others_go_on() {
+    let tmp = tempfile::tempdir().unwrap();
+    tiny_dem_scene(tmp.path());
+    let spec = tmp.path().join("spec.toml");
+    std::fs::write(
+        &spec,
+        "scene = \"scene.toml\"\n[[set]]\ndem.restitution = 0.7\n[[set]]\ndem.initial_grains = \"missing.csv\"\n",
+    )
+    .unwrap();
+    let out = tmp.path().join("out");
+    let e = fails(&["sweep", s(&spec), "-o", s(&out)]);
+    assert!(e.contains("initial_grains=missing.csv"), "{e}");
+    assert!(e.contains("missing.csv") && e.contains("log.txt"), "{e}");
+    assert!(e.contains("1 of 2 runs are not complete"), "{e}");
+    let good = out.join("runs").join("restitution=0.7").join("session");
+    assert_eq!(session_field(&good, "status"), "complete");
+    let log = std::fs::read_to_string(out.join("runs/initial_grains=missing.csv/log.txt")).unwrap();
+    assert!(log.contains("missing.csv"), "{log}");
+    let (stdout, _) = ok(&["sweep", "collect", s(&out)]);
+    assert!(stdout.contains("1 of 2 runs complete"), "{stdout}");
+    let csv = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
+    assert!(
+        csv.lines()
+            .any(|l| l.starts_with("initial_grains=missing.csv,failed,")),
+        "{csv}"
+    );
+}
+
+#[test]
+fn a_bad_sweep_spec_is_rejected_with_its_line_before_anything_runs() {
+    let tmp = tempfile::tempdir().unwrap();
+    tiny_dem_scene(tmp.path());
+    let spec = tmp.path().join("spec.toml");
+    let out = tmp.path().join("out");
+    for (text, line, what) in [
+        (
+            "scene = \"scene.toml\"\n[grid]\ndem.colour = [1, 2]\n",
+            3,
+            "unknown field",
+        ),
+        (
+            "scene = \"scene.toml\"\n[grid]\ndem.seed = [1]\ndem.restitution = []\n",
+            4,
+            "empty list",
+        ),
+        (
+            "scene = \"scene.toml\"\n[grid]\ndem.restitution = [0.5,\n  1.5]\n",
+            4,
+            "at most 1",
+        ),
+        (
+            "scene = \"scene.toml\"\n\n[[set]]\nwheel.mass_kg = 0.4\n",
+            4,
+            "key `wheel`",
+        ),
+    ] {
+        std::fs::write(&spec, text).unwrap();
+        let e = fails(&["sweep", s(&spec), "-o", s(&out)]);
+        assert!(e.contains(&format!("spec.toml:{line}:")), "{text}\n{e}");
+        assert!(e.contains(what), "{text}\n{e}");
+        assert!(!out.exists(), "nothing is written for a bad spec");
+    }
+}
+
+#[test]
+fn the_emitted_slurm_script_runs_each_task_into_its_own_directory() {
+    let tmp = tempfile::tempdir().unwrap();
+    tiny_dem_scene(tmp.path());
+    let spec = tmp.path().join("spec.toml");
+    std::fs::write(
+        &spec,
+        "scene = \"scene.toml\"\nseeds = [3, 4]\n[slurm]\ntime = \"00:05:00\"\n",
+    )
+    .unwrap();
+    let dir = tmp.path().join("array");
+    let (stdout, _) = ok(&["sweep", s(&spec), "--emit", "slurm", s(&dir)]);
+    assert!(stdout.contains("2 array tasks"), "{stdout}");
+    let script = dir.join("sweep.sbatch");
+    let text = std::fs::read_to_string(&script).unwrap();
+    assert!(text.contains("#SBATCH --array=0-1\n"), "{text}");
+    assert!(text.contains("#SBATCH --time=00:05:00\n"), "{text}");
+    assert!(text.contains(env!("CARGO_BIN_EXE_washboard")), "{text}");
+    // Nothing ran yet; the run directories are ready.
+    assert!(dir.join("runs/seed=3/scene.toml").is_file());
+    assert!(!dir.join("runs/seed=3/session").exists());
+    // Each task as Slurm would start it.
+    for task in ["1", "0"] {
+        let out = Command::new("bash")
+            .arg(&script)
+            .env("SLURM_ARRAY_TASK_ID", task)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    for seed in ["3", "4"] {
+        let session = dir.join(format!("runs/seed={seed}/session"));
+        assert_eq!(session_field(&session, "status"), "complete");
+    }
+    // A task started again skips its complete run.
+    let out = Command::new("bash")
+        .arg(&script)
+        .env("SLURM_ARRAY_TASK_ID", "0")
+        .output()
+        .unwrap();
+    assert!(String::from_utf8_lossy(&out.stdout).contains("already complete"));
+    let (stdout, _) = ok(&["sweep", "collect", s(&dir)]);
+    assert!(stdout.contains("2 of 2 runs complete"), "{stdout}");
+}

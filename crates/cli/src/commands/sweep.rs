@@ -141,7 +141,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 
 /// `sweeps/vc.toml` -> `sweeps/vc`.
 fn default_output(spec: &Path) -> PathBuf {
-    let stem = spec.file_stem().map_or("sweep".into(), |s| s.to_os_string());
+    let stem = spec
+        .file_stem()
+        .map_or("sweep".into(), |s| s.to_os_string());
     spec.with_file_name(stem)
 }
 
@@ -226,7 +228,8 @@ pub fn prepare(plan: &Plan, dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
         }
         out.push(run_dir);
     }
-    std::fs::create_dir_all(&runs_dir).with_context(|| format!("creating {}", runs_dir.display()))?;
+    std::fs::create_dir_all(&runs_dir)
+        .with_context(|| format!("creating {}", runs_dir.display()))?;
     for (r, run_dir) in plan.runs.iter().zip(&out) {
         std::fs::create_dir_all(run_dir)
             .with_context(|| format!("creating {}", run_dir.display()))?;
@@ -382,10 +385,19 @@ fn task(run_dir: &Path) -> anyhow::Result<()> {
         ),
         Outcome::Busy => bail!("{}: another process is running it", run_dir.display()),
         Outcome::Failed { log, reason } => {
-            bail!("run {} ({what}) failed: {reason} (log: {})", file.name, log.display())
+            bail!(
+                "run {} ({what}) failed: {reason} (log: {})",
+                file.name,
+                log.display()
+            )
         }
     }
     Ok(())
+}
+
+/// A line above the progress bar (and on stderr when there is no bar).
+fn say(bar: &ProgressBar, line: String) {
+    bar.suspend(|| eprintln!("{line}"));
 }
 
 /// The bounded pool: `jobs` workers take runs off a queue; the main
@@ -457,22 +469,28 @@ fn run_local(
                 }
                 Ok(Outcome::Busy) => {
                     busy += 1;
-                    bar.println(format!(
-                        "run {} is being written by another process; left alone",
-                        p.name
-                    ));
+                    say(
+                        &bar,
+                        format!(
+                            "run {} is being written by another process; left alone",
+                            p.name
+                        ),
+                    );
                 }
                 Ok(Outcome::Failed { log, reason }) => {
-                    bar.println(format!(
-                        "run {} ({}) failed: {reason}\n  log: {}",
-                        p.name,
-                        describe(&p.parameters),
-                        log.display()
-                    ));
+                    say(
+                        &bar,
+                        format!(
+                            "run {} ({}) failed: {reason}\n  log: {}",
+                            p.name,
+                            describe(&p.parameters),
+                            log.display()
+                        ),
+                    );
                     failed.push(p.name.clone());
                 }
                 Err(e) => {
-                    bar.println(format!("run {} could not start: {e:#}", p.name));
+                    say(&bar, format!("run {} could not start: {e:#}", p.name));
                     failed.push(p.name.clone());
                 }
             }
@@ -531,7 +549,9 @@ mod tests {
         assert!(matches!(state(r), RunState::Partial(m) if m.contains("aborted")));
         // Recording, with nobody holding the journal: a run that died.
         write_meta(r, "recording");
-        let journal = r.join("session").join(washboard_session::journal::FILE_NAME);
+        let journal = r
+            .join("session")
+            .join(washboard_session::journal::FILE_NAME);
         std::fs::write(&journal, b"").unwrap();
         assert!(matches!(state(r), RunState::Partial(m) if m.contains("died")));
         // With a live writer holding the lock.

@@ -10,9 +10,7 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use serde::Serialize;
-use washboard_analysis::{
-    AnalysisParams, fit_critical_speed, froude_number, scaled_wavelength,
-};
+use washboard_analysis::{AnalysisParams, fit_critical_speed, froude_number, scaled_wavelength};
 use washboard_session::Session;
 use washboard_session::tables::{ColumnData, write_columns};
 
@@ -38,7 +36,11 @@ pub struct Args {
 }
 
 /// Parameters that set the bed speed: a v_c group varies them.
-const SPEED_KEYS: &[&str] = &["table.rotation_hz", "table.track_radius_m", "dem.wheel_speed_m_s"];
+const SPEED_KEYS: &[&str] = &[
+    "table.rotation_hz",
+    "table.track_radius_m",
+    "dem.wheel_speed_m_s",
+];
 /// Seeds: replicates within a group.
 const SEED_KEYS: &[&str] = &["reduced.seed", "dem.seed", "emulator.seed"];
 /// The paper's 2D bed density (1500 kg/m^3 sand under a 20 mm wheel),
@@ -137,7 +139,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let points: Vec<_> = rows
         .iter()
         .map(|r| {
-            let point = r.summary.as_ref().map(|s| (s.speed_m_s, s.saturated_amplitude_m));
+            let point = r
+                .summary
+                .as_ref()
+                .map(|s| (s.speed_m_s, s.saturated_amplitude_m));
             (&r.parameters, point)
         })
         .collect();
@@ -146,10 +151,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let parquet = args.dir.join("sweep.parquet");
     write_columns(
         &parquet,
-        columns.iter().map(|(n, c)| (n.as_str(), c.clone())).collect(),
+        columns
+            .iter()
+            .map(|(n, c)| (n.as_str(), c.clone()))
+            .collect(),
     )?;
     let csv = args.dir.join("sweep.csv");
-    std::fs::write(&csv, csv_text(&columns)).with_context(|| format!("writing {}", csv.display()))?;
+    std::fs::write(&csv, csv_text(&columns))
+        .with_context(|| format!("writing {}", csv.display()))?;
     let complete = rows.iter().filter(|r| r.status == "complete").count();
     let collected = Collected {
         runs: rows.len(),
@@ -166,7 +175,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         args.dir.join("sweep.json").display()
     );
     // The figures come from `washboard plot`, which is not on main yet.
-    println!("figures: pending (the plot crate is not built yet); the tables above hold their data");
+    println!(
+        "figures: pending (the plot crate is not built yet); the tables above hold their data"
+    );
     if complete < rows.len() {
         eprintln!(
             "note: {} of {} runs are not complete (status column); run the sweep again to finish them",
@@ -177,12 +188,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// A complete run's speed and saturated amplitude, either undefined
+/// when the session could not tell.
+type SpeedAmplitude = (Option<f64>, Option<f64>);
+
 /// v_c for each group of complete runs (`Some((speed, saturated
 /// amplitude))`, either possibly undefined) that share every parameter
 /// but speed and seed.
-fn fit_groups(runs: &[(&toml::Table, Option<(Option<f64>, Option<f64>)>)]) -> Vec<Group> {
-    let mut groups: BTreeMap<String, (BTreeMap<String, toml::Value>, Vec<(f64, f64)>)> =
-        BTreeMap::new();
+fn fit_groups(runs: &[(&toml::Table, Option<SpeedAmplitude>)]) -> Vec<Group> {
+    type Shared = BTreeMap<String, toml::Value>;
+    let mut groups: BTreeMap<String, (Shared, Vec<(f64, f64)>)> = BTreeMap::new();
     for (parameters, point) in runs {
         let Some((speed, amplitude)) = point else {
             continue;
@@ -230,7 +245,10 @@ fn table_columns(keys: &[String], rows: &[Row]) -> Vec<(String, ColumnData)> {
             ColumnData::U32(
                 values
                     .iter()
-                    .map(|v| v.and_then(|v| v.as_integer()).and_then(|i| u32::try_from(i).ok()))
+                    .map(|v| {
+                        v.and_then(|v| v.as_integer())
+                            .and_then(|i| u32::try_from(i).ok())
+                    })
                     .collect(),
             )
         } else if values
@@ -260,28 +278,52 @@ fn table_columns(keys: &[String], rows: &[Row]) -> Vec<(String, ColumnData)> {
         cols.push((k.clone(), col));
     }
     let summary = |f: &dyn Fn(&SessionSummary) -> Option<f64>| {
-        ColumnData::F64(rows.iter().map(|r| r.summary.as_ref().and_then(f)).collect())
+        ColumnData::F64(
+            rows.iter()
+                .map(|r| r.summary.as_ref().and_then(f))
+                .collect(),
+        )
     };
     cols.extend([
         (
             "rotations".to_string(),
             ColumnData::U32(
                 rows.iter()
-                    .map(|r| r.summary.as_ref().and_then(|s| u32::try_from(s.rotations).ok()))
+                    .map(|r| {
+                        r.summary
+                            .as_ref()
+                            .and_then(|s| u32::try_from(s.rotations).ok())
+                    })
                     .collect(),
             ),
         ),
         ("speed_m_s".to_string(), summary(&|s| s.speed_m_s)),
         ("wheel_mass_kg".to_string(), summary(&|s| s.wheel_mass_kg)),
-        ("saturated_amplitude_m".to_string(), summary(&|s| s.saturated_amplitude_m)),
-        ("saturated_wavelength_m".to_string(), summary(&|s| s.saturated_wavelength_m)),
+        (
+            "saturated_amplitude_m".to_string(),
+            summary(&|s| s.saturated_amplitude_m),
+        ),
+        (
+            "saturated_wavelength_m".to_string(),
+            summary(&|s| s.saturated_wavelength_m),
+        ),
         (
             "ripple_count".to_string(),
-            ColumnData::U32(rows.iter().map(|r| r.summary.as_ref().and_then(|s| s.ripple_count)).collect()),
+            ColumnData::U32(
+                rows.iter()
+                    .map(|r| r.summary.as_ref().and_then(|s| s.ripple_count))
+                    .collect(),
+            ),
         ),
         ("froude".to_string(), float(&|r| r.froude)),
-        ("scaled_wavelength".to_string(), float(&|r| r.scaled_wavelength)),
-        ("session".to_string(), text(&|r| Some(r.session.display().to_string()))),
+        (
+            "scaled_wavelength".to_string(),
+            float(&|r| r.scaled_wavelength),
+        ),
+        (
+            "session".to_string(),
+            text(&|r| Some(r.session.display().to_string())),
+        ),
     ]);
     cols
 }
@@ -303,16 +345,42 @@ fn csv_text(columns: &[(String, ColumnData)]) -> String {
     });
     let cell = |c: &ColumnData, i: usize| -> String {
         match c {
-            ColumnData::F64(v) => v.get(i).copied().flatten().map_or(String::new(), |x| x.to_string()),
-            ColumnData::U32(v) => v.get(i).copied().flatten().map_or(String::new(), |x| x.to_string()),
-            ColumnData::Bool(v) => v.get(i).copied().flatten().map_or(String::new(), |x| x.to_string()),
-            ColumnData::Text(v) => v.get(i).cloned().flatten().map_or(String::new(), |x| quote(&x)),
+            ColumnData::F64(v) => v
+                .get(i)
+                .copied()
+                .flatten()
+                .map_or(String::new(), |x| x.to_string()),
+            ColumnData::U32(v) => v
+                .get(i)
+                .copied()
+                .flatten()
+                .map_or(String::new(), |x| x.to_string()),
+            ColumnData::Bool(v) => v
+                .get(i)
+                .copied()
+                .flatten()
+                .map_or(String::new(), |x| x.to_string()),
+            ColumnData::Text(v) => v
+                .get(i)
+                .cloned()
+                .flatten()
+                .map_or(String::new(), |x| quote(&x)),
         }
     };
-    let mut out = columns.iter().map(|(n, _)| quote(n)).collect::<Vec<_>>().join(",");
+    let mut out = columns
+        .iter()
+        .map(|(n, _)| quote(n))
+        .collect::<Vec<_>>()
+        .join(",");
     out.push('\n');
     for i in 0..height {
-        out.push_str(&columns.iter().map(|(_, c)| cell(c, i)).collect::<Vec<_>>().join(","));
+        out.push_str(
+            &columns
+                .iter()
+                .map(|(_, c)| cell(c, i))
+                .collect::<Vec<_>>()
+                .join(","),
+        );
         out.push('\n');
     }
     out
@@ -349,7 +417,9 @@ fn print_table(rows: &[Row], collected: &Collected) {
                 .join(", ")
         };
         match (g.critical_speed_m_s, g.critical_speed_uncertainty_m_s) {
-            (Some(v), Some(u)) => println!("v_c = {v:.3} +- {u:.3} m/s ({label}, {} runs)", g.points),
+            (Some(v), Some(u)) => {
+                println!("v_c = {v:.3} +- {u:.3} m/s ({label}, {} runs)", g.points)
+            }
             _ => println!(
                 "v_c: not determined for {label} ({} runs with a speed; needs runs on both sides of the onset)",
                 g.points
@@ -366,11 +436,17 @@ mod tests {
     #[test]
     fn csv_quotes_what_needs_it_and_leaves_nulls_empty() {
         let cols = vec![
-            ("run".to_string(), ColumnData::Text(vec![Some("a,b".into()), Some("say \"x\"".into())])),
+            (
+                "run".to_string(),
+                ColumnData::Text(vec![Some("a,b".into()), Some("say \"x\"".into())]),
+            ),
             ("v".to_string(), ColumnData::F64(vec![Some(0.25), None])),
             ("n".to_string(), ColumnData::U32(vec![None, Some(7)])),
         ];
-        assert_eq!(csv_text(&cols), "run,v,n\n\"a,b\",0.25,\n\"say \"\"x\"\"\",,7\n");
+        assert_eq!(
+            csv_text(&cols),
+            "run,v,n\n\"a,b\",0.25,\n\"say \"\"x\"\"\",,7\n"
+        );
     }
 
     #[test]

@@ -29,12 +29,14 @@ fn sbatch_path(p: &Path) -> anyhow::Result<String> {
 }
 
 /// The script text for `runs` (absolute run directories), in task order.
-pub fn script_text(plan: &Plan, dir: &Path, runs: &[PathBuf], exe: &Path) -> anyhow::Result<String> {
+pub fn script_text(
+    plan: &Plan,
+    dir: &Path,
+    runs: &[PathBuf],
+    exe: &Path,
+) -> anyhow::Result<String> {
     let o = &plan.slurm;
-    let last = runs
-        .len()
-        .checked_sub(1)
-        .context("the sweep has no runs")?;
+    let last = runs.len().checked_sub(1).context("the sweep has no runs")?;
     let mut array = format!("0-{last}");
     if let Some(n) = o.max_parallel {
         array.push_str(&format!("%{n}"));
@@ -77,7 +79,10 @@ pub fn script_text(plan: &Plan, dir: &Path, runs: &[PathBuf], exe: &Path) -> any
     s.push_str(
         "# A task skips a complete session and redoes a half-written one, so\n# resubmitting the script (or some tasks: sbatch --array=3,7 ...) resumes.\nset -euo pipefail\n\n",
     );
-    s.push_str(&format!("WASHBOARD={}\n", shell_quote(&exe.display().to_string())));
+    s.push_str(&format!(
+        "WASHBOARD={}\n",
+        shell_quote(&exe.display().to_string())
+    ));
     s.push_str("RUNS=(\n");
     for (i, (run, planned)) in runs.iter().zip(&plan.runs).enumerate() {
         s.push_str(&format!(
@@ -141,7 +146,11 @@ mod tests {
         .unwrap();
         let plan = Plan::load(&spec).unwrap();
         let dir = tmp.path().join("out");
-        let runs: Vec<PathBuf> = plan.runs.iter().map(|r| dir.join("runs").join(&r.name)).collect();
+        let runs: Vec<PathBuf> = plan
+            .runs
+            .iter()
+            .map(|r| dir.join("runs").join(&r.name))
+            .collect();
         let text = script_text(&plan, &dir, &runs, Path::new("/opt/wb's/washboard")).unwrap();
         for line in [
             "#SBATCH --array=0-5%4\n",
@@ -155,7 +164,10 @@ mod tests {
         ] {
             assert!(text.contains(line), "{line:?} missing from\n{text}");
         }
-        assert!(text.contains(&format!("#SBATCH --output={}/slurm/%A_%a.out\n", dir.display())));
+        assert!(text.contains(&format!(
+            "#SBATCH --output={}/slurm/%A_%a.out\n",
+            dir.display()
+        )));
         // Task i runs the i-th run directory, each once.
         let listed: Vec<&str> = text
             .lines()
@@ -170,17 +182,28 @@ mod tests {
                 "{line}"
             );
         }
-        assert!(listed[5].ends_with("dem.restitution = 0.9, dem.seed = 3"), "{}", listed[5]);
+        assert!(
+            listed[5].ends_with("dem.restitution = 0.9, dem.seed = 3"),
+            "{}",
+            listed[5]
+        );
         // The script is valid shell.
         let path = tmp.path().join("s.sh");
         std::fs::write(&path, &text).unwrap();
-        let check = std::process::Command::new("bash").arg("-n").arg(&path).status().unwrap();
+        let check = std::process::Command::new("bash")
+            .arg("-n")
+            .arg(&path)
+            .status()
+            .unwrap();
         assert!(check.success());
         // Without a [slurm] section: the documented defaults.
         std::fs::write(&spec, "scene = \"scene.toml\"\nseeds = [1]\n").unwrap();
         let plan = Plan::load(&spec).unwrap();
         let text = script_text(&plan, &dir, &runs[..1], Path::new("/wb")).unwrap();
-        assert!(text.contains("#SBATCH --array=0-0\n#SBATCH --time=01:00:00\n"), "{text}");
+        assert!(
+            text.contains("#SBATCH --array=0-0\n#SBATCH --time=01:00:00\n"),
+            "{text}"
+        );
         assert!(!text.contains("--mem") && !text.contains("--partition"));
     }
 }

@@ -186,7 +186,8 @@ fn optional_slurm_word<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<
 fn slurm_time<'de, D: serde::Deserializer<'de>>(d: D) -> Result<String, D::Error> {
     let s = String::deserialize(d)?;
     let ok = !s.is_empty()
-        && s.chars().all(|c| c.is_ascii_digit() || c == ':' || c == '-')
+        && s.chars()
+            .all(|c| c.is_ascii_digit() || c == ':' || c == '-')
         && s.chars().next().is_some_and(|c| c.is_ascii_digit());
     if ok {
         Ok(s)
@@ -199,7 +200,9 @@ fn slurm_time<'de, D: serde::Deserializer<'de>>(d: D) -> Result<String, D::Error
 fn slurm_mem<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<String>, D::Error> {
     let s = String::deserialize(d)?;
     let digits = s.trim_end_matches(['K', 'M', 'G', 'T']);
-    if !digits.is_empty() && digits.chars().all(|c| c.is_ascii_digit()) && s.len() - digits.len() <= 1
+    if !digits.is_empty()
+        && digits.chars().all(|c| c.is_ascii_digit())
+        && s.len() - digits.len() <= 1
     {
         Ok(Some(s))
     } else {
@@ -211,7 +214,9 @@ fn slurm_mem<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<String>, D
 fn slurm_extra<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<String>, D::Error> {
     let v = Vec::<String>::deserialize(d)?;
     for s in &v {
-        if !s.starts_with("--") || s.chars().any(|c| c.is_control() || "`$;&|<>\\\"'".contains(c))
+        if !s.starts_with("--")
+            || s.chars()
+                .any(|c| c.is_control() || "`$;&|<>\\\"'".contains(c))
         {
             return Err(custom(format!(
                 "extra `{s}`: must be one `--option[=value]` without shell characters"
@@ -324,7 +329,10 @@ impl Plan {
             .with_context(|| format!("{}: the scene", at(spec_path, text, &scene_span)))?;
         let mut base_table: toml::Table = toml::from_str(&scene_text)
             .with_context(|| format!("reading {}", scene_path.display()))?;
-        absolutize_paths(&mut base_table, scene_path.parent().unwrap_or(Path::new("")));
+        absolutize_paths(
+            &mut base_table,
+            scene_path.parent().unwrap_or(Path::new("")),
+        );
 
         // Grid lists and explicit sets, flattened to dotted keys.
         let mut grid: Vec<(String, Vec<Located>)> = Vec::new();
@@ -438,17 +446,18 @@ impl Plan {
             );
         }
 
-        // Column order: grid keys, then set keys as they first appear.
+        // Column order: set keys as they first appear, then the grid's
+        // (the seed last), as the runs are nested.
         let mut keys: Vec<String> = Vec::new();
-        for (k, _) in &grid {
-            keys.push(k.clone());
-        }
         for set in &sets {
             for l in set {
                 if !keys.contains(&l.key) {
                     keys.push(l.key.clone());
                 }
             }
+        }
+        for (k, _) in &grid {
+            keys.push(k.clone());
         }
         // A key given twice would silently override itself.
         let grid_keys: BTreeSet<&str> = grid.iter().map(|(k, _)| k.as_str()).collect();
@@ -477,7 +486,11 @@ impl Plan {
 
         // Paths given as values are relative to the spec.
         let spec_dir = std::path::absolute(base_dir).unwrap_or_else(|_| base_dir.to_path_buf());
-        for l in grid.iter_mut().flat_map(|(_, v)| v.iter_mut()).chain(sets.iter_mut().flatten()) {
+        for l in grid
+            .iter_mut()
+            .flat_map(|(_, v)| v.iter_mut())
+            .chain(sets.iter_mut().flatten())
+        {
             if PATH_KEYS.contains(&l.key.as_str())
                 && let toml::Value::String(p) = &mut l.value
                 && Path::new(p.as_str()).is_relative()
@@ -490,9 +503,15 @@ impl Plan {
         // names the value's own line.
         let check_one = |l: &Located| -> anyhow::Result<()> {
             let mut table = base_table.clone();
-            set_key(&mut table, &l.key).map(|slot| *slot = l.value.clone()).map_err(|e| {
-                anyhow::anyhow!("{}: parameter `{}`: {e}", at(spec_path, text, &l.span), l.key)
-            })?;
+            set_key(&mut table, &l.key)
+                .map(|slot| *slot = l.value.clone())
+                .map_err(|e| {
+                    anyhow::anyhow!(
+                        "{}: parameter `{}`: {e}",
+                        at(spec_path, text, &l.span),
+                        l.key
+                    )
+                })?;
             let scene = toml::to_string(&table)?;
             if let Err(e) = RigConfig::parse(&scene, &scene_path) {
                 bail!(
@@ -512,7 +531,11 @@ impl Plan {
         sets.iter().flatten().try_for_each(check_one)?;
 
         // The runs: sets (or one empty set) crossed with the grid.
-        let set_choices: Vec<Vec<Located>> = if sets.is_empty() { vec![Vec::new()] } else { sets };
+        let set_choices: Vec<Vec<Located>> = if sets.is_empty() {
+            vec![Vec::new()]
+        } else {
+            sets
+        };
         let mut combos: Vec<Vec<Located>> = Vec::new();
         for set in &set_choices {
             let mut partial: Vec<Vec<Located>> = vec![set.clone()];
@@ -547,7 +570,12 @@ impl Plan {
                 bail!(
                     "{}: the run {} is not a valid scene: {}",
                     places.join(", "),
-                    describe(&combo.iter().map(|l| (l.key.clone(), l.value.clone())).collect::<Vec<_>>()),
+                    describe(
+                        &combo
+                            .iter()
+                            .map(|l| (l.key.clone(), l.value.clone()))
+                            .collect::<Vec<_>>()
+                    ),
                     scene_message(&e)
                 );
             }
@@ -620,19 +648,16 @@ struct Leaf {
 
 /// Leaves of a (possibly nested) table as dotted keys, with the span of
 /// each value in the spanned copy of the same table.
-fn flatten(
-    table: &toml::Table,
-    de: Option<&DeValue<'_>>,
-    prefix: &str,
-    out: &mut Vec<Leaf>,
-) {
+fn flatten(table: &toml::Table, de: Option<&DeValue<'_>>, prefix: &str, out: &mut Vec<Leaf>) {
     for (k, v) in table {
         let key = if prefix.is_empty() {
             k.clone()
         } else {
             format!("{prefix}.{k}")
         };
-        let de_v = de.and_then(|d| d.as_table()).and_then(|t| t.get(k.as_str()));
+        let de_v = de
+            .and_then(|d| d.as_table())
+            .and_then(|t| t.get(k.as_str()));
         match v {
             toml::Value::Table(t) => flatten(t, de_v.map(|s| s.get_ref()), &key, out),
             other => {
@@ -678,7 +703,8 @@ fn set_key<'a>(table: &'a mut toml::Table, key: &str) -> Result<&'a mut toml::Va
     if matches!(t.get(*last), Some(toml::Value::Table(_))) {
         return Err(format!("`{key}` in the scene is a section, not a value"));
     }
-    Ok(t.entry(last.to_string()).or_insert(toml::Value::Boolean(false)))
+    Ok(t.entry(last.to_string())
+        .or_insert(toml::Value::Boolean(false)))
 }
 
 /// Paths inside the scene are relative to the scene file; the run's copy
@@ -714,7 +740,10 @@ fn short_names(keys: &[String]) -> BTreeMap<String, String> {
 /// keeps its directory, so resuming finds it).
 fn run_name(parameters: &[(String, toml::Value)], short: &BTreeMap<String, String>) -> String {
     let value = |v: &toml::Value| match v {
-        toml::Value::String(s) => s.clone(),
+        // Paths by their file name.
+        toml::Value::String(s) => Path::new(s)
+            .file_name()
+            .map_or(s.clone(), |n| n.to_string_lossy().into_owned()),
         other => other.to_string(),
     };
     let name = parameters
@@ -732,7 +761,11 @@ fn run_name(parameters: &[(String, toml::Value)], short: &BTreeMap<String, Strin
             }
         })
         .collect();
-    if clean.is_empty() { "run".into() } else { clean }
+    if clean.is_empty() {
+        "run".into()
+    } else {
+        clean
+    }
 }
 
 #[cfg(test)]
@@ -782,10 +815,19 @@ calibration = "cal.toml"
         )
         .unwrap();
         assert_eq!(p.runs.len(), 12);
-        assert_eq!(p.keys, ["table.rotation_hz", "wheel.mass_kg", "reduced.seed"]);
+        assert_eq!(
+            p.keys,
+            ["table.rotation_hz", "wheel.mass_kg", "reduced.seed"]
+        );
         let all = params(&p);
-        assert_eq!(all[0], "table.rotation_hz = 0.3, wheel.mass_kg = 0.4, reduced.seed = 1");
-        assert_eq!(all[11], "table.rotation_hz = 0.5, wheel.mass_kg = 0.8, reduced.seed = 2");
+        assert_eq!(
+            all[0],
+            "table.rotation_hz = 0.3, wheel.mass_kg = 0.4, reduced.seed = 1"
+        );
+        assert_eq!(
+            all[11],
+            "table.rotation_hz = 0.5, wheel.mass_kg = 0.8, reduced.seed = 2"
+        );
         let distinct: BTreeSet<&String> = all.iter().collect();
         assert_eq!(distinct.len(), 12);
         // Each run's scene carries its values, parses, and its
@@ -809,7 +851,10 @@ calibration = "cal.toml"
         .unwrap();
         assert_eq!(
             params(&p),
-            ["table.rotation_hz = 0.3, wheel.mass_kg = 0.4", "table.rotation_hz = 0.7"]
+            [
+                "table.rotation_hz = 0.3, wheel.mass_kg = 0.4",
+                "table.rotation_hz = 0.7"
+            ]
         );
         let p = plan(
             "scene = \"scene.toml\"\nseeds = [4, 5]\n[[set]]\ntable.rotation_hz = 0.3\n[[set]]\ntable.rotation_hz = 0.7\n",
@@ -823,7 +868,10 @@ calibration = "cal.toml"
     fn an_unknown_parameter_names_its_line() {
         let e = err("scene = \"scene.toml\"\n[grid]\nwheel.colour = [1, 2]\n");
         assert!(e.contains("spec.toml:3:"), "{e}");
-        assert!(e.contains("wheel.colour") && e.contains("unknown field"), "{e}");
+        assert!(
+            e.contains("wheel.colour") && e.contains("unknown field"),
+            "{e}"
+        );
         let e = err("scene = \"scene.toml\"\n\n[[set]]\ntabel.rotation_hz = 0.3\n");
         assert!(e.contains("spec.toml:4:"), "{e}");
         assert!(e.contains("tabel"), "{e}");
@@ -831,10 +879,17 @@ calibration = "cal.toml"
 
     #[test]
     fn an_empty_list_names_its_line() {
-        let e = err("scene = \"scene.toml\"\n[grid]\ntable.rotation_hz = [0.3]\nwheel.mass_kg = []\n");
-        assert!(e.contains("spec.toml:4:") && e.contains("empty list"), "{e}");
+        let e =
+            err("scene = \"scene.toml\"\n[grid]\ntable.rotation_hz = [0.3]\nwheel.mass_kg = []\n");
+        assert!(
+            e.contains("spec.toml:4:") && e.contains("empty list"),
+            "{e}"
+        );
         let e = err("scene = \"scene.toml\"\n\nseeds = []\n");
-        assert!(e.contains("spec.toml:3:") && e.contains("empty list"), "{e}");
+        assert!(
+            e.contains("spec.toml:3:") && e.contains("empty list"),
+            "{e}"
+        );
         let e = err("scene = \"scene.toml\"\n");
         assert!(e.contains("sweeps nothing"), "{e}");
     }
@@ -842,9 +897,8 @@ calibration = "cal.toml"
     #[test]
     fn a_value_out_of_the_scenes_range_names_its_own_line() {
         // The third value of a list written over several lines.
-        let e = err(
-            "scene = \"scene.toml\"\n[grid]\nwheel.mass_kg = [\n  0.3,\n  0.4,\n  -0.5,\n]\n",
-        );
+        let e =
+            err("scene = \"scene.toml\"\n[grid]\nwheel.mass_kg = [\n  0.3,\n  0.4,\n  -0.5,\n]\n");
         assert!(e.contains("spec.toml:6:3"), "{e}");
         assert!(e.contains("> 0"), "{e}");
         // Wrong type, in a set.
@@ -852,9 +906,12 @@ calibration = "cal.toml"
         assert!(e.contains("spec.toml:3:"), "{e}");
         // A combination the scene rejects names every value of the run.
         let e = err(
-            "scene = \"scene.toml\"\n[[set]]\ntable.diameter_m = 0.8\ntable.track_radius_m = 0.45\n",
+            "scene = \"scene.toml\"\n[[set]]\ntable.diameter_m = 0.9\ntable.track_radius_m = 0.48\n",
         );
-        assert!(e.contains("spec.toml:3:") && e.contains("spec.toml:4:"), "{e}");
+        assert!(
+            e.contains("spec.toml:3:") && e.contains("spec.toml:4:"),
+            "{e}"
+        );
         assert!(e.contains("outside a table"), "{e}");
     }
 
@@ -863,11 +920,17 @@ calibration = "cal.toml"
         let e = err("scene = \"scene.toml\"\ncolour = 1\n[grid]\ntable.rotation_hz = [0.3]\n");
         assert!(e.contains("spec.toml:2:") && e.contains("colour"), "{e}");
         let e = err("scene = \"scene.toml\"\n[grid]\ntable.rotation_hz = 0.3\n");
-        assert!(e.contains("spec.toml:3:") && e.contains("must be a list"), "{e}");
+        assert!(
+            e.contains("spec.toml:3:") && e.contains("must be a list"),
+            "{e}"
+        );
         let e = err("scene = \"nope.toml\"\nseeds = [1]\n");
         assert!(e.contains("spec.toml:1:") && e.contains("nope.toml"), "{e}");
         let e = err("scene = \"scene.toml\"\nseeds = [1]\n[[set]]\nreduced.seed = 3\n");
-        assert!(e.contains("spec.toml:4:") && e.contains("reduced.seed"), "{e}");
+        assert!(
+            e.contains("spec.toml:4:") && e.contains("reduced.seed"),
+            "{e}"
+        );
         let e = err("scene = \"scene.toml\"\nseeds = [1]\n[slurm]\ntime = \"1h; rm -rf /\"\n");
         assert!(e.contains("spec.toml:4:"), "{e}");
     }
