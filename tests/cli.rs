@@ -642,6 +642,10 @@ fn run_settles_a_dem_bed_into_a_session_with_snapshots() {
     let r = &session.rotations[session.rotations.len() - 1];
     let mean = r.profile.height_m.iter().sum::<f64>() / r.profile.height_m.len() as f64;
     assert!((0.012..0.04).contains(&mean), "mean surface {mean} m");
+    // A settled bed is flat: grain-scale texture is not a ripple pattern.
+    let (json, _) = ok(&["analyze", s(&out), "--json"]);
+    assert!(json.contains("\"pattern\": false"), "{json}");
+    assert!(!json.contains("\"pattern\": true"), "{json}");
 
     // From a grain table, relative to the scene file: three grains fall.
     std::fs::write(

@@ -236,7 +236,14 @@ impl RotationAnalyzer {
         let t = pmax / (nf * st.noise_var);
         m.peak_power_ratio = finite_or_zero(t);
         m.detection_score = peak_tail_score(t, hi - lo + 1, st.noise_dof);
-        m.pattern = m.detection_score > -params.pattern_false_alarm.clamp(1e-300, 1.0).ln();
+        // Amplitude of the strongest band line: |X_k| = A N / 2 for an
+        // on-bin sinusoid of amplitude A (profile scaled by 1/scale). Off
+        // bin, its power splits between two bins; adding the larger
+        // neighbour's keeps the estimate within 0.9-1.0 A at any offset.
+        let neighbour = st.bins[kpk - 1].norm_sqr().max(st.bins[kpk + 1].norm_sqr());
+        let line_amplitude_m = 2.0 * (pmax + neighbour).sqrt() / nf * scale;
+        m.pattern = m.detection_score > -params.pattern_false_alarm.clamp(1e-300, 1.0).ln()
+            && line_amplitude_m >= params.min_pattern_amplitude_m;
         if !m.pattern {
             return m;
         }

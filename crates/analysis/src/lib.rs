@@ -134,6 +134,14 @@ pub struct AnalysisParams {
     /// rotation. Default `1e-4` (a 500-rotation noise session flags one
     /// rotation with probability ~5%).
     pub pattern_false_alarm: f64,
+    /// A pattern also needs its strongest ripple-band line to reach this
+    /// amplitude, metres. Default `0.0`: the noise test alone decides,
+    /// which is right for the profiler's white measurement noise. A DEM
+    /// surface's grain-scale texture is not white (smooth at high
+    /// wavenumbers, so the noise floor is underestimated), and `washboard
+    /// analyze` sets this to half a mean grain diameter on DEM sessions:
+    /// a bump smaller than half a grain is texture, not a ripple.
+    pub min_pattern_amplitude_m: f64,
     /// Peak estimator for `fft_wavenumber`. Default
     /// [`PeakEstimator::MaximumLikelihood`].
     pub peak_estimator: PeakEstimator,
@@ -200,6 +208,7 @@ impl Default for AnalysisParams {
             max_wavelength_m: 0.6,
             min_samples_per_wavelength: 4.0,
             pattern_false_alarm: 1e-4,
+            min_pattern_amplitude_m: 0.0,
             peak_estimator: PeakEstimator::MaximumLikelihood,
             ml_iterations: 2,
             crest_methods: true,

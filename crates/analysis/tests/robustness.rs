@@ -138,6 +138,7 @@ proptest! {
             max_wavelength_m: b,
             min_samples_per_wavelength: c,
             pattern_false_alarm: d,
+            min_pattern_amplitude_m: 0.0,
             ml_iterations: iters,
             crest_methods: crest,
             crest_lowpass_harmonics: e,

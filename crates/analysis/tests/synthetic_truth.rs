@@ -321,3 +321,24 @@ fn noise_is_not_a_pattern() {
         );
     }
 }
+
+/// The amplitude floor: a clean 3 mm sinusoid (40 dB per bin, so the noise
+/// test alone always fires) is a pattern under a 2.5 mm floor and is not
+/// under a 3.5 mm floor; the line amplitude it is compared with is within
+/// 0.5 mm of the true 3 mm for every bin offset, or one of these fails.
+#[test]
+fn amplitude_floor_separates_ripples_from_texture() {
+    let mut an = RotationAnalyzer::new();
+    for &k in &[20.0, 20.25, 20.5] {
+        let cfg = sinusoid_cfg(1024, k, 40.0);
+        let (h, _) = generate_rotation(&cfg, 7);
+        for (floor_m, expect) in [(0.0, true), (0.0025, true), (0.0035, false)] {
+            let params = AnalysisParams {
+                min_pattern_amplitude_m: floor_m,
+                ..AnalysisParams::default()
+            };
+            let m = an.analyze(&Profile::new(&h, PI), &params);
+            assert_eq!(m.pattern, expect, "k = {k}, floor {floor_m} m");
+        }
+    }
+}

@@ -265,7 +265,9 @@ pub(super) fn analyze_one(
 
 /// The analysis settings for one session. A DEM bed's surface is bumpy on
 /// the scale of its grains, which is texture, not ripples: the shortest
-/// wavelength searched is raised to six mean grain diameters.
+/// wavelength searched is raised to six mean grain diameters, and a
+/// pattern must reach half a mean diameter in amplitude (the texture is not
+/// white noise, so the noise test alone would call a flat bed rippled).
 fn params_for(session: &Session, params: &AnalysisParams) -> AnalysisParams {
     let mut p = params.clone();
     if session.meta.source.kind == washboard_session::SourceKind::Dem {
@@ -278,6 +280,7 @@ fn params_for(session: &Session, params: &AnalysisParams) -> AnalysisParams {
             .and_then(toml::Value::as_float)
             .unwrap_or(0.008);
         p.min_wavelength_m = p.min_wavelength_m.max(6.0 * d);
+        p.min_pattern_amplitude_m = p.min_pattern_amplitude_m.max(0.5 * d);
     }
     p
 }
