@@ -105,12 +105,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let params = AnalysisParams::default();
     let mut summaries = Vec::new();
     for dir in &args.sessions {
-        let session =
-            Session::open(dir).with_context(|| format!("reading session {}", dir.display()))?;
-        let summary = analyze_one(&session, &params, args.saturated_fraction)
-            .with_context(|| format!("analysing session {}", dir.display()))?;
-        write_json(&dir.join("analysis").join("summary.json"), &summary)?;
-        summaries.push(summary);
+        summaries.push(analyze_dir(dir, &params, args.saturated_fraction)?.1);
     }
     if args.json {
         println!("{}", serde_json::to_string_pretty(&summaries)?);
@@ -175,7 +170,22 @@ fn even_grid(x_m: &[f64], height_m: &[f64], circumference_m: f64) -> (Vec<f64>, 
     (grid, 0.0)
 }
 
-pub(super) fn analyze_one(
+/// Reads and analyses one session directory, writing its tables and
+/// `analysis/summary.json`.
+pub(super) fn analyze_dir(
+    dir: &Path,
+    params: &AnalysisParams,
+    saturated_fraction: f64,
+) -> anyhow::Result<(Session, SessionSummary)> {
+    let session =
+        Session::open(dir).with_context(|| format!("reading session {}", dir.display()))?;
+    let summary = analyze_one(&session, params, saturated_fraction)
+        .with_context(|| format!("analysing session {}", dir.display()))?;
+    write_json(&dir.join("analysis").join("summary.json"), &summary)?;
+    Ok((session, summary))
+}
+
+fn analyze_one(
     session: &Session,
     params: &AnalysisParams,
     saturated_fraction: f64,

@@ -56,10 +56,10 @@ pub struct Args {
     spec: Option<PathBuf>,
     /// Sweep directory. Default: the spec's `output`, else a directory
     /// named after the spec, beside it.
-    #[arg(short, long)]
+    #[arg(short, long, conflicts_with = "emit")]
     output: Option<PathBuf>,
     /// Runs at once. Default: one per core.
-    #[arg(short, long)]
+    #[arg(short, long, conflicts_with = "emit")]
     jobs: Option<usize>,
     /// Write a batch script instead of running: `--emit slurm DIR`.
     #[arg(long, num_args = 2, value_names = ["FORMAT", "DIR"])]

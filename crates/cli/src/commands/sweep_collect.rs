@@ -11,10 +11,9 @@ use std::path::PathBuf;
 use anyhow::Context;
 use serde::Serialize;
 use washboard_analysis::{AnalysisParams, fit_critical_speed, froude_number, scaled_wavelength};
-use washboard_session::Session;
 use washboard_session::tables::{ColumnData, write_columns};
 
-use super::analyze::{SessionSummary, analyze_one, write_json};
+use super::analyze::{SessionSummary, analyze_dir, write_json};
 use super::sweep::{RUNS_DIR, RunFile, RunState, SweepIndex, state};
 
 /// Gather a sweep's finished sessions into one table and analyse them.
@@ -110,11 +109,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             scaled_wavelength: None,
         };
         if st == RunState::Complete {
-            let session = Session::open(&session_dir)
-                .with_context(|| format!("reading session {}", session_dir.display()))?;
-            let summary = analyze_one(&session, &params, args.saturated_fraction)
-                .with_context(|| format!("analysing session {}", session_dir.display()))?;
-            write_json(&session_dir.join("analysis").join("summary.json"), &summary)?;
+            let (session, summary) = analyze_dir(&session_dir, &params, args.saturated_fraction)?;
             let rho = session
                 .meta
                 .source
