@@ -70,7 +70,10 @@ fn sigkill_at_random_moments_loses_no_complete_rotation() {
             let mut acked: Option<u32> = None;
             for line in BufReader::new(stdout).lines() {
                 let Ok(line) = line else { break };
-                if let Some(n) = line.strip_prefix("appended ") {
+                // Not a prefix match: the child's test harness prints
+                // "test NAME ... " without a newline before the test
+                // runs, so the first acknowledgement shares its line.
+                if let Some((_, n)) = line.rsplit_once("appended ") {
                     acked = n.trim().parse().ok();
                 }
             }
