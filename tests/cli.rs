@@ -929,3 +929,22 @@ fn the_emitted_slurm_script_runs_each_task_into_its_own_directory() {
     let (stdout, _) = ok(&["sweep", "collect", s(&dir)]);
     assert!(stdout.contains("2 of 2 runs complete"), "{stdout}");
 }
+
+#[test]
+fn the_shipped_sweep_specs_check_and_list_their_runs() {
+    for (spec, runs) in [
+        ("sweeps/reduced-vc.toml", 39),
+        ("sweeps/dem-restitution.toml", 12),
+    ] {
+        let (stdout, _) = ok(&["sweep", spec, "--dry-run"]);
+        assert!(
+            stdout.starts_with(&format!("{runs} runs of ")),
+            "{spec}: {stdout}"
+        );
+        assert_eq!(stdout.lines().count(), runs + 1, "{spec}");
+        assert!(
+            !root().join(spec.trim_end_matches(".toml")).exists(),
+            "a dry run writes nothing"
+        );
+    }
+}

@@ -327,6 +327,13 @@ impl Plan {
         })?;
         let base = RigConfig::parse(&scene_text, &scene_path)
             .with_context(|| format!("{}: the scene", at(spec_path, text, &scene_span)))?;
+        if base.kind == RigKind::Physical {
+            bail!(
+                "{}: {} is the physical rig: there is one, so its runs cannot be swept in parallel (sweep an emulated rig or a simulated scene)",
+                at(spec_path, text, &scene_span),
+                scene_path.display()
+            );
+        }
         let mut base_table: toml::Table = toml::from_str(&scene_text)
             .with_context(|| format!("reading {}", scene_path.display()))?;
         absolutize_paths(
@@ -933,5 +940,22 @@ calibration = "cal.toml"
         );
         let e = err("scene = \"scene.toml\"\nseeds = [1]\n[slurm]\ntime = \"1h; rm -rf /\"\n");
         assert!(e.contains("spec.toml:4:"), "{e}");
+        // The shipped physical rig: one table, no parallel runs.
+        let dir = tempfile::tempdir().unwrap();
+        let spec = dir.path().join("spec.toml");
+        let rig = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../rig-config/paper-rig.toml");
+        std::fs::write(
+            &spec,
+            format!(
+                "scene = {:?}\n[grid]\ntable.rotation_hz = [0.3]\n",
+                rig.display().to_string()
+            ),
+        )
+        .unwrap();
+        let e = format!("{:#}", Plan::load(&spec).unwrap_err());
+        assert!(
+            e.contains("spec.toml:1:") && e.contains("physical rig"),
+            "{e}"
+        );
     }
 }
