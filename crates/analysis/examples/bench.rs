@@ -4,7 +4,7 @@
 //! ratios against a real FFT measured in the same run and against the
 //! Cramer-Rao bound, then the failure map. With `--csv DIR`, also writes
 //! `DIR/analysis_bench.csv` and `DIR/analysis_failure_map.csv`, which
-//! `scripts/plot_analysis_bench.py` charts.
+//! `washboard plot --bench analysis-speed` and `analysis-failures` chart.
 
 use std::fmt::Write as _;
 

@@ -46,53 +46,53 @@ pub struct Args {
 
 /// The facts of the last rotation that scripts read.
 #[derive(Debug, Clone, Serialize)]
-struct LastRotation {
-    rotation: u32,
-    pattern: bool,
-    ripple_count: Option<u32>,
-    wavelength_m: Option<f64>,
-    amplitude_m: Option<f64>,
-    drift_m_per_rotation: Option<f64>,
+pub(crate) struct LastRotation {
+    pub(crate) rotation: u32,
+    pub(crate) pattern: bool,
+    pub(crate) ripple_count: Option<u32>,
+    pub(crate) wavelength_m: Option<f64>,
+    pub(crate) amplitude_m: Option<f64>,
+    pub(crate) drift_m_per_rotation: Option<f64>,
 }
 
 #[derive(Debug, Clone, Serialize)]
-struct OnsetSummary {
-    rotation: u32,
-    alarm_rotation: u32,
-    position_m: Option<f64>,
-    false_alarm_per_rotation: f64,
+pub(crate) struct OnsetSummary {
+    pub(crate) rotation: u32,
+    pub(crate) alarm_rotation: u32,
+    pub(crate) position_m: Option<f64>,
+    pub(crate) false_alarm_per_rotation: f64,
 }
 
 #[derive(Debug, Clone, Serialize)]
-struct EventRow {
-    kind: &'static str,
-    rotation: u32,
-    count_before: Option<u32>,
-    count_after: Option<u32>,
-    position_m: Option<f64>,
+pub(crate) struct EventRow {
+    pub(crate) kind: &'static str,
+    pub(crate) rotation: u32,
+    pub(crate) count_before: Option<u32>,
+    pub(crate) count_after: Option<u32>,
+    pub(crate) position_m: Option<f64>,
 }
 
 /// Everything `analyze` says about one session.
 #[derive(Debug, Clone, Serialize)]
-pub(super) struct SessionSummary {
-    session: String,
-    id: String,
-    source_kind: String,
-    pub(super) rotations: usize,
+pub(crate) struct SessionSummary {
+    pub(crate) session: String,
+    pub(crate) id: String,
+    pub(crate) source_kind: String,
+    pub(crate) rotations: usize,
     // The last rotation's facts, flat, as scripts expect them ...
-    pub(super) pattern: Option<bool>,
-    pub(super) ripple_count: Option<u32>,
-    wavelength_m: Option<f64>,
-    amplitude_m: Option<f64>,
-    drift_m_per_rotation: Option<f64>,
+    pub(crate) pattern: Option<bool>,
+    pub(crate) ripple_count: Option<u32>,
+    pub(crate) wavelength_m: Option<f64>,
+    pub(crate) amplitude_m: Option<f64>,
+    pub(crate) drift_m_per_rotation: Option<f64>,
     // ... and the same nested.
-    last_rotation: Option<LastRotation>,
-    pub(super) speed_m_s: Option<f64>,
-    pub(super) wheel_mass_kg: Option<f64>,
-    pub(super) saturated_amplitude_m: Option<f64>,
-    pub(super) saturated_wavelength_m: Option<f64>,
-    onset: Option<OnsetSummary>,
-    events: Vec<EventRow>,
+    pub(crate) last_rotation: Option<LastRotation>,
+    pub(crate) speed_m_s: Option<f64>,
+    pub(crate) wheel_mass_kg: Option<f64>,
+    pub(crate) saturated_amplitude_m: Option<f64>,
+    pub(crate) saturated_wavelength_m: Option<f64>,
+    pub(crate) onset: Option<OnsetSummary>,
+    pub(crate) events: Vec<EventRow>,
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
@@ -190,6 +190,18 @@ fn analyze_one(
     params: &AnalysisParams,
     saturated_fraction: f64,
 ) -> anyhow::Result<SessionSummary> {
+    let (summary, analysis) = compute(session, params, saturated_fraction);
+    write_tables(session, &analysis)?;
+    Ok(summary)
+}
+
+/// The analysis of one session and its summary, without writing anything
+/// (figures and reports read fixtures that must stay as they are).
+pub(crate) fn compute(
+    session: &Session,
+    params: &AnalysisParams,
+    saturated_fraction: f64,
+) -> (SessionSummary, SessionAnalysis) {
     let c = session.meta.run.circumference_m;
     let params = &params_for(session, params);
     let grids: Vec<(Vec<f64>, f64)> = session
@@ -213,7 +225,6 @@ fn analyze_one(
     // Positions back onto the session's track coordinate.
     let offset_m = grids.first().map_or(0.0, |g| g.1);
     shift_positions(&mut analysis, offset_m, c);
-    write_tables(session, &analysis)?;
 
     let last = analysis.rotations.last().map(|r| LastRotation {
         rotation: r.rotation,
@@ -248,7 +259,7 @@ fn analyze_one(
         .filter_map(|r| r.speed_m_s)
         .collect();
     let speed_m_s = mean(speeds).or(session.meta.run.speed_m_s);
-    Ok(SessionSummary {
+    let summary = SessionSummary {
         session: session.dir.display().to_string(),
         id: session.meta.id.clone(),
         source_kind: session.meta.source.kind.as_str().to_string(),
@@ -270,7 +281,8 @@ fn analyze_one(
             false_alarm_per_rotation: o.false_alarm_per_rotation,
         }),
         events: event_rows(&analysis),
-    })
+    };
+    (summary, analysis)
 }
 
 /// The analysis settings for one session. A DEM bed's surface is bumpy on
@@ -483,14 +495,14 @@ fn truncate(s: &str, n: usize) -> String {
 }
 
 #[derive(Debug, Serialize)]
-struct SweepRow {
-    session: String,
-    speed_m_s: Option<f64>,
-    wheel_mass_kg: Option<f64>,
-    saturated_amplitude_m: Option<f64>,
-    saturated_wavelength_m: Option<f64>,
-    froude: Option<f64>,
-    scaled_wavelength: Option<f64>,
+pub(crate) struct SweepRow {
+    pub(crate) session: String,
+    pub(crate) speed_m_s: Option<f64>,
+    pub(crate) wheel_mass_kg: Option<f64>,
+    pub(crate) saturated_amplitude_m: Option<f64>,
+    pub(crate) saturated_wavelength_m: Option<f64>,
+    pub(crate) froude: Option<f64>,
+    pub(crate) scaled_wavelength: Option<f64>,
 }
 
 #[derive(Debug, Serialize)]
@@ -500,7 +512,11 @@ struct SweepResult {
     critical_speed_uncertainty_m_s: Option<f64>,
 }
 
-fn sweep(summaries: &[SessionSummary], args: &Args) -> anyhow::Result<()> {
+/// The sweep rows (one a session) and the critical speed fitted to them.
+pub(crate) fn sweep_rows(
+    summaries: &[SessionSummary],
+    bed_density_kg_per_m: f64,
+) -> (Vec<SweepRow>, Option<washboard_analysis::CriticalSpeed>) {
     const G: f64 = 9.81;
     let rows: Vec<SweepRow> = summaries
         .iter()
@@ -511,7 +527,7 @@ fn sweep(summaries: &[SessionSummary], args: &Args) -> anyhow::Result<()> {
             saturated_amplitude_m: s.saturated_amplitude_m,
             saturated_wavelength_m: s.saturated_wavelength_m,
             froude: match (s.speed_m_s, s.wheel_mass_kg) {
-                (Some(v), Some(m)) => froude_number(v, G, args.bed_density_kg_per_m, m),
+                (Some(v), Some(m)) => froude_number(v, G, bed_density_kg_per_m, m),
                 _ => None,
             },
             scaled_wavelength: match (s.saturated_wavelength_m, s.speed_m_s) {
@@ -525,6 +541,11 @@ fn sweep(summaries: &[SessionSummary], args: &Args) -> anyhow::Result<()> {
         .filter_map(|r| Some((r.speed_m_s?, r.saturated_amplitude_m?)))
         .collect();
     let fit = fit_critical_speed(&points);
+    (rows, fit)
+}
+
+fn sweep(summaries: &[SessionSummary], args: &Args) -> anyhow::Result<()> {
+    let (rows, fit) = sweep_rows(summaries, args.bed_density_kg_per_m);
     let dir = &args.sweep_dir;
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     write_columns(

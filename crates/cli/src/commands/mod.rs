@@ -1,10 +1,12 @@
 //! The subcommands. Each exists only when it works.
 
 mod analyze;
+mod bench_charts;
 mod check;
 mod emulate;
 mod import;
 mod inspect;
+mod plot;
 mod recover;
 mod run;
 mod run_dem;
@@ -31,6 +33,7 @@ enum Command {
     Import(import::Args),
     Inspect(inspect::Args),
     Analyze(analyze::Args),
+    Plot(plot::Args),
     Recover(recover::Args),
     Check(check::Args),
     Sweep(sweep::Args),
@@ -43,6 +46,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Import(args) => import::run(args),
         Command::Inspect(args) => inspect::run(args),
         Command::Analyze(args) => analyze::run(args),
+        Command::Plot(args) => plot::run(args),
         Command::Recover(args) => recover::run(args),
         Command::Check(args) => check::run(args),
         Command::Sweep(args) => sweep::run(args),
