@@ -389,11 +389,12 @@ fn run_records_the_emulated_rig_in_one_command() {
     assert!(e.contains("cannot run yet"), "{e}");
     let e = fails(&[
         "run",
-        "rig-config/dem-tiny.toml",
+        "rig-config/dem-paper.toml",
         "-o",
         s(&tmp.path().join("dem")),
+        "--resume",
     ]);
-    assert!(e.contains("not built yet"), "{e}");
+    assert!(e.contains("resuming"), "{e}");
 }
 
 fn spawn_run(rig: &Path, out: &Path) -> std::process::Child {
@@ -947,4 +948,108 @@ fn the_shipped_sweep_specs_check_and_list_their_runs() {
             "a dry run writes nothing"
         );
     }
+}
+
+/// A DEM scene small enough for debug-build tests: 25 diameters, 3 thick.
+fn mini_wheel_scene(dir: &Path, extra: &str) -> PathBuf {
+    let scene = dir.join("mini.toml");
+    std::fs::write(
+        &scene,
+        format!(
+            "kind = \"dem\"\nname = \"mini wheel\"\n[dem]\nperiodic_length_m = 0.2\nbed_thickness_diameters = 3.0\nwheel_speed_m_s = 2.0\npasses = 6\nsnapshot_every_passes = 2\nsamples_per_pass = 40\nseed = 2\n{extra}"
+        ),
+    )
+    .unwrap();
+    scene
+}
+
+fn table_bytes(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    [
+        "rotations.parquet",
+        "profiles.parquet",
+        "wheel.parquet",
+        "grains.parquet",
+    ]
+    .iter()
+    .map(|f| (f.to_string(), std::fs::read(dir.join(f)).unwrap()))
+    .collect()
+}
+
+#[test]
+fn run_passes_writes_one_rotation_per_pass_with_the_wheel_track() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scene = mini_wheel_scene(tmp.path(), "");
+    let out = tmp.path().join("a");
+    let (stdout, _) = ok(&["run", s(&scene), "-o", s(&out), "--passes", "3", "--quiet"]);
+    assert!(stdout.contains("3 passes"), "{stdout}");
+    let session = Session::open(&out).unwrap();
+    assert_eq!(session.rotations.len(), 3);
+    assert!(
+        !out.join("checkpoint.bin").exists(),
+        "removed when complete"
+    );
+    for (k, r) in session.rotations.iter().enumerate() {
+        assert_eq!(r.rotation, k as u32);
+        assert!((r.period_s.unwrap() - 0.1).abs() < 1e-5, "L / v");
+        assert_eq!(r.speed_m_s, Some(2.0));
+        // The even grid x_i = i L / n from 0.
+        let n = r.profile.x_m.len();
+        assert_eq!(n, 100);
+        assert_eq!(r.profile.x_m[0], 0.0);
+        assert!((r.profile.x_m[n - 1] - 0.2 * (n - 1) as f64 / n as f64).abs() < 1e-12);
+        assert_eq!(r.wheel.len(), 40);
+        // The wheel moves at 2 m/s along the pass.
+        let w = &r.wheel;
+        let dx = (w.x_m[20] - w.x_m[10]).rem_euclid(0.2);
+        assert!((dx / (w.t_s[20] - w.t_s[10]) - 2.0).abs() < 1e-6);
+    }
+    // The light wheel hops, but it rides on the bed: it touches it in
+    // some samples and never sinks to the floor or flies off.
+    let all: Vec<(f64, bool)> = session
+        .rotations
+        .iter()
+        .flat_map(|r| {
+            r.wheel
+                .z_m
+                .iter()
+                .copied()
+                .zip(r.wheel.in_contact.iter().copied())
+        })
+        .collect();
+    assert!(all.iter().any(|&(_, c)| c));
+    assert!(
+        all.iter().all(|&(z, _)| (0.005..0.08).contains(&z)),
+        "{all:?}"
+    );
+    // Snapshots: the initial bed and after pass 2 (every 2 passes).
+    assert_eq!(session.snapshots().unwrap().len(), 2);
+}
+
+#[test]
+fn a_killed_pass_run_resumes_into_the_same_session() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scene = mini_wheel_scene(
+        tmp.path(),
+        "active_zone = true\nactive_zone_half_width_diameters = 8.0\n",
+    );
+    let whole = tmp.path().join("whole");
+    ok(&["run", s(&scene), "-o", s(&whole), "--quiet"]);
+    let cut = tmp.path().join("cut");
+    let mut child = spawn_run(&scene, &cut);
+    wait_for_rotations(&cut, 2);
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let before = rotation_count(&cut);
+    assert!(before < 6, "killed before the end ({before} passes)");
+    let (stdout, _) = ok(&["run", s(&scene), "-o", s(&cut), "--resume", "--quiet"]);
+    assert!(stdout.contains("6 passes"), "{stdout}");
+    assert_eq!(
+        table_bytes(&whole),
+        table_bytes(&cut),
+        "bit-identical tables"
+    );
+    // A different scene is refused.
+    let other = mini_wheel_scene(tmp.path(), "friction = 0.5\n");
+    let e = fails(&["run", s(&other), "-o", s(&cut), "--resume"]);
+    assert!(e.contains("not recording") || e.contains("differs"), "{e}");
 }

@@ -138,6 +138,7 @@ pub mod rng;
 mod sim;
 pub mod state;
 pub mod table;
+pub mod washboard;
 
 pub use bed::{Base, BedParams, BedReport, Placement, make_bed, place_grains, tile_grains};
 pub use error::{BlowUpKind, DemError};
@@ -146,7 +147,9 @@ pub use observe::{
     Recorder,
 };
 pub use params::{
-    BlowUpParams, ContactParams, Floor, GrainParams, MAX_STABLE_DT_OVER_TC, SimParams,
+    ActiveZoneParams, BlowUpParams, ContactParams, Floor, GrainParams, MAX_STABLE_DT_OVER_TC,
+    SimParams,
 };
 pub use sim::{ContactRecord, DemParams, GrainInit, RunSummary, Simulation};
 pub use state::State;
+pub use washboard::{Pass, PassOptions, Washboard, WheelParams, WheelSample};

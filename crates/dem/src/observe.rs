@@ -40,6 +40,7 @@ pub struct GrainView<'a> {
     pub(crate) radius: &'a [f64],
     pub(crate) mass: &'a [f64],
     pub(crate) fixed: &'a [bool],
+    pub(crate) frozen: &'a [bool],
     pub(crate) force: &'a [[f64; 3]],
     pub(crate) contacts: &'a [u32],
 }
@@ -102,7 +103,8 @@ impl<'a> GrainView<'a> {
 /// small grain whose disk covers `x` (`y_i + sqrt(r_i^2 - (x - x_i)^2)`),
 /// counting only grains that touch something (at least one contact with a
 /// grain or a wall) or are fixed, so grains in flight (ejecta) do not make
-/// spikes. Big bodies (the wheel) are excluded. A bin no grain covers gets
+/// spikes (grains frozen by the active zone count as resting). Big bodies
+/// (the wheel) are excluded. A bin no grain covers gets
 /// the floor height (0 without a floor).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Profile {
@@ -230,19 +232,24 @@ impl<O: Observer> Observer for CheckpointOnBlowup<O> {
 
 /// Computes the surface profile (see [`Profile`]) of the bodies in `g`;
 /// only bodies `[0, n_small)` are considered.
+///
+/// The profile is sampled at `x_k = (k + offset) L / n`, `n` points:
+/// `offset = 0.5` gives bin centres, `offset = 0` the even grid from 0.
 pub(crate) fn surface_profile(
     g: &GrainView<'_>,
     n_small: usize,
     length_m: f64,
-    bin_m: f64,
+    n: usize,
+    offset: f64,
     base_y: f64,
 ) -> Profile {
-    let n = ((length_m / bin_m).round() as usize).max(1);
+    let n = n.max(1);
     let w = length_m / n as f64;
-    let x_m: Vec<f64> = (0..n).map(|k| (k as f64 + 0.5) * w).collect();
+    let x_m: Vec<f64> = (0..n).map(|k| (k as f64 + offset) * w).collect();
     let mut h = vec![f64::NEG_INFINITY; n];
     for k in 0..n_small.min(g.len()) {
-        if g.contacts[k] == 0 && !g.fixed[k] {
+        // Frozen grains (active zone) are at rest on the bed by definition.
+        if g.contacts[k] == 0 && !g.fixed[k] && !g.frozen[k] {
             continue;
         }
         let [x, y] = g.pos[k];
@@ -250,10 +257,10 @@ pub(crate) fn surface_profile(
         if !(x.is_finite() && y.is_finite()) {
             continue;
         }
-        let b0 = ((x - r) / w - 0.5).ceil() as i64;
-        let b1 = ((x + r) / w - 0.5).floor() as i64;
+        let b0 = ((x - r) / w - offset).ceil() as i64;
+        let b1 = ((x + r) / w - offset).floor() as i64;
         for b in b0..=b1 {
-            let xc = (b as f64 + 0.5) * w;
+            let xc = (b as f64 + offset) * w;
             let dx = xc - x;
             let s = r * r - dx * dx;
             if s < 0.0 {

@@ -203,6 +203,61 @@ pub struct SimParams {
     pub parallel_threshold: usize,
     /// Blow-up detection.
     pub blowup: BlowUpParams,
+    /// Active-zone integration (level 2 of the model hierarchy): only
+    /// grains near a big body (the wheel) or still moving are integrated.
+    /// Default `None`: every grain is integrated (the full DEM).
+    pub active_zone: Option<ActiveZoneParams>,
+}
+
+/// Active-zone integration: a pipeline stage run every
+/// `update_interval_steps` steps (at fixed step numbers, so checkpoint and
+/// resume stay bit-identical), before the neighbour search, that freezes grains far from the wheel and at rest, and releases them
+/// when the wheel's window reaches them again.
+///
+/// A grain is *active* when its centre lies within `half_width_diameters`
+/// mean diameters (along x, periodic) of a big body's centre, or when it is
+/// already active and its speed is above `speed_threshold_m_s`; otherwise
+/// it is *frozen*: zero velocity, zero inverse mass, not integrated. Frozen
+/// grains still act as obstacles: pairs of an active and a frozen grain are
+/// listed and computed (the frozen side as immovable, like a fixed grain),
+/// pairs of two frozen (or fixed) grains are not. Chunks of the force and
+/// integration passes with no active grain and no listed pair are skipped,
+/// so the cost per step follows the active grains, not the box length
+/// (the neighbour rebuild stays O(N), amortised over the rebuild interval).
+///
+/// What is lost: the slow creep of a frozen grain, the tangential history
+/// between two frozen grains (dropped: such pairs are not listed; springs
+/// restart from zero when the pair is active again) and the weight
+/// transfer through frozen grains (they carry forces but never move).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ActiveZoneParams {
+    /// Half-width of the window around each big body, in mean grain
+    /// diameters. Default 25 (two wheel diameters of 12.5 d): the bed
+    /// ahead of the wheel is pushed up to about one wheel diameter in front
+    /// of its centre, and the grains it throws or leaves behind stay active
+    /// through the speed test, so the window needs no long tail.
+    pub half_width_diameters: f64,
+    /// Speed below which a grain outside the window is frozen. Default
+    /// 5 mm/s: about 2 % of `sqrt(g d)` for 8 mm grains, the speed scale of
+    /// grains the wheel moves; a grain at 5 mm/s moves a thousandth of a
+    /// diameter in the rebuild interval, i.e. it is creeping, not flowing.
+    pub speed_threshold_m_s: f64,
+    /// The active set is refreshed every this many steps (when the step
+    /// number is a multiple of it). Default 100: the wheel moves about
+    /// 0.7 mm (a tenth of a diameter) in 100 steps at 3 m/s with the paper's
+    /// time step, and the refresh (one pass over the grains) costs about
+    /// one percent of the steps in between.
+    pub update_interval_steps: u64,
+}
+
+impl Default for ActiveZoneParams {
+    fn default() -> Self {
+        ActiveZoneParams {
+            half_width_diameters: 25.0,
+            speed_threshold_m_s: 5.0e-3,
+            update_interval_steps: 100,
+        }
+    }
 }
 
 impl Default for SimParams {
@@ -221,6 +276,7 @@ impl Default for SimParams {
             threads: 0,
             parallel_threshold: 4096,
             blowup: BlowUpParams::default(),
+            active_zone: None,
         }
     }
 }

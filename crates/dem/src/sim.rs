@@ -97,6 +97,15 @@ pub struct Simulation {
     inv: Vec<[f64; 3]>,
     prop: Vec<[f64; 2]>,
     fixed: Vec<bool>,
+    /// Frozen by the active zone (see [`crate::ActiveZoneParams`]).
+    frozen: Vec<bool>,
+    /// `fixed || frozen`: what the neighbour search treats as immovable.
+    immobile: Vec<bool>,
+    /// Per chunk of `CHUNK` rows: must be processed (some mobile body or
+    /// some listed pair). All true without the active zone.
+    busy: Vec<bool>,
+    /// Mean diameter of the small grains (the active zone's unit).
+    d_mean: f64,
     imposed_vx: Vec<Option<f64>>,
     rot_locked: Vec<bool>,
     wall_xi: Vec<[f64; 2]>,
@@ -245,6 +254,7 @@ impl Simulation {
             st.radius_m.push(g.radius_m);
             st.mass_kg.push(masses[k]);
             st.fixed.push(g.fixed);
+            st.frozen.push(false);
             st.imposed_vx_m_s.push(None);
             st.rotation_locked.push(false);
         }
@@ -426,6 +436,14 @@ impl Simulation {
             inv: vec![[0.0; 3]; n],
             prop: vec![[0.0; 2]; n],
             fixed: st.fixed.clone(),
+            frozen: if st.frozen.len() == n {
+                st.frozen.clone()
+            } else {
+                vec![false; n]
+            },
+            immobile: vec![false; n],
+            busy: vec![true; n.div_ceil(CHUNK)],
+            d_mean,
             imposed_vx: st.imposed_vx_m_s.clone(),
             rot_locked: st.rotation_locked.clone(),
             wall_xi: vec![[0.0; 2]; n],
@@ -475,10 +493,12 @@ impl Simulation {
         let m = self.mass[k];
         let i = self.inertia[k];
         let v_full = self.v_full(k);
-        if self.fixed[k] {
+        self.immobile[k] = self.fixed[k] || self.frozen[k];
+        if self.immobile[k] {
             self.inv[k] = [0.0; 3];
             self.prop[k] = [self.radius[k], 0.0];
             self.vel[k] = [0.0; 3];
+            self.vp[k] = [0.0; 3];
             return;
         }
         let mut inv = [1.0 / m, 1.0 / m, 1.0 / i];
@@ -551,7 +571,7 @@ impl Simulation {
         let inp = BuildInput {
             pos: &self.pos,
             radius: &self.radius,
-            fixed: &self.fixed,
+            fixed: &self.immobile,
             inv_mass: &inv_mass,
             damping_factor: self.law.damp,
             k_n: self.law.k_n,
@@ -561,7 +581,75 @@ impl Simulation {
             skin_m: self.skin,
             parallel,
         };
-        self.nl.build(&inp)
+        self.nl.build(&inp)?;
+        self.mark_busy();
+        Ok(())
+    }
+
+    /// Recomputes which chunks the force and integration passes must
+    /// process: with the active zone, a chunk with no mobile body and no
+    /// listed pair holds only frozen (or fixed) bodies whose forces nobody
+    /// reads (their inverse masses are zero), so it is skipped.
+    fn mark_busy(&mut self) {
+        let n = self.id.len();
+        let zone = self.params.sim.active_zone.is_some();
+        for (c, b) in self.busy.iter_mut().enumerate() {
+            let (a, e) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
+            *b = !zone
+                || self.nl.start[a] != self.nl.start[e]
+                || self.immobile[a..e].iter().any(|&m| !m);
+        }
+    }
+
+    /// The active-zone stage (see [`crate::ActiveZoneParams`]): freezes
+    /// grains outside the windows around the big bodies that are slower
+    /// than the threshold, releases frozen grains inside a window. Returns
+    /// whether anything changed (the neighbour list must then be rebuilt).
+    fn update_active_zone(&mut self) -> bool {
+        let Some(az) = self.params.sim.active_zone else {
+            return false;
+        };
+        let l = self.params.sim.length_m;
+        let hw = az.half_width_diameters * self.d_mean;
+        let thr2 = az.speed_threshold_m_s * az.speed_threshold_m_s;
+        let big_x: Vec<f64> = (self.n_small..self.id.len())
+            .map(|k| self.pos[k][0])
+            .collect();
+        let mut changed = false;
+        for k in 0..self.n_small {
+            if self.fixed[k] {
+                continue;
+            }
+            let x = self.pos[k][0];
+            let near = big_x
+                .iter()
+                .any(|&xb| min_image(x - xb, l, 0.5 * l).abs() < hw);
+            let moving = !self.frozen[k] && {
+                let [vx, vy, _] = self.v_full(k);
+                vx * vx + vy * vy > thr2
+            };
+            let freeze = !(near || moving);
+            if freeze != self.frozen[k] {
+                if freeze {
+                    self.set_full_velocity(k, [0.0; 3]);
+                } else {
+                    // The stored force of a frozen grain may be stale (its
+                    // chunk may have been skipped); a released grain starts
+                    // at rest with no carried-over acceleration, the same
+                    // in a resumed run as in an uninterrupted one.
+                    self.force[k] = [0.0; 3];
+                }
+                self.frozen[k] = freeze;
+                self.apply_constraints(k);
+                changed = true;
+            }
+        }
+        changed
+    }
+
+    /// Number of grains frozen by the active zone.
+    pub fn frozen_count(&self) -> usize {
+        self.frozen.iter().filter(|&&f| f).count()
     }
 
     /// The fused force pass (pairs, walls, gravity and the closing half
@@ -613,6 +701,9 @@ impl Simulation {
                 else {
                     break;
                 };
+                if !self.busy[c] {
+                    continue;
+                }
                 chunks.push(ChunkMut {
                     a: c * CHUNK,
                     b: ((c + 1) * CHUNK).min(n),
@@ -650,6 +741,9 @@ impl Simulation {
                 else {
                     break;
                 };
+                if !self.busy[c] {
+                    continue;
+                }
                 let lo = nl.def.partition_point(|&j| (j as usize) < a);
                 let hi = nl.def.partition_point(|&j| (j as usize) < b);
                 if lo == hi {
@@ -750,6 +844,9 @@ impl Simulation {
         let parallel = self.parallel();
         let kick = if self.fresh { 0.5 * dt } else { dt };
         self.fresh = false;
+        let busy = &self.busy;
+        // Frozen bodies have zero velocity and inverse mass, so skipping a
+        // chunk that is not busy changes nothing.
         let max_v2 = if parallel {
             self.pos
                 .par_chunks_mut(BODY_CHUNK)
@@ -757,21 +854,32 @@ impl Simulation {
                 .zip(self.vp.par_chunks_mut(BODY_CHUNK))
                 .zip(self.force.par_chunks(BODY_CHUNK))
                 .zip(self.inv.par_chunks(BODY_CHUNK))
-                .map(|((((p, v), w), f), m)| kick_drift(p, v, w, f, m, dt, kick, l))
+                .enumerate()
+                .filter(|(c, _)| busy[*c])
+                .map(|(_, ((((p, v), w), f), m))| kick_drift(p, v, w, f, m, dt, kick, l))
                 .reduce(|| 0.0, f64::max)
         } else {
-            kick_drift(
-                &mut self.pos,
-                &mut self.vel,
-                &mut self.vp,
-                &self.force,
-                &self.inv,
-                dt,
-                kick,
-                l,
-            )
+            self.pos
+                .chunks_mut(BODY_CHUNK)
+                .zip(self.vel.chunks_mut(BODY_CHUNK))
+                .zip(self.vp.chunks_mut(BODY_CHUNK))
+                .zip(self.force.chunks(BODY_CHUNK))
+                .zip(self.inv.chunks(BODY_CHUNK))
+                .enumerate()
+                .filter(|(c, _)| busy[*c])
+                .map(|(_, ((((p, v), w), f), m))| kick_drift(p, v, w, f, m, dt, kick, l))
+                .fold(0.0, f64::max)
         };
         self.nl.moved_bound_m += max_v2.sqrt() * dt;
+        // The active-zone stage runs at fixed step numbers (not at rebuilds,
+        // whose timing a resumed run does not reproduce), so a resumed run
+        // freezes and releases the same grains at the same steps.
+        if let Some(az) = self.params.sim.active_zone
+            && self.step.is_multiple_of(az.update_interval_steps.max(1))
+            && self.update_active_zone()
+        {
+            self.nl.valid = false;
+        }
         if !self.nl.valid || self.nl.moved_bound_m > 0.5 * self.skin {
             self.rebuild()?;
         }
@@ -806,6 +914,9 @@ impl Simulation {
         let mut ke = 0.0;
         let mut worst = (0.0_f64, 0usize);
         for k in 0..self.id.len() {
+            if !self.busy[k / CHUNK] {
+                continue;
+            }
             let [vx, vy, om] = self.v_full(k);
             let [x, y] = self.pos[k];
             if !(x.is_finite()
@@ -966,6 +1077,7 @@ impl Simulation {
             radius: &self.radius,
             mass: &self.mass,
             fixed: &self.fixed,
+            frozen: &self.frozen,
             force: &self.force,
             contacts: &self.ncontact,
         }
@@ -994,6 +1106,7 @@ impl Simulation {
             torque_n_m: self.force.iter().map(|f| f[2]).collect(),
             floor_xi_m: self.wall_xi.iter().map(|w| w[0]).collect(),
             ceiling_xi_m: self.wall_xi.iter().map(|w| w[1]).collect(),
+            frozen: self.frozen.clone(),
             ..State::default()
         };
         if !self.fresh {
@@ -1289,6 +1402,17 @@ impl Simulation {
 
     /// Surface profile with bins of `bin_m` (see [`Profile`]).
     pub fn surface_profile(&self, bin_m: f64) -> Profile {
+        let n = ((self.params.sim.length_m / bin_m).round() as usize).max(1);
+        self.profile_at(n, 0.5)
+    }
+
+    /// Surface profile (see [`Profile`]) on the even grid `x_i = i L / n`,
+    /// `i = 0 .. n` (the session's profile grid).
+    pub fn surface_profile_grid(&self, n: usize) -> Profile {
+        self.profile_at(n, 0.0)
+    }
+
+    fn profile_at(&self, n: usize, offset: f64) -> Profile {
         let base = match self.params.sim.floor {
             Floor::Flat { y_m } => y_m,
             Floor::None => 0.0,
@@ -1297,9 +1421,36 @@ impl Simulation {
             &self.grains(),
             self.n_small,
             self.params.sim.length_m,
-            bin_m,
+            n,
+            offset,
             base,
         )
+    }
+
+    /// Whether body `id` touches a small grain or a wall now (geometric
+    /// overlap; one pass over the grains).
+    pub fn touching(&self, id: u32) -> Result<bool, DemError> {
+        let k = self.index(id)?;
+        let l = self.params.sim.length_m;
+        let [x, y] = self.pos[k];
+        let r = self.radius[k];
+        if let Floor::Flat { y_m } = self.params.sim.floor
+            && y - y_m < r
+        {
+            return Ok(true);
+        }
+        if self.params.sim.ceiling_y_m.is_some_and(|c| c - y < r) {
+            return Ok(true);
+        }
+        Ok((0..self.n_small).any(|j| {
+            if j == k {
+                return false;
+            }
+            let dx = min_image(self.pos[j][0] - x, l, 0.5 * l);
+            let dy = self.pos[j][1] - y;
+            let rs = r + self.radius[j];
+            dx * dx + dy * dy < rs * rs
+        }))
     }
 }
 

@@ -3,7 +3,7 @@
 //! [`State`] holds plain `Vec` fields, one entry per body in the engine's
 //! internal order (which is kept by [`crate::Simulation::from_state`], so a
 //! resumed run is bit-identical to an uninterrupted one). The checkpoint
-//! file is little-endian: the magic `WBDEMCK2`, then the fields in the
+//! file is little-endian: the magic `WBDEMCK3`, then the fields in the
 //! order of the struct, each vector as a `u64` length followed by its
 //! elements (`bool` as one byte, `Option<f64>` as an `f64` with NaN for
 //! `None`).
@@ -13,7 +13,7 @@ use std::path::Path;
 
 use crate::error::DemError;
 
-const MAGIC: &[u8; 8] = b"WBDEMCK2";
+const MAGIC: &[u8; 8] = b"WBDEMCK3";
 
 /// Everything needed to continue a run exactly (with the same parameters).
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -71,6 +71,8 @@ pub struct State {
     /// Tangential spring elongation (m) along `t = (-n_y, n_x)`, `n` from
     /// the first body to the second.
     pub contact_xi_m: Vec<f64>,
+    /// Frozen by the active zone (empty = none frozen).
+    pub frozen: Vec<bool>,
 }
 
 impl State {
@@ -157,6 +159,7 @@ impl State {
         put_u32s(b, &self.contact_i);
         put_u32s(b, &self.contact_j);
         put_f64s(b, &self.contact_xi_m);
+        put_bools(b, &self.frozen);
     }
 
     /// Decodes bytes written by [`State::encode`].
@@ -197,6 +200,7 @@ impl State {
         s.contact_i = r.u32s()?;
         s.contact_j = r.u32s()?;
         s.contact_xi_m = r.f64s()?;
+        s.frozen = r.bools()?;
         if r.at != bytes.len() {
             return Err(format!("{} trailing bytes", bytes.len() - r.at));
         }
@@ -237,6 +241,12 @@ impl State {
             if l != 0 && l != n {
                 return Err(format!("field {name} has {l} entries, id has {n}"));
             }
+        }
+        if !self.frozen.is_empty() && self.frozen.len() != n {
+            return Err(format!(
+                "field frozen has {} entries, id has {n}",
+                self.frozen.len()
+            ));
         }
         let m = self.contact_i.len();
         if self.contact_j.len() != m || self.contact_xi_m.len() != m {

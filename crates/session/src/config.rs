@@ -452,6 +452,33 @@ pub struct DemConfig {
     /// Grain snapshots every so many seconds. Default: none.
     #[serde(default, deserialize_with = "optional_positive")]
     pub snapshot_interval_s: Option<f64>,
+    /// Runs counted in passes: grain snapshots after every this many
+    /// passes (and of the initial bed). Default: none.
+    #[serde(default)]
+    pub snapshot_every_passes: Option<u32>,
+    /// Runs counted in passes: wheel-track samples per pass. Default: one
+    /// per half mean grain diameter of wheel travel (at least 100).
+    #[serde(default)]
+    pub samples_per_pass: Option<u32>,
+    /// Level 2 of the model hierarchy: integrate only the grains within a
+    /// window around the wheel or still moving (see the DEM crate's
+    /// `ActiveZoneParams`). Default: false (the full DEM).
+    #[serde(default)]
+    pub active_zone: bool,
+    /// Active-zone window half-width in mean (original) grain diameters.
+    /// Default: 25 (two wheel diameters).
+    #[serde(default = "default_zone_half_width", deserialize_with = "positive")]
+    pub active_zone_half_width_diameters: f64,
+    /// Active zone: grains outside the window slower than this freeze.
+    /// Default: 5 mm/s.
+    #[serde(default = "default_zone_speed", deserialize_with = "positive")]
+    pub active_zone_speed_threshold_m_s: f64,
+    /// Level 3 of the model hierarchy: grains this many times the
+    /// `grain_diameter_m` (same 2D density, so 4x the mass at 2x), the
+    /// same bed thickness in metres and the same wheel (its size and mass
+    /// stay tied to `grain_diameter_m`). Default: 1.
+    #[serde(default = "default_coarse", deserialize_with = "positive")]
+    pub coarse_factor: f64,
     /// A grain table (CSV or Parquet) to start from instead of a settled
     /// random bed, relative to this file.
     #[serde(default)]
@@ -490,6 +517,15 @@ fn default_wheel_ratio() -> f64 {
 }
 fn default_wheel_density() -> f64 {
     0.2
+}
+fn default_zone_half_width() -> f64 {
+    25.0
+}
+fn default_zone_speed() -> f64 {
+    5.0e-3
+}
+fn default_coarse() -> f64 {
+    1.0
 }
 
 /// The reduced model: a wheel with vertical dynamics on a periodic height

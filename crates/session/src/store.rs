@@ -92,6 +92,92 @@ impl SessionWriter {
         })
     }
 
+    /// Reopens a session that is still `recording` (its writer died or was
+    /// stopped) to continue it, as a resumed simulation does: the journal
+    /// is rewritten (atomically, through a temporary file) with its complete
+    /// entries minus the rotations numbered `drop_rotations_from` or above
+    /// and the snapshots later than `drop_snapshots_after_t_s` (what the
+    /// resumed run will produce again), and appending continues after them.
+    /// Events are all kept. A torn or damaged record is dropped and logged.
+    pub fn resume(
+        dir: &Path,
+        drop_rotations_from: u32,
+        drop_snapshots_after_t_s: f64,
+    ) -> Result<Self> {
+        let meta = read_meta(dir)?;
+        if meta.status != Status::Recording {
+            return Err(Error::state(
+                dir,
+                format!(
+                    "session is {}, not recording: it cannot be continued",
+                    meta.status.as_str()
+                ),
+            ));
+        }
+        let journal_path = dir.join(journal::FILE_NAME);
+        {
+            let old = File::open(&journal_path).map_err(|e| Error::io(&journal_path, e))?;
+            if old.try_lock().is_err() {
+                return Err(Error::state(
+                    &journal_path,
+                    "is locked by a live writer: the session is still recording",
+                ));
+            }
+        }
+        let bytes = fs::read(&journal_path).map_err(|e| Error::io(&journal_path, e))?;
+        let contents = journal::decode(&bytes).map_err(|message| Error::Journal {
+            path: journal_path.clone(),
+            message,
+        })?;
+        let mut out = journal::HEADER.to_vec();
+        let (mut last_rotation, mut rotations) = (None, 0);
+        let mut dropped = (0usize, 0usize);
+        for entry in &contents.entries {
+            let keep = match entry {
+                Entry::Rotation(r) => r.rotation < drop_rotations_from,
+                Entry::Snapshot(s) => s.t_s <= drop_snapshots_after_t_s,
+                Entry::Event(_) => true,
+            };
+            if !keep {
+                match entry {
+                    Entry::Rotation(_) => dropped.0 += 1,
+                    _ => dropped.1 += 1,
+                }
+                continue;
+            }
+            if let Entry::Rotation(r) = entry {
+                last_rotation = Some(r.rotation);
+                rotations += 1;
+            }
+            out.extend_from_slice(&journal::encode(entry));
+        }
+        let damaged: u64 = contents.damage.iter().map(|d| d.len).sum();
+        fsutil::write_atomic(&journal_path, &out)?;
+        let journal = OpenOptions::new()
+            .append(true)
+            .open(&journal_path)
+            .map_err(|e| Error::io(&journal_path, e))?;
+        journal
+            .try_lock()
+            .map_err(|e| Error::state(&journal_path, format!("cannot lock the journal: {e}")))?;
+        let mut w = SessionWriter {
+            dir: dir.to_path_buf(),
+            meta,
+            journal,
+            last_rotation,
+            rotations,
+        };
+        w.log(Event::now(
+            EventKind::Info,
+            format!(
+                "resumed: kept {rotations} rotations; dropped {} rotations and {} snapshots \
+                 the resumed run makes again, and {damaged} damaged journal bytes",
+                dropped.0, dropped.1
+            ),
+        ))?;
+        Ok(w)
+    }
+
     pub fn dir(&self) -> &Path {
         &self.dir
     }

@@ -14,6 +14,7 @@ mod sweep;
 mod sweep_collect;
 mod sweep_slurm;
 mod sweep_spec;
+mod run_passes;
 
 use clap::{Parser, Subcommand};
 

@@ -20,10 +20,14 @@ use washboard_session::{RigConfig, RigKind, Rotation};
 /// `aborted`, everything recorded kept). A port that disappears is
 /// reopened by path; the gap goes into the event log.
 ///
-/// A DEM scene (kind `dem`) is run for its `duration_s` with a progress
-/// bar: grain snapshots every `snapshot_interval_s` and the bed surface
-/// profile as the session's rotations. Runs counted in passes of the
-/// wheel, and the reduced model, cannot run yet.
+/// A DEM scene (kind `dem`) with a wheel runs pass after pass
+/// (`--passes N` or the scene's `passes`): one rotation per pass with the
+/// bed profile at its end and the wheel track, grain snapshots every
+/// `snapshot_every_passes`, a checkpoint after every pass; a run killed
+/// at any moment continues with `--resume` (same scene, same OUTPUT) into
+/// the same session. A DEM scene without passes runs for its `duration_s`
+/// (grain snapshots every `snapshot_interval_s`, surface profiles as
+/// rotations). The reduced model cannot run yet.
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Rig file (rig-config/*.toml).
@@ -37,6 +41,13 @@ pub struct Args {
     /// Stop after this many seconds.
     #[arg(long)]
     duration: Option<f64>,
+    /// DEM scenes: passes of the wheel (overrides the scene's `passes`).
+    #[arg(long)]
+    passes: Option<u32>,
+    /// DEM scenes: continue the session at OUTPUT from its last checkpoint
+    /// (after a kill or a crash), with the same scene file.
+    #[arg(long, conflicts_with = "force")]
+    resume: bool,
     /// Use this arm/trigger port instead of the rig file's.
     #[arg(long)]
     arm_port: Option<PathBuf>,
@@ -62,14 +73,31 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     {
         bail!("--duration {d} must be a positive number of seconds");
     }
-    let previous = set_aside(&args.output, args.force)?;
-    let result = if rig.kind == RigKind::Dem {
+    if rig.kind == RigKind::Dem {
+        let opts = super::run_dem::DemOptions {
+            passes: args.passes,
+            resume: args.resume,
+            quiet: args.quiet,
+        };
+        if args.resume {
+            return super::run_dem::run(&rig, &args.rig, &args.output, &opts);
+        }
+        let previous = set_aside(&args.output, args.force)?;
         // Ctrl-C ends a DEM run at once; the journal keeps every profile
-        // and snapshot written, and `washboard recover` closes it.
-        super::run_dem::run(&rig, &args.rig, &args.output, args.quiet)
-    } else {
-        record_rig(&args, rig)
-    };
+        // and snapshot written; `--resume` continues a run counted in
+        // passes, `washboard recover` closes any run.
+        let result = super::run_dem::run(&rig, &args.rig, &args.output, &opts);
+        settle_previous(previous, &args.output, result.is_ok())?;
+        return result;
+    }
+    if args.resume || args.passes.is_some() {
+        bail!(
+            "{}: --passes and --resume apply to DEM scenes only",
+            args.rig.display()
+        );
+    }
+    let previous = set_aside(&args.output, args.force)?;
+    let result = { record_rig(&args, rig) };
     settle_previous(previous, &args.output, result.is_ok())?;
     result
 }

@@ -18,12 +18,14 @@ use washboard_session::{
     SourceKind, Status,
 };
 
-/// Engine parameters from a scene's `[dem]` section.
-fn engine_params(dem: &DemConfig) -> DemParams {
+/// Engine parameters from a scene's `[dem]` section (grains scaled by its
+/// `coarse_factor`; the active zone is not switched on here: bed making
+/// always runs the full DEM).
+pub(super) fn engine_params(dem: &DemConfig) -> DemParams {
     let r8 = 4.0e-3;
     DemParams {
         grain: GrainParams {
-            diameter_m: dem.grain_diameter_m,
+            diameter_m: dem.grain_diameter_m * dem.coarse_factor,
             size_spread: dem.polydispersity,
             areal_density_kg_m2: dem.grain_mass_at_8mm_kg / (std::f64::consts::PI * r8 * r8),
         },
@@ -68,7 +70,7 @@ impl SessionObserver<'_> {
     }
 }
 
-fn snapshot_of(t_s: f64, grains: &GrainView<'_>) -> Snapshot {
+pub(super) fn snapshot_of(t_s: f64, grains: &GrainView<'_>) -> Snapshot {
     let mut s = Snapshot {
         t_s,
         ..Snapshot::default()
@@ -126,67 +128,35 @@ impl Observer for SessionObserver<'_> {
     }
 }
 
-/// Runs a DEM scene into a new session at `out`.
-pub fn run(rig: &RigConfig, scene_path: &Path, out: &Path, quiet: bool) -> anyhow::Result<()> {
+/// How a DEM scene is run.
+#[derive(Debug, Clone, Copy)]
+pub struct DemOptions {
+    /// Passes of the wheel (overrides the scene's `passes`).
+    pub passes: Option<u32>,
+    /// Continue the session at `out` from its last checkpoint.
+    pub resume: bool,
+    pub quiet: bool,
+}
+
+/// Runs a DEM scene into a session at `out`: counted in passes of the
+/// wheel when the scene (or `--passes`) gives passes, else for its
+/// `duration_s` without a wheel.
+pub fn run(
+    rig: &RigConfig,
+    scene_path: &Path,
+    out: &Path,
+    opts: &DemOptions,
+) -> anyhow::Result<()> {
     let dem = rig.dem.as_ref().context("the scene has no [dem] section")?;
+    let quiet = opts.quiet;
+    if opts.resume || opts.passes.is_some() || dem.duration_s.is_none() {
+        return super::run_passes::run(rig, dem, scene_path, out, opts);
+    }
     let Some(duration_s) = dem.duration_s else {
-        bail!(
-            "{}: the scene gives no duration_s; runs counted in passes need the rolling wheel, which is not built yet (see the README's status table)",
-            scene_path.display()
-        );
+        bail!("{}: the scene gives no duration_s", scene_path.display());
     };
     let params = engine_params(dem);
-    let mut sim = match &dem.initial_grains {
-        Some(table) => {
-            let path = scene_path.parent().unwrap_or(Path::new(".")).join(table);
-            let grains: Vec<GrainInit> = read_grain_table(&path)?
-                .into_iter()
-                .map(|g| GrainInit {
-                    x_m: g.x_m,
-                    y_m: g.y_m,
-                    radius_m: g.radius_m,
-                    vx_m_s: g.vx_m_s,
-                    vy_m_s: g.vy_m_s,
-                    omega_rad_s: g.omega_rad_s,
-                    mass_kg: g.mass_kg,
-                    fixed: g.fixed,
-                })
-                .collect();
-            Simulation::new(&grains, &params)
-                .with_context(|| format!("starting from {}", path.display()))?
-        }
-        None => {
-            let spinner = if quiet {
-                ProgressBar::hidden()
-            } else {
-                ProgressBar::new_spinner()
-            };
-            spinner.set_message("placing grains and letting them settle");
-            spinner.enable_steady_tick(Duration::from_millis(200));
-            let bed = BedParams {
-                thickness_diameters: dem.bed_thickness_diameters,
-                base: if dem.floor == Floor::Rough {
-                    Base::FixedGrains
-                } else {
-                    Base::Flat
-                },
-                seed: dem.seed,
-                ..BedParams::default()
-            };
-            let (sim, report) = make_bed(&bed, &params).context("making the bed")?;
-            spinner.finish_and_clear();
-            if !quiet {
-                eprintln!(
-                    "bed: {} grains ({} fixed), settled in {:.3} s of simulated time, mean height {:.1} mm",
-                    report.free_grains,
-                    report.fixed_grains,
-                    report.settle_time_s,
-                    report.mean_height_m * 1e3
-                );
-            }
-            sim
-        }
-    };
+    let mut sim = initial_bed(dem, &params, scene_path, quiet)?;
     sim.reset_clock();
     let source = Source {
         kind: SourceKind::Dem,
@@ -280,4 +250,67 @@ pub fn run(rig: &RigConfig, scene_path: &Path, out: &Path, quiet: bool) -> anyho
             )))
         }
     }
+}
+
+/// The bed a scene starts from: its grain table, or grains placed at
+/// random and settled (full DEM, whatever the scene's active zone).
+pub(super) fn initial_bed(
+    dem: &DemConfig,
+    params: &DemParams,
+    scene_path: &Path,
+    quiet: bool,
+) -> anyhow::Result<Simulation> {
+    let sim = match &dem.initial_grains {
+        Some(table) => {
+            let path = scene_path.parent().unwrap_or(Path::new(".")).join(table);
+            let grains: Vec<GrainInit> = read_grain_table(&path)?
+                .into_iter()
+                .map(|g| GrainInit {
+                    x_m: g.x_m,
+                    y_m: g.y_m,
+                    radius_m: g.radius_m,
+                    vx_m_s: g.vx_m_s,
+                    vy_m_s: g.vy_m_s,
+                    omega_rad_s: g.omega_rad_s,
+                    mass_kg: g.mass_kg,
+                    fixed: g.fixed,
+                })
+                .collect();
+            Simulation::new(&grains, params)
+                .with_context(|| format!("starting from {}", path.display()))?
+        }
+        None => {
+            let spinner = if quiet {
+                ProgressBar::hidden()
+            } else {
+                ProgressBar::new_spinner()
+            };
+            spinner.set_message("placing grains and letting them settle");
+            spinner.enable_steady_tick(Duration::from_millis(200));
+            let bed = BedParams {
+                // The same thickness in metres for coarse grains.
+                thickness_diameters: dem.bed_thickness_diameters / dem.coarse_factor,
+                base: if dem.floor == Floor::Rough {
+                    Base::FixedGrains
+                } else {
+                    Base::Flat
+                },
+                seed: dem.seed,
+                ..BedParams::default()
+            };
+            let (sim, report) = make_bed(&bed, params).context("making the bed")?;
+            spinner.finish_and_clear();
+            if !quiet {
+                eprintln!(
+                    "bed: {} grains ({} fixed), settled in {:.3} s of simulated time, mean height {:.1} mm",
+                    report.free_grains,
+                    report.fixed_grains,
+                    report.settle_time_s,
+                    report.mean_height_m * 1e3
+                );
+            }
+            sim
+        }
+    };
+    Ok(sim)
 }

@@ -1,0 +1,425 @@
+//! Washboard scenes: a wheel driven at constant horizontal speed along a
+//! settled periodic bed, pass after pass.
+//!
+//! The wheel is a big body (a disk, by default 12.5 mean grain diameters
+//! across with 1/5 of the grains' 2D density) with an imposed horizontal
+//! velocity, free vertically and in rotation. It starts at `x = 0`, just
+//! above the highest grain under it, rolling (`omega = -v / R`). Pass `k`
+//! is the interval of steps `[b(k), b(k+1))` with `b(k) = round(k T / dt)`
+//! and `T = L / v`: one traversal of the periodic box, the simulation's
+//! rotation. Pass boundaries are step numbers, so a run resumed from a
+//! checkpoint written at a boundary cuts its passes exactly where an
+//! uninterrupted run does.
+//!
+//! Each pass yields the wheel track (samples at fixed step numbers within
+//! the pass: time since the pass began, wheel x, height of its lowest
+//! point, whether it touches a grain, and the force the bed exerts on it)
+//! and the surface profile at the end of the pass on the even grid
+//! `x_i = i L / n` (surface definition: [`Profile`]).
+
+use std::time::Instant;
+
+use crate::error::DemError;
+use crate::observe::Profile;
+use crate::sim::{DemParams, GrainInit, Simulation};
+use crate::state::State;
+
+/// The wheel.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WheelParams {
+    /// Diameter (m).
+    pub diameter_m: f64,
+    /// Mass (kg).
+    pub mass_kg: f64,
+    /// Imposed horizontal speed (m/s), in the +x direction; must be > 0.
+    pub speed_m_s: f64,
+}
+
+impl WheelParams {
+    /// A wheel sized against a grain population: `diameter_ratio` times the
+    /// mean diameter `grain_diameter_m`, with `density_ratio` times the
+    /// areal density `areal_density_kg_m2` (the paper's: 12.5 and 0.2).
+    pub fn relative(
+        grain_diameter_m: f64,
+        areal_density_kg_m2: f64,
+        diameter_ratio: f64,
+        density_ratio: f64,
+        speed_m_s: f64,
+    ) -> WheelParams {
+        let d = diameter_ratio * grain_diameter_m;
+        WheelParams {
+            diameter_m: d,
+            mass_kg: density_ratio * areal_density_kg_m2 * std::f64::consts::PI * 0.25 * d * d,
+            speed_m_s,
+        }
+    }
+}
+
+/// What each pass records.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PassOptions {
+    /// Wheel-track samples per pass (at evenly spaced step numbers, the
+    /// first at the start of the pass). Default 1000.
+    pub samples_per_pass: usize,
+    /// Points of the surface profile on the grid `x_i = i L / n`.
+    /// Default 1024.
+    pub profile_points: usize,
+}
+
+impl Default for PassOptions {
+    fn default() -> Self {
+        PassOptions {
+            samples_per_pass: 1000,
+            profile_points: 1024,
+        }
+    }
+}
+
+/// One sample of the wheel track.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WheelSample {
+    /// Time since the pass began (s).
+    pub t_s: f64,
+    /// Wheel centre x (m), in `[0, L)`.
+    pub x_m: f64,
+    /// Height of the wheel's lowest point (m).
+    pub z_m: f64,
+    /// The wheel touches a grain (or a wall).
+    pub in_contact: bool,
+    /// Horizontal force of the bed on the wheel (N; its weight excluded).
+    pub fx_n: f64,
+    /// Vertical force of the bed on the wheel (N; its weight excluded).
+    pub fz_n: f64,
+}
+
+/// One pass of the wheel.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Pass {
+    /// Pass number, from 0.
+    pub index: u32,
+    /// Simulated time at the start of the pass (s).
+    pub start_t_s: f64,
+    /// Simulated duration (s), `(b(k+1) - b(k)) dt`.
+    pub duration_s: f64,
+    /// Wheel speed (m/s).
+    pub speed_m_s: f64,
+    /// Surface profile at the end of the pass.
+    pub profile: Profile,
+    /// The wheel along the pass.
+    pub track: Vec<WheelSample>,
+    /// Wall-clock time the pass took (s).
+    pub wall_s: f64,
+}
+
+/// A washboard run: the simulation with its wheel.
+#[derive(Debug)]
+pub struct Washboard {
+    sim: Simulation,
+    wheel: u32,
+    speed: f64,
+    steps_per_pass: f64,
+}
+
+impl Washboard {
+    /// Puts a wheel on a settled bed (its bodies keep their ids; the wheel
+    /// gets the next id) and builds the run with `params` (which may differ
+    /// from the bed's, e.g. to switch the active zone on). The clock starts
+    /// at zero.
+    pub fn new(
+        bed: &Simulation,
+        params: &DemParams,
+        wheel: &WheelParams,
+    ) -> Result<Washboard, DemError> {
+        if !(wheel.speed_m_s > 0.0 && wheel.speed_m_s.is_finite()) {
+            return Err(DemError::InvalidParameter {
+                name: "speed_m_s",
+                value: wheel.speed_m_s,
+                reason: "the wheel speed must be positive and finite",
+            });
+        }
+        for (name, v) in [("diameter_m", wheel.diameter_m), ("mass_kg", wheel.mass_kg)] {
+            if !(v > 0.0 && v.is_finite()) {
+                return Err(DemError::InvalidParameter {
+                    name,
+                    value: v,
+                    reason: "must be positive and finite",
+                });
+            }
+        }
+        let r = 0.5 * wheel.diameter_m;
+        let l = params.sim.length_m;
+        let mut grains = bed.to_grain_inits();
+        // Highest grain top under the wheel's footprint |x| < R.
+        let d = params.grain.diameter_m;
+        let n = ((l / (0.25 * d)).round() as usize).max(4);
+        let prof = bed.surface_profile_grid(n);
+        let top = prof
+            .x_m
+            .iter()
+            .zip(&prof.height_m)
+            .filter(|(x, _)| x.min(l - *x) < r)
+            .map(|(_, h)| *h)
+            .fold(f64::NEG_INFINITY, f64::max);
+        let top = if top.is_finite() { top } else { 0.0 };
+        grains.push(GrainInit {
+            x_m: 0.0,
+            y_m: top + r + 0.05 * d,
+            radius_m: r,
+            vx_m_s: wheel.speed_m_s,
+            vy_m_s: 0.0,
+            omega_rad_s: -wheel.speed_m_s / r,
+            mass_kg: Some(wheel.mass_kg),
+            fixed: false,
+        });
+        let id = (grains.len() - 1) as u32;
+        let mut sim = Simulation::new(&grains, params)?;
+        if sim.big_bodies() == 0 {
+            return Err(DemError::InvalidParameter {
+                name: "diameter_m",
+                value: wheel.diameter_m,
+                reason: "the wheel must be larger than big_body_radius_factor grain radii",
+            });
+        }
+        sim.set_imposed_vx(id, Some(wheel.speed_m_s))?;
+        sim.reset_clock();
+        Ok(Washboard::around(sim, id, wheel.speed_m_s))
+    }
+
+    /// Continues a run from a checkpoint written at a pass boundary (or
+    /// anywhere: the current pass is then finished from where it stopped).
+    /// The wheel is the body with an imposed horizontal velocity.
+    pub fn from_state(state: &State, params: &DemParams) -> Result<Washboard, DemError> {
+        let mut wheels = state
+            .imposed_vx_m_s
+            .iter()
+            .zip(&state.id)
+            .filter_map(|(v, &id)| v.map(|v| (id, v)));
+        let Some((id, v)) = wheels.next() else {
+            return Err(DemError::Checkpoint {
+                path: "<state>".into(),
+                reason: "no body has an imposed velocity: not a washboard run".into(),
+            });
+        };
+        if !(v > 0.0 && v.is_finite()) {
+            return Err(DemError::Checkpoint {
+                path: "<state>".into(),
+                reason: format!("wheel speed {v} m/s is not positive"),
+            });
+        }
+        let sim = Simulation::from_state(state, params)?;
+        Ok(Washboard::around(sim, id, v))
+    }
+
+    fn around(sim: Simulation, wheel: u32, speed: f64) -> Washboard {
+        let steps_per_pass = sim.params().sim.length_m / speed / sim.dt_s();
+        Washboard {
+            sim,
+            wheel,
+            speed,
+            steps_per_pass,
+        }
+    }
+
+    /// The simulation.
+    pub fn sim(&self) -> &Simulation {
+        &self.sim
+    }
+
+    /// The wheel's id.
+    pub fn wheel_id(&self) -> u32 {
+        self.wheel
+    }
+
+    /// Wheel speed (m/s).
+    pub fn speed_m_s(&self) -> f64 {
+        self.speed
+    }
+
+    /// First step of pass `k`.
+    pub fn pass_start_step(&self, k: u32) -> u64 {
+        (k as f64 * self.steps_per_pass).round() as u64
+    }
+
+    /// Steps in one pass (mean; passes differ by at most one step).
+    pub fn steps_per_pass(&self) -> f64 {
+        self.steps_per_pass
+    }
+
+    /// Passes completed: the largest `k` with `b(k) <= step`.
+    pub fn passes_done(&self) -> u32 {
+        let s = self.sim.steps();
+        let mut k = (s as f64 / self.steps_per_pass).floor().max(0.0) as u32;
+        while self.pass_start_step(k + 1) <= s {
+            k += 1;
+        }
+        while k > 0 && self.pass_start_step(k) > s {
+            k -= 1;
+        }
+        k
+    }
+
+    /// One wheel-track sample now; `t0` is the pass's start time.
+    fn sample(&self, t0: f64) -> Result<WheelSample, DemError> {
+        let w = self.sim.grain(self.wheel)?;
+        let f = self.sim.body_force(self.wheel)?;
+        let g = self.sim.params().sim.gravity_m_s2;
+        Ok(WheelSample {
+            t_s: self.sim.time_s() - t0,
+            x_m: w.x_m,
+            z_m: w.y_m - w.radius_m,
+            in_contact: self.sim.touching(self.wheel)?,
+            fx_n: f[0] - w.mass_kg * g[0],
+            fz_n: f[1] - w.mass_kg * g[1],
+        })
+    }
+
+    /// Runs the current pass to its end; `progress` gets the fraction of
+    /// the pass done after every sample.
+    pub fn run_pass(
+        &mut self,
+        opts: &PassOptions,
+        progress: &mut dyn FnMut(f64),
+    ) -> Result<Pass, DemError> {
+        let wall = Instant::now();
+        let k = self.passes_done();
+        let (b0, b1) = (self.pass_start_step(k), self.pass_start_step(k + 1));
+        let dt = self.sim.dt_s();
+        let t0 = self.sim.time_s() - (self.sim.steps() - b0) as f64 * dt;
+        let span = b1 - b0;
+        let samples = opts.samples_per_pass.max(1) as u64;
+        let mut track = Vec::with_capacity(samples as usize);
+        for i in 0..samples {
+            let target = b0 + i * span / samples;
+            let now = self.sim.steps();
+            if target < now {
+                continue;
+            }
+            self.sim.run_steps(target - now)?;
+            track.push(self.sample(t0)?);
+            progress((target - b0) as f64 / span as f64);
+        }
+        let now = self.sim.steps();
+        self.sim.run_steps(b1 - now)?;
+        progress(1.0);
+        Ok(Pass {
+            index: k,
+            start_t_s: t0,
+            duration_s: span as f64 * dt,
+            speed_m_s: self.speed,
+            profile: self.sim.surface_profile_grid(opts.profile_points),
+            track,
+            wall_s: wall.elapsed().as_secs_f64(),
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+    use crate::{ActiveZoneParams, BedParams, make_bed};
+
+    fn small_bed(length_d: f64) -> (Simulation, DemParams) {
+        let mut p = DemParams::default();
+        p.sim.length_m = length_d * p.grain.diameter_m;
+        let bed = BedParams {
+            thickness_diameters: 4.0,
+            seed: 3,
+            ..BedParams::default()
+        };
+        let (sim, _) = make_bed(&bed, &p).unwrap();
+        (sim, p)
+    }
+
+    fn wheel(p: &DemParams) -> WheelParams {
+        WheelParams::relative(
+            p.grain.diameter_m,
+            p.grain.areal_density_kg_m2,
+            12.5,
+            0.2,
+            1.0,
+        )
+    }
+
+    #[test]
+    fn a_pass_is_one_traversal_and_the_wheel_rides_on_the_bed() {
+        let (bed, p) = small_bed(40.0);
+        let mut wb = Washboard::new(&bed, &p, &wheel(&p)).unwrap();
+        let opts = PassOptions {
+            samples_per_pass: 50,
+            profile_points: 64,
+        };
+        let mut last = 0.0;
+        let pass = wb.run_pass(&opts, &mut |f| last = f).unwrap();
+        assert_eq!(pass.index, 0);
+        assert_eq!(last, 1.0);
+        assert_eq!(wb.passes_done(), 1);
+        let l = p.sim.length_m;
+        assert!((pass.duration_s - l / 1.0).abs() < 2.0 * wb.sim().dt_s());
+        assert_eq!(pass.track.len(), 50);
+        // x grows at v (mod L) along the pass.
+        for s in &pass.track {
+            let expect = (s.t_s * 1.0).rem_euclid(l);
+            let d = (s.x_m - expect).abs();
+            assert!(d.min(l - d) < 1e-9, "x {} at t {}", s.x_m, s.t_s);
+        }
+        // The light wheel (1/5 of the grain density) hops along the bed:
+        // it touches it now and then, and its lowest point stays within a
+        // few diameters of the bed surface (neither sinking nor flying off).
+        assert!(pass.track.iter().filter(|s| s.in_contact).count() >= 3);
+        let bed_top = pass.profile.mean_m();
+        for s in &pass.track[10..] {
+            assert!(
+                (s.z_m - bed_top).abs() < 3.0 * p.grain.diameter_m,
+                "wheel bottom {} vs bed {bed_top}",
+                s.z_m
+            );
+        }
+        // No contact, no bed force.
+        assert!(
+            pass.track
+                .iter()
+                .filter(|s| !s.in_contact)
+                .all(|s| s.fz_n == 0.0 && s.fx_n == 0.0)
+        );
+        let pr = &pass.profile;
+        assert_eq!(pr.x_m.len(), 64);
+        assert_eq!(pr.x_m[0], 0.0);
+        assert!((pr.x_m[1] - l / 64.0).abs() < 1e-15);
+        let lo = pr.height_m.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = pr.height_m.iter().copied().fold(0.0, f64::max);
+        // Every point is covered by a grain (the wheel may dig a rut into
+        // this thin bed), none above the settled 4 d bed plus a heap.
+        assert!(lo > 0.0 && hi < 0.06, "profile between {lo} and {hi}");
+    }
+
+    #[test]
+    fn resume_at_a_pass_boundary_is_bit_identical() {
+        let (bed, mut p) = small_bed(40.0);
+        p.sim.active_zone = Some(ActiveZoneParams {
+            half_width_diameters: 10.0,
+            ..ActiveZoneParams::default()
+        });
+        let opts = PassOptions {
+            samples_per_pass: 10,
+            profile_points: 32,
+        };
+        let mut a = Washboard::new(&bed, &p, &wheel(&p)).unwrap();
+        a.run_pass(&opts, &mut |_| {}).unwrap();
+        let st = State::decode(&{
+            let mut b = Vec::new();
+            a.sim().state().encode(&mut b);
+            b
+        })
+        .unwrap();
+        let pa = a.run_pass(&opts, &mut |_| {}).unwrap();
+        let mut b = Washboard::from_state(&st, &p).unwrap();
+        assert_eq!(b.passes_done(), 1);
+        let pb = b.run_pass(&opts, &mut |_| {}).unwrap();
+        assert_eq!(pa.index, 1);
+        assert_eq!(pa.profile, pb.profile);
+        assert_eq!(pa.track, pb.track);
+        assert_eq!(a.sim().state(), b.sim().state());
+        assert!(a.sim().frozen_count() > 0, "the active zone froze nothing");
+    }
+}
