@@ -10,11 +10,11 @@ mod plot;
 mod recover;
 mod run;
 mod run_dem;
+mod run_passes;
 mod sweep;
 mod sweep_collect;
 mod sweep_slurm;
 mod sweep_spec;
-mod run_passes;
 
 use clap::{Parser, Subcommand};
 
