@@ -137,6 +137,7 @@ pub mod params;
 pub mod rng;
 mod sim;
 pub mod state;
+pub mod structure;
 pub mod table;
 pub mod washboard;
 

@@ -309,10 +309,21 @@ pub fn bifurcation(title: &str, points: &[SweepPoint], onset: Option<Onset>) -> 
             "{title}: no session has both a speed and a saturated amplitude"
         )));
     }
+    // Amplitude from zero: below v_c the saturated amplitude vanishes.
+    let top = pts
+        .iter()
+        .filter_map(|p| p.saturated_amplitude_m)
+        .fold(0.0, f64::max)
+        * 1e3;
+    let y = Axis::linear("saturated amplitude A (mm)");
     let mut c = XyChart::new(
         title,
         Axis::linear("speed v (m/s)"),
-        Axis::linear("saturated amplitude A (mm)"),
+        if top > 0.0 {
+            y.range(0.0, 1.12 * top)
+        } else {
+            y
+        },
     );
     c.series.push(
         Series::markers(

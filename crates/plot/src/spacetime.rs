@@ -4,6 +4,7 @@
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use crate::colormap::{Scale, viridis};
 use crate::font::FAMILY;
@@ -92,6 +93,20 @@ impl SpaceTime {
                     .iter()
                     .zip(&count)
                     .map(|(&s, &c)| if c > 0 { s / c as f64 } else { f64::NAN })
+                    .collect();
+                // A cell between samples (coarse sampling) takes its
+                // nearest neighbour within two cells.
+                let cells: Vec<f64> = (0..n)
+                    .map(|j| {
+                        if cells[j].is_finite() {
+                            return cells[j];
+                        }
+                        (1..=2)
+                            .flat_map(|d| [(j + n - d) % n, (j + d) % n])
+                            .map(|k| cells[k])
+                            .find(|v| v.is_finite())
+                            .unwrap_or(f64::NAN)
+                    })
                     .collect();
                 let finite: Vec<f64> = cells.iter().copied().filter(|v| v.is_finite()).collect();
                 let mean = finite.iter().sum::<f64>() / finite.len().max(1) as f64;
@@ -208,7 +223,7 @@ pub(crate) fn draw_colour_bar<DB: DrawingBackend>(
 
 /// A vertical colour bar over `[lo, hi]` in display units, its ends
 /// `margin_top` and `margin_bottom` pixels in from the area's (to line up
-/// with the plot beside it).
+/// with the plot beside it), ticks and the label to its right.
 pub(crate) fn draw_colour_bar_raw<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     (lo, hi): (f64, f64),
@@ -216,31 +231,61 @@ pub(crate) fn draw_colour_bar_raw<DB: DrawingBackend>(
     label: &str,
     colour: &dyn Fn(f64) -> RGBColor,
 ) -> Result<()> {
-    let mut chart = ChartBuilder::on(area)
-        .margin_top(margin_top)
-        .margin_bottom(margin_bottom)
-        .margin_right(8)
-        .y_label_area_size(95)
-        .build_cartesian_2d(0.0..1.0, lo..hi)?;
-    chart
-        .configure_mesh()
-        .disable_mesh()
-        .disable_x_axis()
-        .y_desc(label)
-        .y_label_formatter(&|v| crate::chart::format_number(*v))
-        .label_style((FAMILY, 14))
-        .axis_desc_style((FAMILY, 15))
-        .draw()?;
+    let (w, h) = area.dim_in_pixel();
+    let (x0, x1) = (8, 34);
+    let (y0, y1) = (margin_top as i32, h as i32 - margin_bottom as i32);
+    if y1 - y0 < 10 || hi.partial_cmp(&lo) != Some(std::cmp::Ordering::Greater) {
+        return Ok(());
+    }
     let steps = 128;
+    let y_of = |v: f64| y1 - ((v - lo) / (hi - lo) * (y1 - y0) as f64).round() as i32;
     for i in 0..steps {
-        let a = lo + (hi - lo) * i as f64 / steps as f64;
-        let b = lo + (hi - lo) * (i + 1) as f64 / steps as f64;
-        chart.plotting_area().draw(&Rectangle::new(
-            [(0.0, a), (1.0, b)],
+        let (a, b) = (y1 - (y1 - y0) * i / steps, y1 - (y1 - y0) * (i + 1) / steps);
+        area.draw(&Rectangle::new(
+            [(x0, b), (x1, a)],
             colour((i as f64 + 0.5) / steps as f64).filled(),
         ))?;
     }
+    area.draw(&Rectangle::new([(x0, y0), (x1, y1)], BLACK.stroke_width(1)))?;
+    let font = (FAMILY, 14).into_font().color(&BLACK);
+    for t in nice_ticks(lo, hi) {
+        let y = y_of(t);
+        area.draw(&PathElement::new(vec![(x1, y), (x1 + 5, y)], BLACK))?;
+        area.draw(&Text::new(
+            crate::chart::format_number(t),
+            (x1 + 8, y),
+            font.clone().pos(Pos::new(HPos::Left, VPos::Center)),
+        ))?;
+    }
+    area.draw(&Text::new(
+        label.to_string(),
+        (w as i32 - 24, (y0 + y1) / 2),
+        (FAMILY, 15)
+            .into_font()
+            .transform(FontTransform::Rotate90)
+            .color(&BLACK)
+            .pos(Pos::new(HPos::Center, VPos::Center)),
+    ))?;
     Ok(())
+}
+
+/// About five round tick values (1, 2 or 5 times a power of ten apart)
+/// inside `[lo, hi]`.
+pub(crate) fn nice_ticks(lo: f64, hi: f64) -> Vec<f64> {
+    let span = hi - lo;
+    if !(span > 0.0 && span.is_finite()) {
+        return Vec::new();
+    }
+    let raw = span / 5.0;
+    let mag = 10f64.powf(raw.log10().floor());
+    let step = [1.0, 2.0, 5.0, 10.0]
+        .iter()
+        .map(|m| m * mag)
+        .find(|s| *s >= raw)
+        .unwrap_or(10.0 * mag);
+    let first = (lo / step).ceil() as i64;
+    let last = (hi / step).floor() as i64;
+    (first..=last).map(|k| k as f64 * step).collect()
 }
 
 #[cfg(test)]
@@ -259,6 +304,18 @@ mod tests {
         let cells = st.cells();
         // Cells [0, 0.5) and [0.5, 1): means 2 and 6, about their mean 4.
         assert_eq!(cells, vec![vec![-2.0, 2.0]]);
+    }
+
+    #[test]
+    fn colour_bar_ticks_are_round_and_inside() {
+        let t = nice_ticks(-3.2, 5.1);
+        assert_eq!(t, vec![-2.0, 0.0, 2.0, 4.0]);
+        let t = nice_ticks(0.013, 0.021);
+        assert!(
+            t.len() >= 4 && t.iter().all(|v| (0.013..=0.021).contains(v)),
+            "{t:?}"
+        );
+        assert!(nice_ticks(1.0, 1.0).is_empty());
     }
 
     #[test]

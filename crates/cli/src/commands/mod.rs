@@ -8,9 +8,11 @@ mod import;
 mod inspect;
 mod plot;
 mod recover;
+mod report;
 mod run;
 mod run_dem;
 mod run_passes;
+mod structure_fig;
 mod sweep;
 mod sweep_collect;
 mod sweep_slurm;
@@ -35,6 +37,7 @@ enum Command {
     Inspect(inspect::Args),
     Analyze(analyze::Args),
     Plot(plot::Args),
+    Report(report::Args),
     Recover(recover::Args),
     Check(check::Args),
     Sweep(sweep::Args),
@@ -48,6 +51,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Inspect(args) => inspect::run(args),
         Command::Analyze(args) => analyze::run(args),
         Command::Plot(args) => plot::run(args),
+        Command::Report(args) => report::run(args),
         Command::Recover(args) => recover::run(args),
         Command::Check(args) => check::run(args),
         Command::Sweep(args) => sweep::run(args),

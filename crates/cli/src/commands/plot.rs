@@ -28,6 +28,11 @@ use super::bench_charts::{self, Csv};
 ///   fig4a       number of ripples and amplitude against rotation, merges
 ///               and onset marked (needs a detected pattern)
 ///   fig4b       drift per rotation against the number of ripples
+///   fig5        DEM grains drawn to scale, coloured by size, by local
+///               packing fraction (radical Voronoi cell; open surface cells
+///               in pink) and by displacement since the snapshot before
+///               (--pass picks the snapshot, default the last; needs grain
+///               snapshots: DEM sessions only)
 ///
 /// Figures across sessions (give two or more):
 ///   bifurcation saturated amplitude against speed, with the fitted v_c
@@ -114,6 +119,7 @@ pub enum FigureName {
     Fig3Wheel,
     Fig4a,
     Fig4b,
+    Fig5,
     Bifurcation,
     Collapse,
 }
@@ -126,19 +132,20 @@ impl FigureName {
             FigureName::Fig3Wheel => "fig3-wheel",
             FigureName::Fig4a => "fig4a",
             FigureName::Fig4b => "fig4b",
+            FigureName::Fig5 => "fig5",
             FigureName::Bifurcation => "bifurcation",
             FigureName::Collapse => "collapse",
         }
     }
 
     /// The figures of a single session, in report order.
-    #[allow(dead_code)] // used by report (next)
-    pub const PER_SESSION: [FigureName; 5] = [
+    pub const PER_SESSION: [FigureName; 6] = [
         FigureName::Fig2,
         FigureName::Fig3,
         FigureName::Fig3Wheel,
         FigureName::Fig4a,
         FigureName::Fig4b,
+        FigureName::Fig5,
     ];
 }
 
@@ -381,6 +388,7 @@ pub(crate) fn session_figure(
                 &points,
             )?))
         }
+        FigureName::Fig5 => super::structure_fig::fig5(session, label, opts),
         FigureName::Bifurcation | FigureName::Collapse => {
             bail!("{} is drawn across sessions: give two or more", name.name())
         }
