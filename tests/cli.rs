@@ -1053,3 +1053,63 @@ fn a_killed_pass_run_resumes_into_the_same_session() {
     let e = fails(&["run", s(&other), "-o", s(&cut), "--resume"]);
     assert!(e.contains("not recording") || e.contains("differs"), "{e}");
 }
+
+#[test]
+fn a_speed_sweep_of_the_emulated_rig_finds_its_critical_speed_and_draws_the_figures() {
+    let _turn = emulator_turn();
+    let tmp = tempfile::tempdir().unwrap();
+    // The emulated bed grows ripples above critical_speed_m_s = 1.5 m/s;
+    // the track is 0.48 m in radius, so 0.3 to 0.75 Hz is 0.9 to 2.3 m/s.
+    let text = std::fs::read_to_string(root().join("rig-config/emulated.toml")).unwrap();
+    std::fs::write(
+        tmp.path().join("rig.toml"),
+        text.replace(
+            "critical_speed_m_s = 1.5",
+            "critical_speed_m_s = 1.5\nspeedup = 25.0",
+        ),
+    )
+    .unwrap();
+    let spec = tmp.path().join("vc.toml");
+    std::fs::write(
+        &spec,
+        "scene = \"rig.toml\"\n[grid]\ntable.rotation_hz = [0.3, 0.4, 0.45, 0.55, 0.65, 0.75]\n[run]\nrotations = 30\n",
+    )
+    .unwrap();
+    ok(&["sweep", s(&spec), "-j", "2"]);
+    let dir = tmp.path().join("vc");
+    let (stdout, _) = ok(&["sweep", "collect", s(&dir)]);
+    assert!(stdout.contains("6 of 6 runs complete"), "{stdout}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("sweep.json")).unwrap()).unwrap();
+    let group = &summary["groups"][0];
+    let vc = group["critical_speed_m_s"].as_f64().unwrap();
+    let sigma = group["critical_speed_uncertainty_m_s"].as_f64().unwrap();
+    eprintln!("v_c = {vc} +- {sigma}");
+    // The emulator's onset (1.5 m/s) lies between the fastest flat run
+    // (0.45 Hz, 1.357 m/s) and the slowest rippled one (0.55 Hz,
+    // 1.659 m/s); where in between depends on amplitudes that a loaded
+    // machine moves a little (the emulator runs on the host clock).
+    assert!(vc > 1.357 && vc < 1.659, "v_c = {vc} +- {sigma}: {stdout}");
+    assert!(
+        sigma > 0.0 && sigma < 0.4,
+        "v_c = {vc} +- {sigma}: {stdout}"
+    );
+    for figure in ["bifurcation.png", "collapse.png"] {
+        let bytes = std::fs::read(dir.join(figure)).unwrap();
+        assert!(bytes.starts_with(b"\x89PNG"), "{figure}");
+    }
+    // The speeds come from the sessions, one row per run, in order.
+    let csv = std::fs::read_to_string(dir.join("sweep.csv")).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let col = header.iter().position(|h| *h == "speed_m_s").unwrap();
+    let speeds: Vec<f64> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(col).unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(speeds.len(), 6);
+    for (v, f) in speeds.iter().zip([0.3, 0.4, 0.45, 0.55, 0.65, 0.75]) {
+        let nominal = f * 2.0 * std::f64::consts::PI * 0.48;
+        assert!((v - nominal).abs() < 0.02 * nominal, "{v} vs {nominal}");
+    }
+}

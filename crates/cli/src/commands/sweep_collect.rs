@@ -6,14 +6,18 @@
 //! (Froude number, wavelength over v^2/g).
 
 use std::collections::BTreeMap;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use serde::Serialize;
 use washboard_analysis::{AnalysisParams, fit_critical_speed, froude_number, scaled_wavelength};
 use washboard_session::tables::{ColumnData, write_columns};
 
+use washboard_plot::AnyFigure;
+use washboard_plot::figures::{self, Onset, SweepPoint};
+
 use super::analyze::{SessionSummary, analyze_dir, write_json};
+use super::plot::write_figure;
 use super::sweep::{RUNS_DIR, RunFile, RunState, SweepIndex, state};
 
 /// Gather a sweep's finished sessions into one table and analyse them.
@@ -67,6 +71,14 @@ struct Group {
     points: usize,
     critical_speed_m_s: Option<f64>,
     critical_speed_uncertainty_m_s: Option<f64>,
+    /// The bifurcation figure of the group, when drawn.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    figure: Option<PathBuf>,
+    /// Which runs (indices in the table) belong to the group.
+    #[serde(skip)]
+    members: Vec<usize>,
+    #[serde(skip)]
+    fit: Option<washboard_analysis::CriticalSpeed>,
 }
 
 #[derive(Debug, Serialize)]
@@ -75,6 +87,9 @@ struct Collected {
     complete: usize,
     keys: Vec<String>,
     groups: Vec<Group>,
+    /// The scaling-collapse figure, when drawn.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    collapse_figure: Option<PathBuf>,
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
@@ -155,24 +170,19 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     std::fs::write(&csv, csv_text(&columns))
         .with_context(|| format!("writing {}", csv.display()))?;
     let complete = rows.iter().filter(|r| r.status == "complete").count();
-    let collected = Collected {
+    let mut collected = Collected {
         runs: rows.len(),
         complete,
         keys: index.keys.clone(),
         groups,
+        collapse_figure: None,
     };
-    write_json(&args.dir.join("sweep.json"), &collected)?;
     print_table(&rows, &collected);
-    println!(
-        "wrote {}, {} and {}",
-        parquet.display(),
-        csv.display(),
-        args.dir.join("sweep.json").display()
-    );
-    // The figures come from `washboard plot`, which is not on main yet.
-    println!(
-        "figures: pending (the plot crate is not built yet); the tables above hold their data"
-    );
+    println!("wrote {} and {}", parquet.display(), csv.display());
+    collected.collapse_figure = draw_figures(&args.dir, &rows, &mut collected.groups);
+    let json = args.dir.join("sweep.json");
+    write_json(&json, &collected)?;
+    println!("wrote {}", json.display());
     if complete < rows.len() {
         eprintln!(
             "note: {} of {} runs are not complete (status column); run the sweep again to finish them",
@@ -192,8 +202,10 @@ type SpeedAmplitude = (Option<f64>, Option<f64>);
 /// but speed and seed.
 fn fit_groups(runs: &[(&toml::Table, Option<SpeedAmplitude>)]) -> Vec<Group> {
     type Shared = BTreeMap<String, toml::Value>;
-    let mut groups: BTreeMap<String, (Shared, Vec<(f64, f64)>)> = BTreeMap::new();
-    for (parameters, point) in runs {
+    /// Speed and amplitude points, and the runs they come from.
+    type Members = (Vec<(f64, f64)>, Vec<usize>);
+    let mut groups: BTreeMap<String, (Shared, Members)> = BTreeMap::new();
+    for (i, (parameters, point)) in runs.iter().enumerate() {
         let Some((speed, amplitude)) = point else {
             continue;
         };
@@ -203,23 +215,126 @@ fn fit_groups(runs: &[(&toml::Table, Option<SpeedAmplitude>)]) -> Vec<Group> {
             .map(|(k, v)| (k.clone(), v.clone()))
             .collect();
         let label = format!("{shared:?}");
-        let entry = groups.entry(label).or_insert_with(|| (shared, Vec::new()));
+        let entry = groups
+            .entry(label)
+            .or_insert_with(|| (shared, (Vec::new(), Vec::new())));
         if let (Some(v), Some(a)) = (speed, amplitude) {
-            entry.1.push((*v, *a));
+            entry.1.0.push((*v, *a));
+            entry.1.1.push(i);
         }
     }
     groups
         .into_values()
-        .map(|(parameters, points)| {
+        .map(|(parameters, (points, members))| {
             let fit = fit_critical_speed(&points);
             Group {
                 parameters,
                 points: points.len(),
                 critical_speed_m_s: fit.map(|f| f.v_c_m_s),
                 critical_speed_uncertainty_m_s: fit.map(|f| f.uncertainty_m_s),
+                figure: None,
+                members,
+                fit,
             }
         })
         .collect()
+}
+
+/// The figures, into the sweep directory: a bifurcation diagram per v_c
+/// group (`bifurcation.png`, or `bifurcation-N.png` with several groups)
+/// and one scaling collapse over every complete run (`collapse.png`).
+/// A figure without data is said and skipped, not an error: the tables
+/// are the result, the figures a view of them. Returns the collapse's path.
+fn draw_figures(dir: &Path, rows: &[Row], groups: &mut [Group]) -> Option<PathBuf> {
+    let point = |r: &Row| -> Option<SweepPoint> {
+        let s = r.summary.as_ref()?;
+        Some(SweepPoint {
+            label: r.run.clone(),
+            speed_m_s: s.speed_m_s?,
+            saturated_amplitude_m: s.saturated_amplitude_m,
+            froude: r.froude,
+            scaled_wavelength: r.scaled_wavelength,
+        })
+    };
+    let several = groups.len() > 1;
+    for (k, g) in groups.iter_mut().enumerate() {
+        let points: Vec<SweepPoint> = g.members.iter().filter_map(|&i| point(&rows[i])).collect();
+        let label = group_label(&g.parameters);
+        let title = if g.parameters.is_empty() {
+            "bifurcation: saturated amplitude against speed".to_string()
+        } else {
+            format!("bifurcation, {label}")
+        };
+        let onset = g.fit.map(|f| Onset {
+            v_c_m_s: f.v_c_m_s,
+            uncertainty_m_s: f.uncertainty_m_s,
+            slope_m2_per_m_s: f.slope_m2_per_m_s,
+            baseline_m2: f.baseline_m2,
+        });
+        let path = dir.join(if several {
+            format!("bifurcation-{}.png", k + 1)
+        } else {
+            "bifurcation.png".to_string()
+        });
+        match figures::bifurcation(&title, &points, onset)
+            .map_err(anyhow::Error::from)
+            .and_then(|c| write_figure(&AnyFigure::Chart(c), &path))
+        {
+            Ok(()) => {
+                println!("wrote {}", path.display());
+                g.figure = Some(path);
+            }
+            Err(e) => println!("bifurcation figure for {label} not drawn: {e:#}"),
+        }
+    }
+    // The collapse is of the ripples: below the onset a wavelength is
+    // the noise's. A run counts above its group's fitted v_c, or, where
+    // none was fitted, when its last rotation shows a pattern.
+    let mut above = vec![false; rows.len()];
+    for g in groups.iter() {
+        for &i in &g.members {
+            let s = rows[i].summary.as_ref();
+            above[i] = match (g.fit, s.and_then(|s| s.speed_m_s)) {
+                (Some(f), Some(v)) => v > f.v_c_m_s,
+                _ => s.and_then(|s| s.pattern) == Some(true),
+            };
+        }
+    }
+    let points: Vec<SweepPoint> = rows
+        .iter()
+        .zip(&above)
+        .filter(|(_, a)| **a)
+        .filter_map(|(r, _)| point(r))
+        .collect();
+    let path = dir.join("collapse.png");
+    match figures::scaling_collapse(
+        "scaling collapse above the onset: wavelength/(v\u{b2}/g) against Fr",
+        &points,
+    )
+    .map_err(anyhow::Error::from)
+    .and_then(|c| write_figure(&AnyFigure::Chart(c), &path))
+    {
+        Ok(()) => {
+            println!("wrote {}", path.display());
+            Some(path)
+        }
+        Err(e) => {
+            println!("collapse figure not drawn: {e:#}");
+            None
+        }
+    }
+}
+
+fn group_label(parameters: &BTreeMap<String, toml::Value>) -> String {
+    if parameters.is_empty() {
+        "all runs".to_string()
+    } else {
+        parameters
+            .iter()
+            .map(|(k, v)| format!("{k} = {v}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
 }
 
 /// The table, as named columns: run, status, the parameters, the metrics.
@@ -402,15 +517,7 @@ fn print_table(rows: &[Row], collected: &Collected) {
     }
     println!("{} of {} runs complete", collected.complete, collected.runs);
     for g in &collected.groups {
-        let label = if g.parameters.is_empty() {
-            "all runs".to_string()
-        } else {
-            g.parameters
-                .iter()
-                .map(|(k, v)| format!("{k} = {v}"))
-                .collect::<Vec<_>>()
-                .join(", ")
-        };
+        let label = group_label(&g.parameters);
         match (g.critical_speed_m_s, g.critical_speed_uncertainty_m_s) {
             (Some(v), Some(u)) => {
                 println!("v_c = {v:.3} +- {u:.3} m/s ({label}, {} runs)", g.points)
