@@ -26,10 +26,11 @@ else
 fi
 
 "${wb[@]}" report fixtures/sessions/ripples-import -o "$out/one"
-"${wb[@]}" report fixtures/sessions/emulated-wheel fixtures/sessions/dem-settle -o "$out/two"
+"${wb[@]}" report fixtures/sessions/emulated-wheel fixtures/sessions/dem-wheel -o "$out/two"
 
-# ripples-import: fig2, fig3, fig4a, fig4b. The pair: 5 + 3 figures and
-# the two across sessions.
+# ripples-import: fig2, fig3, fig4a, fig4b. The pair (an emulated lab run
+# beside a DEM run with the wheel): 5 + 6 figures and the two across
+# sessions.
 python3 scripts/check_report_browser.py "$out/one/index.html" "$out/one/screenshot.png" 4
-python3 scripts/check_report_browser.py "$out/two/index.html" "$out/two/screenshot.png" 10
+python3 scripts/check_report_browser.py "$out/two/index.html" "$out/two/screenshot.png" 13
 echo "screenshots: $out/one/screenshot.png $out/two/screenshot.png"

@@ -115,6 +115,18 @@ const FIXTURES: &[Expectation] = &[
             ("fig4b", "no rotation has both"),
         ],
     ),
+    (
+        "dem-wheel",
+        &[
+            ("fig2", (1000, 600)),
+            ("fig3", (1000, 650)),
+            ("fig3-wheel", (1000, 650)),
+            ("fig4a", (1000, 600)),
+            ("fig4b", (1000, 600)),
+            ("fig5", (1200, 1210)),
+        ],
+        &[],
+    ),
 ];
 
 #[test]
@@ -361,6 +373,38 @@ fn report_puts_two_sessions_side_by_side_with_every_figure_that_applies() {
     ] {
         assert!(page.contains(fact), "table lacks {fact}");
     }
+}
+
+#[test]
+fn fig5_leaves_the_wheel_out_of_the_grains_and_refuses_a_missing_snapshot() {
+    let tmp = tempfile::tempdir().unwrap();
+    let session = "fixtures/sessions/dem-wheel";
+    let out = tmp.path().join("fig5.svg");
+    ok(&[
+        "plot",
+        session,
+        "--figure",
+        "fig5",
+        "--pass",
+        "3",
+        "-o",
+        s(&out),
+    ]);
+    let svg = std::fs::read_to_string(&out).unwrap();
+    // The diameter colour bar spans the grains (8 mm +-20 %), not the
+    // 100 mm wheel: its top tick is below 10 mm.
+    assert!(svg.contains("diameter (mm)"));
+    assert!(svg.contains("open (surface)"));
+    assert!(svg.contains("displacement since the previous snapshot"));
+    assert!(
+        !svg.contains(">100<") && !svg.contains(">50<"),
+        "wheel in the size scale"
+    );
+    let err = fails(&["plot", session, "--figure", "fig5", "--pass", "99"]);
+    assert!(
+        err.contains("not 99") && err.contains("7 grain snapshots"),
+        "{err}"
+    );
 }
 
 #[test]

@@ -48,6 +48,8 @@ pub struct Axis {
     pub label: String,
     pub scale: Scale,
     pub range: Option<(f64, f64)>,
+    /// Counts (rotations, ripples): ticks between integers stay unlabelled.
+    pub integer: bool,
 }
 
 impl Axis {
@@ -62,7 +64,15 @@ impl Axis {
         Axis {
             label: label.into(),
             scale: Scale::Log,
-            range: None,
+            ..Axis::default()
+        }
+    }
+
+    /// A linear axis of whole numbers.
+    pub fn count(label: impl Into<String>) -> Axis {
+        Axis {
+            integer: true,
+            ..Axis::linear(label)
         }
     }
 
@@ -495,9 +505,29 @@ fn draw_chart<DB: DrawingBackend>(c: &XyChart, area: &DrawingArea<DB, Shift>) ->
         .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)?
         .set_secondary_coord(xr.0..xr.1, y2r.0..y2r.1);
     let (xs, ys, y2s) = (c.x.scale, c.y.scale, y2_axis.scale);
-    let xfmt = move |v: &f64| tick(xs, *v);
-    let yfmt = move |v: &f64| tick(ys, *v);
-    let y2fmt = move |v: &f64| tick(y2s, *v);
+    let whole = |integer: bool, v: f64| !integer || (v - v.round()).abs() < 1e-9;
+    let (xi, yi, y2i) = (c.x.integer, c.y.integer, y2_axis.integer);
+    let xfmt = move |v: &f64| {
+        if whole(xi, *v) {
+            tick(xs, *v)
+        } else {
+            String::new()
+        }
+    };
+    let yfmt = move |v: &f64| {
+        if whole(yi, *v) {
+            tick(ys, *v)
+        } else {
+            String::new()
+        }
+    };
+    let y2fmt = move |v: &f64| {
+        if whole(y2i, *v) {
+            tick(y2s, *v)
+        } else {
+            String::new()
+        }
+    };
     {
         let mut mesh = chart.configure_mesh();
         mesh.x_desc(c.x.label.as_str())

@@ -188,8 +188,8 @@ pub fn ripple_evolution(
     }
     let mut c = XyChart::new(
         title,
-        Axis::linear("rotation"),
-        Axis::linear("number of ripples"),
+        Axis::count("rotation"),
+        Axis::count("number of ripples"),
     );
     c.y2 = Some(Axis::linear("amplitude (mm)"));
     c.series.push(
@@ -264,7 +264,7 @@ pub fn drift_against_count(title: &str, points: &[(u32, f64)]) -> Result<XyChart
         .collect();
     let mut c = XyChart::new(
         title,
-        Axis::linear("number of ripples"),
+        Axis::count("number of ripples"),
         Axis::linear("drift (mm per rotation)"),
     );
     c.series.push(

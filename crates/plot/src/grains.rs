@@ -3,6 +3,7 @@
 //! over one pass), each with its colour bar.
 
 use plotters::coord::Shift;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
 use crate::colormap::{Scale, viridis};
@@ -42,6 +43,12 @@ pub struct GrainPanels {
     pub window_m: (f64, f64),
     /// Figure width in pixels; panel heights follow the bed's aspect.
     pub width: u32,
+    /// Big bodies (the wheel) drawn as outlines, clipped to the window;
+    /// they take no colour and do not set the colour scales.
+    pub outlines: Vec<Disk>,
+    /// Period of the box in x, when it is periodic: an outline crossing
+    /// the edge is drawn at both ends.
+    pub period_m: Option<f64>,
 }
 
 const MISSING: RGBColor = RGBColor(190, 190, 190);
@@ -76,6 +83,8 @@ impl GrainPanels {
             panels,
             window_m,
             width: 1200,
+            outlines: Vec::new(),
+            period_m: None,
         })
     }
 
@@ -85,6 +94,10 @@ impl GrainPanels {
         for d in self.visible() {
             lo = lo.min(d.y_m - d.radius_m);
             hi = hi.max(d.y_m + d.radius_m);
+        }
+        // The lower part of an outline (the wheel on the bed) shows too.
+        for d in &self.outlines {
+            hi = hi.max((d.y_m - 0.4 * d.radius_m).min(hi + 2.0 * d.radius_m));
         }
         if lo > hi { (0.0, 1.0) } else { (lo, hi) }
     }
@@ -101,6 +114,44 @@ impl GrainPanels {
         let plot_w = self.width.saturating_sub(BAR_WIDTH + 100) as f64;
         let h = plot_w * (hi - lo) / (self.window_m.1 - self.window_m.0);
         (h as u32).clamp(60, 600) + PANEL_MARGINS
+    }
+}
+
+impl GrainPanels {
+    /// Each outline as a polyline, broken where it leaves the window (so
+    /// it never spills over the axes), with its periodic images.
+    fn draw_outlines<DB: DrawingBackend>(
+        &self,
+        plot: &DrawingArea<DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    ) -> Result<()> {
+        let (a, b) = self.window_m;
+        let (ylo, yhi) = self.y_range();
+        for d in &self.outlines {
+            let shifts: Vec<f64> = match self.period_m {
+                Some(l) => vec![-l, 0.0, l],
+                None => vec![0.0],
+            };
+            for shift in shifts {
+                let pts: Vec<(f64, f64)> = (0..=180)
+                    .map(|k| {
+                        let t = k as f64 * std::f64::consts::PI / 90.0;
+                        let x = d.x_m + shift + d.radius_m * t.cos();
+                        let y = d.y_m + d.radius_m * t.sin();
+                        if x >= a && x <= b && y >= ylo && y <= yhi {
+                            (x, y * 1e3)
+                        } else {
+                            (f64::NAN, f64::NAN)
+                        }
+                    })
+                    .collect();
+                for run in pts.split(|p| p.0.is_nan()) {
+                    if run.len() > 1 {
+                        plot.draw(&PathElement::new(run.to_vec(), BLACK.stroke_width(2)))?;
+                    }
+                }
+            }
+        }
+        Ok(())
     }
 }
 
@@ -157,6 +208,7 @@ impl Figure for GrainPanels {
                 let r_px = ((d.radius_m * px_per_m).round() as i32).max(1);
                 plot.draw(&Circle::new((d.x_m, d.y_m * 1e3), r_px, colour.filled()))?;
             }
+            self.draw_outlines(plot)?;
             let (_, bh) = bar.dim_in_pixel();
             let (bar_top, bar_key) = bar.split_vertically(bh.saturating_sub(24));
             draw_colour_bar_raw(

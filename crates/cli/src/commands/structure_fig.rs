@@ -39,6 +39,25 @@ pub(crate) fn fig5(
         )
     })?;
     let l = session.meta.run.circumference_m;
+    // Big bodies (the wheel, 12.5 grain diameters across) are not grains:
+    // drawn as outlines, left out of the tessellation and the colours.
+    let mut radii: Vec<f64> = snap.grains.iter().map(|g| g.radius_m).collect();
+    radii.sort_by(f64::total_cmp);
+    let median_r = radii.get(radii.len() / 2).copied().unwrap_or(0.0);
+    let is_body = |r: f64| r > 3.0 * median_r;
+    let keep: Vec<usize> = (0..snap.grains.len())
+        .filter(|&i| !is_body(snap.grains[i].radius_m))
+        .collect();
+    let outlines: Vec<Disk> = snap
+        .grains
+        .iter()
+        .filter(|g| is_body(g.radius_m))
+        .map(|g| Disk {
+            x_m: g.x_m.rem_euclid(l),
+            y_m: g.y_m,
+            radius_m: g.radius_m,
+        })
+        .collect();
     let floor = session
         .meta
         .source
@@ -52,14 +71,14 @@ pub(crate) fn fig5(
         floor_y_m: (floor != "none").then_some(0.0),
         ceiling_y_m: None,
     };
-    let x: Vec<f64> = snap.grains.iter().map(|g| g.x_m).collect();
-    let y: Vec<f64> = snap.grains.iter().map(|g| g.y_m).collect();
-    let r: Vec<f64> = snap.grains.iter().map(|g| g.radius_m).collect();
+    let x: Vec<f64> = keep.iter().map(|&i| snap.grains[i].x_m).collect();
+    let y: Vec<f64> = keep.iter().map(|&i| snap.grains[i].y_m).collect();
+    let r: Vec<f64> = keep.iter().map(|&i| snap.grains[i].radius_m).collect();
     let cells = radical_cells(&x, &y, &r, &bounds)
         .with_context(|| format!("tessellating snapshot {k} of {label}"))?;
-    let disks: Vec<Disk> = snap
-        .grains
+    let disks: Vec<Disk> = keep
         .iter()
+        .map(|&i| &snap.grains[i])
         .map(|g| Disk {
             x_m: g.x_m.rem_euclid(l),
             y_m: g.y_m,
@@ -96,10 +115,9 @@ pub(crate) fn fig5(
             .zip(&before.grains)
             .map(|(&id, g)| (id, (g.x_m, g.y_m)))
             .collect();
-        let values = snap
-            .ids
+        let values = keep
             .iter()
-            .zip(&snap.grains)
+            .map(|&i| (&snap.ids[i], &snap.grains[i]))
             .map(|(id, g)| match at.get(id) {
                 Some(&(x0, y0)) => {
                     // Minimum image across the period.
@@ -125,7 +143,8 @@ pub(crate) fn fig5(
         title.push_str(" (first snapshot: no displacement panel)");
     }
     let window = opts.window.unwrap_or((0.0, l));
-    Ok(AnyFigure::Grains(GrainPanels::new(
-        title, disks, panels, window,
-    )?))
+    let mut fig = GrainPanels::new(title, disks, panels, window)?;
+    fig.outlines = outlines;
+    fig.period_m = Some(l);
+    Ok(AnyFigure::Grains(fig))
 }
