@@ -725,13 +725,22 @@ fn draw_series<DB: DrawingBackend>(
             draw_marker(area, p, m, colour)?;
         }
         if let Some(text) = s.labels.get(i).filter(|t| !t.is_empty()) {
+            // Beside the point, flipped left or below where it would run
+            // out of the plot.
+            let font = (FAMILY, 13).into_font();
+            let (tw, _) = area
+                .estimate_text_size(text, &TextStyle::from(font.clone()))
+                .unwrap_or((8 * text.len() as u32, 13));
+            let (px, py) = area.map_coordinate(&p);
+            let (xr, yr) = area.get_pixel_range();
+            let dx = if px + 7 + tw as i32 > xr.end {
+                -7 - tw as i32
+            } else {
+                7
+            };
+            let dy = if py - 18 < yr.start { 6 } else { -18 };
             area.draw(
-                &(EmptyElement::at(p)
-                    + Text::new(
-                        text.clone(),
-                        (7, -18),
-                        (FAMILY, 13).into_font().color(&BLACK),
-                    )),
+                &(EmptyElement::at(p) + Text::new(text.clone(), (dx, dy), font.color(&BLACK))),
             )?;
         }
     }

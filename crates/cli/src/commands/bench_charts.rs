@@ -339,9 +339,88 @@ pub(crate) fn analysis_failures(csv: &Csv) -> anyhow::Result<Panels> {
     })
 }
 
+/// The model hierarchy: each level's wall time per pass against its error
+/// relative to the level above, one panel per measure. The CSV has a
+/// `level` column (names, finest first), `wall_s_per_pass`, and one column
+/// per error ending in `_error` (for example `count_error`,
+/// `wavelength_error`, `amplitude_error`, `drift_error`; relative, empty
+/// for the finest level, which has nothing above it). Each panel joins the
+/// levels in file order, labelled by name.
+pub(crate) fn model_hierarchy(csv: &Csv) -> anyhow::Result<Panels> {
+    let level = csv.text("level")?;
+    let wall = csv.number("wall_s_per_pass")?;
+    let measures: Vec<String> = csv
+        .header
+        .iter()
+        .filter(|h| h.ends_with("_error"))
+        .cloned()
+        .collect();
+    if measures.is_empty() {
+        bail!(
+            "{}: no error column (a column whose name ends in _error)",
+            csv.path
+        );
+    }
+    let charts = measures
+        .iter()
+        .map(|m| -> anyhow::Result<XyChart> {
+            let err = csv.number(m)?;
+            let points: Vec<LabelledPoint> = (0..level.len())
+                .filter(|&i| wall[i] > 0.0 && err[i].is_finite())
+                .map(|i| LabelledPoint {
+                    group: "levels, finest first".into(),
+                    label: level[i].clone(),
+                    x: wall[i],
+                    // An exact level (zero error) is drawn at 1e-6.
+                    y: err[i].abs().max(1e-6),
+                    marker: Marker::Circle,
+                })
+                .collect();
+            let mut c = speed_against_accuracy(
+                &m.trim_end_matches("_error").replace('_', " "),
+                Axis::log("wall time per pass (s)"),
+                Axis::log("relative error against the level above"),
+                &points,
+            );
+            c.legend = false;
+            Ok(c)
+        })
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    Ok(Panels {
+        title: "model hierarchy: speed against accuracy".into(),
+        cols: 2,
+        panel_size: (760, 460),
+        charts,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn model_hierarchy_takes_every_error_column_and_skips_the_finest_level() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let p = dir.path().join("h.csv");
+        std::fs::write(
+            &p,
+            "level,wall_s_per_pass,count_error,drift_error\n\
+             full DEM,120,,\n\
+             active zone,30,0.01,0.02\n\
+             coarse grains,4,0.05,0.1\n\
+             reduced,0.01,0.2,0.3\n",
+        )
+        .expect("write");
+        let panels = model_hierarchy(&Csv::read(&p).expect("reads")).expect("chart");
+        assert_eq!(panels.charts.len(), 2);
+        let s = &panels.charts[0].series[0];
+        assert_eq!(s.points.len(), 3, "the finest level has no error");
+        assert_eq!(s.labels, vec!["active zone", "coarse grains", "reduced"]);
+        assert_eq!(panels.charts[1].title, "drift");
+        std::fs::write(&p, "level,wall_s_per_pass\nfull,1\n").expect("write");
+        let e = model_hierarchy(&Csv::read(&p).expect("reads")).expect_err("no errors");
+        assert!(format!("{e:#}").contains("_error"), "{e:#}");
+    }
 
     #[test]
     fn csv_fields_keep_quoted_commas_and_quotes() {

@@ -42,6 +42,10 @@ use super::bench_charts::{self, Csv};
 ///   --bench dem-timestep       docs/dem_timestep.csv
 ///   --bench analysis-speed     docs/analysis_bench.csv
 ///   --bench analysis-failures  docs/analysis_failure_map.csv
+///   --bench model-hierarchy    a CSV with columns level, wall_s_per_pass
+///                              and any number of *_error columns (error
+///                              against the level above; empty for the
+///                              finest level)
 ///
 /// Examples:
 ///   washboard plot demo-session --figure fig2 --rotation 30 -o fig2.png
@@ -154,6 +158,7 @@ pub enum BenchName {
     DemTimestep,
     AnalysisSpeed,
     AnalysisFailures,
+    ModelHierarchy,
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
@@ -168,6 +173,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 BenchName::AnalysisSpeed => AnyFigure::Panels(bench_charts::analysis_speed(&csv)?),
                 BenchName::AnalysisFailures => {
                     AnyFigure::Panels(bench_charts::analysis_failures(&csv)?)
+                }
+                BenchName::ModelHierarchy => {
+                    AnyFigure::Panels(bench_charts::model_hierarchy(&csv)?)
                 }
             };
             (fig, "bench")
