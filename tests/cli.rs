@@ -1113,3 +1113,67 @@ fn a_speed_sweep_of_the_emulated_rig_finds_its_critical_speed_and_draws_the_figu
         assert!((v - nominal).abs() < 0.02 * nominal, "{v} vs {nominal}");
     }
 }
+
+#[test]
+fn a_dem_run_killed_after_a_checkpoint_is_resumed_by_its_task_not_redone() {
+    let tmp = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(root().join("rig-config/dem-tiny.toml")).unwrap();
+    std::fs::write(
+        tmp.path().join("scene.toml"),
+        text.replace("passes = 2", "passes = 4"),
+    )
+    .unwrap();
+    let spec = tmp.path().join("spec.toml");
+    std::fs::write(&spec, "scene = \"scene.toml\"\nseeds = [7]\n").unwrap();
+    let dir = tmp.path().join("array");
+    ok(&["sweep", s(&spec), "--emit", "slurm", s(&dir)]);
+    let run = dir.join("runs/seed=7");
+    let session = run.join("session");
+    // The run as a task would start it, killed once a pass is checkpointed.
+    let mut child = Command::new(env!("CARGO_BIN_EXE_washboard"))
+        .args([
+            "run",
+            s(&run.join("scene.toml")),
+            "-o",
+            s(&session),
+            "--quiet",
+        ])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let started = std::time::Instant::now();
+    while !session.join("checkpoint.bin").exists() {
+        assert!(
+            started.elapsed().as_secs() < 120,
+            "no checkpoint after 120 s"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert_eq!(session_field(&session, "status"), "recording");
+    let id = session_field(&session, "id");
+    let out = Command::new("bash")
+        .arg(dir.join("sweep.sbatch"))
+        .env("SLURM_ARRAY_TASK_ID", "0")
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(stdout.contains("resumed from its checkpoint"), "{stdout}");
+    let log = std::fs::read_to_string(run.join("log.txt")).unwrap();
+    assert!(
+        log.contains("--resume") && !log.contains("--force"),
+        "{log}"
+    );
+    // The same session, continued to the end.
+    assert_eq!(session_field(&session, "id"), id);
+    let s = Session::open(&session).unwrap();
+    assert_eq!(s.meta.status, washboard_session::Status::Complete);
+    assert_eq!(s.rotations.len(), 4);
+}

@@ -40,7 +40,9 @@ use super::sweep_spec::{Plan, RunOptions, describe};
 /// Runs go to OUTPUT/runs/NAME (scene.toml, run.toml, log.txt, session/),
 /// at most -j at a time, with a progress bar over the whole sweep.
 /// Complete sessions are skipped, so a sweep run again resumes; a session
-/// left `recording` or `aborted` is redone. A failed run is reported with
+/// left `recording` by a DEM run that died after a checkpoint continues
+/// from it (`run --resume`); any other half-written session (`recording`
+/// without a checkpoint, `aborted`) is redone. A failed run is reported with
 /// its parameters and log, the others go on, and the exit status is 1.
 ///
 /// `--emit slurm DIR` prepares the same run directories in DIR and writes
@@ -258,6 +260,9 @@ pub enum RunState {
     Fresh,
     /// A complete session: nothing to do.
     Complete,
+    /// A session left `recording` by a DEM run counted in passes that
+    /// died after a checkpoint: continued from it (`run --resume`).
+    Resumable,
     /// A session left half-written (`recording` by a writer that died,
     /// `aborted`, `recovered`) or unreadable: redone.
     Partial(String),
@@ -286,6 +291,7 @@ pub fn state(run_dir: &Path) -> RunState {
             match File::open(&journal) {
                 // The writer holds an exclusive lock while it lives.
                 Ok(f) if f.try_lock().is_err() => RunState::Live,
+                _ if session.join(super::run_passes::CHECKPOINT).is_file() => RunState::Resumable,
                 _ => RunState::Partial("left recording by a run that died".into()),
             }
         }
@@ -298,19 +304,28 @@ pub fn state(run_dir: &Path) -> RunState {
 pub enum Outcome {
     /// Already complete.
     Skipped,
-    /// Ran now; `redone` when it replaced a half-written session.
-    Ran { redone: bool },
+    /// Ran now, from scratch, from its checkpoint, or replacing a
+    /// half-written session.
+    Ran(How),
     /// Another process is writing it.
     Busy,
     /// The run failed; the last line of its log says why.
     Failed { log: PathBuf, reason: String },
 }
 
+/// How a run was run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum How {
+    Fresh,
+    Resumed,
+    Redone,
+}
+
 /// Runs one run directory unless it is complete: `washboard run` as a
 /// child process, output into `log.txt`.
 pub fn execute(exe: &Path, run_dir: &Path, options: &RunOptions) -> anyhow::Result<Outcome> {
     let session = run_dir.join("session");
-    let redone = match state(run_dir) {
+    let how = match state(run_dir) {
         RunState::Complete => return Ok(Outcome::Skipped),
         RunState::Live => return Ok(Outcome::Busy),
         RunState::Fresh => {
@@ -320,43 +335,69 @@ pub fn execute(exe: &Path, run_dir: &Path, options: &RunOptions) -> anyhow::Resu
                 std::fs::remove_dir_all(&session)
                     .with_context(|| format!("removing the empty {}", session.display()))?;
             }
-            false
+            How::Fresh
         }
-        RunState::Partial(_) => true,
+        RunState::Resumable => How::Resumed,
+        RunState::Partial(_) => How::Redone,
     };
     let log_path = run_dir.join("log.txt");
     let mut log =
         File::create(&log_path).with_context(|| format!("creating {}", log_path.display()))?;
+    let mut outcome = run_child(exe, run_dir, options, how, &mut log, &log_path)?;
+    if how == How::Resumed && matches!(outcome, Outcome::Failed { .. }) {
+        // A checkpoint that cannot be continued (a scene changed under
+        // it, a damaged file): the run is done again.
+        writeln!(log, "washboard sweep: resuming failed; redoing the run")?;
+        outcome = run_child(exe, run_dir, options, How::Redone, &mut log, &log_path)?;
+    }
+    Ok(outcome)
+}
+
+/// One `washboard run` of a run directory, its output appended to `log`.
+fn run_child(
+    exe: &Path,
+    run_dir: &Path,
+    options: &RunOptions,
+    how: How,
+    log: &mut File,
+    log_path: &Path,
+) -> anyhow::Result<Outcome> {
     let mut cmd = Command::new(exe);
     cmd.arg("run")
         .arg(run_dir.join("scene.toml"))
         .arg("-o")
-        .arg(&session)
+        .arg(run_dir.join("session"))
         .arg("--quiet")
         .args(options.args());
-    if redone {
+    match how {
+        How::Fresh => {}
+        How::Resumed => {
+            cmd.arg("--resume");
+        }
         // `run --force` moves the old session aside and drops it only
         // when the new one succeeded.
-        cmd.arg("--force");
+        How::Redone => {
+            cmd.arg("--force");
+        }
     }
     writeln!(log, "washboard sweep: {cmd:?}")?;
     log.flush()?;
     let status = cmd
         .stdin(Stdio::null())
         .stdout(Stdio::from(log.try_clone()?))
-        .stderr(Stdio::from(log))
+        .stderr(Stdio::from(log.try_clone()?))
         .status()
         .with_context(|| format!("starting {}", exe.display()))?;
     let reason = if !status.success() {
-        last_line(&log_path).unwrap_or_else(|| format!("exit status {status}"))
+        last_line(log_path).unwrap_or_else(|| format!("exit status {status}"))
     } else {
         match state(run_dir) {
-            RunState::Complete => return Ok(Outcome::Ran { redone }),
+            RunState::Complete => return Ok(Outcome::Ran(how)),
             other => format!("the run ended but its session is not complete ({other:?})"),
         }
     };
     Ok(Outcome::Failed {
-        log: log_path,
+        log: log_path.to_path_buf(),
         reason,
     })
 }
@@ -378,10 +419,14 @@ fn task(run_dir: &Path) -> anyhow::Result<()> {
     let what = describe(&file.parameters.clone().into_iter().collect::<Vec<_>>());
     match execute(&exe, run_dir, &file.run)? {
         Outcome::Skipped => println!("{}: already complete ({what})", file.name),
-        Outcome::Ran { redone } => println!(
+        Outcome::Ran(how) => println!(
             "{}: {} ({what})",
             file.name,
-            if redone { "redone" } else { "done" }
+            match how {
+                How::Fresh => "done",
+                How::Resumed => "resumed from its checkpoint and done",
+                How::Redone => "redone",
+            }
         ),
         Outcome::Busy => bail!("{}: another process is running it", run_dir.display()),
         Outcome::Failed { log, reason } => {
@@ -435,7 +480,8 @@ fn run_local(
     let stop = super::stop_on_ctrl_c()?;
     let queue = Mutex::new(pending);
     let (tx, rx) = mpsc::channel::<(usize, anyhow::Result<Outcome>)>();
-    let (mut ran, mut redone, mut failed, mut busy) = (0usize, 0usize, Vec::new(), 0usize);
+    let (mut ran, mut redone, mut resumed) = (0usize, 0usize, 0usize);
+    let (mut failed, mut busy) = (Vec::new(), 0usize);
     std::thread::scope(|s| {
         for _ in 0..jobs {
             let tx = tx.clone();
@@ -463,9 +509,10 @@ fn run_local(
             let p = &plan.runs[i];
             match outcome {
                 Ok(Outcome::Skipped) => {}
-                Ok(Outcome::Ran { redone: r }) => {
+                Ok(Outcome::Ran(how)) => {
                     ran += 1;
-                    redone += usize::from(r);
+                    redone += usize::from(how == How::Redone);
+                    resumed += usize::from(how == How::Resumed);
                 }
                 Ok(Outcome::Busy) => {
                     busy += 1;
@@ -505,7 +552,7 @@ fn run_local(
     bar.finish_and_clear();
     let not_run = total - already - ran - failed.len() - busy;
     eprintln!(
-        "sweep: {ran} run now ({redone} of them redone), {already} already complete, {} failed{}",
+        "sweep: {ran} run now ({redone} of them redone, {resumed} resumed), {already} already complete, {} failed{}",
         failed.len(),
         if not_run > 0 {
             format!(", {not_run} not started (interrupted)")
@@ -554,11 +601,16 @@ mod tests {
             .join(washboard_session::journal::FILE_NAME);
         std::fs::write(&journal, b"").unwrap();
         assert!(matches!(state(r), RunState::Partial(m) if m.contains("died")));
+        // The same with a DEM checkpoint: continued, not redone.
+        let checkpoint = r.join("session").join(super::super::run_passes::CHECKPOINT);
+        std::fs::write(&checkpoint, b"").unwrap();
+        assert_eq!(state(r), RunState::Resumable);
         // With a live writer holding the lock.
         let f = File::open(&journal).unwrap();
         f.lock().unwrap();
         assert_eq!(state(r), RunState::Live);
         drop(f);
+        std::fs::remove_file(&checkpoint).unwrap();
         std::fs::write(r.join("session").join("session.toml"), "garbage").unwrap();
         assert!(matches!(state(r), RunState::Partial(m) if m.contains("unreadable")));
     }

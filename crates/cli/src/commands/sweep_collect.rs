@@ -111,7 +111,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             RunState::Complete => "complete",
             RunState::Fresh if run_dir.join("log.txt").exists() => "failed",
             RunState::Fresh => "not run",
-            RunState::Partial(_) => "incomplete",
+            RunState::Partial(_) | RunState::Resumable => "incomplete",
             RunState::Live => "running",
         };
         let mut row = Row {

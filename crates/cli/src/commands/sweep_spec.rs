@@ -15,7 +15,7 @@
 //! reduced.initial_roughness_m = 2e-4
 //!
 //! [run]                             # options of `washboard run`
-//! rotations = 100
+//! rotations = 100                   # (and duration_s, passes)
 //!
 //! [slurm]                           # resources of each array task
 //! time = "00:30:00"
@@ -77,6 +77,10 @@ pub struct RunOptions {
         deserialize_with = "optional_positive"
     )]
     pub duration_s: Option<f64>,
+    /// `--passes`: DEM scenes, passes of the wheel. Default: the scene's
+    /// `passes`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub passes: Option<u32>,
 }
 
 impl RunOptions {
@@ -88,6 +92,9 @@ impl RunOptions {
         }
         if let Some(d) = self.duration_s {
             args.extend(["--duration".to_string(), d.to_string()]);
+        }
+        if let Some(p) = self.passes {
+            args.extend(["--passes".to_string(), p.to_string()]);
         }
         args
     }
