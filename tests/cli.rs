@@ -1060,9 +1060,8 @@ fn a_speed_sweep_of_the_emulated_rig_finds_its_critical_speed_and_draws_the_figu
     let tmp = tempfile::tempdir().unwrap();
     // The emulated bed grows ripples above critical_speed_m_s = 1.5 m/s;
     // the track is 0.48 m in radius, so 0.3 to 0.8 Hz is 0.9 to 2.4 m/s,
-    // with no run within 0.29 m/s of the onset (whose amplitude would grow
-    // too slowly to tell in 30 rotations), and four above it to fix the
-    // slope of A^2 against v.
+    // with no run within 0.29 m/s of the onset (whose amplitude grows too
+    // slowly to tell), and four above it to fix the slope of A^2 against v.
     let text = std::fs::read_to_string(root().join("rig-config/emulated.toml")).unwrap();
     std::fs::write(
         tmp.path().join("rig.toml"),
@@ -1075,7 +1074,7 @@ fn a_speed_sweep_of_the_emulated_rig_finds_its_critical_speed_and_draws_the_figu
     let spec = tmp.path().join("vc.toml");
     std::fs::write(
         &spec,
-        "scene = \"rig.toml\"\n[grid]\ntable.rotation_hz = [0.3, 0.4, 0.65, 0.7, 0.75, 0.8]\n[run]\nrotations = 30\n",
+        "scene = \"rig.toml\"\n[grid]\ntable.rotation_hz = [0.3, 0.4, 0.65, 0.7, 0.75, 0.8]\n[run]\nrotations = 60\n",
     )
     .unwrap();
     ok(&["sweep", s(&spec), "-j", "2"]);
@@ -1092,8 +1091,8 @@ fn a_speed_sweep_of_the_emulated_rig_finds_its_critical_speed_and_draws_the_figu
     // (0.4 Hz, 1.206 m/s) and the slowest rippled one (0.65 Hz,
     // 1.960 m/s); where in between depends on amplitudes that a loaded
     // machine moves a little (the emulator runs on the host clock):
-    // 1.65 to 1.79 m/s over repeated runs here (30 rotations do not
-    // saturate the emulated ripples, so the fit reads a later onset).
+    // 1.49 to 1.62 m/s over repeated runs here with 60 rotations (30 do
+    // not saturate the emulated ripples, and the fit read 1.65 to 1.79).
     assert!(vc > 1.206 && vc < 1.960, "v_c = {vc} +- {sigma}: {stdout}");
     assert!(
         sigma > 0.0 && sigma < 0.5,
