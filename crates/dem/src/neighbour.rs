@@ -85,6 +85,12 @@ struct Grid {
     y0: f64,
     cell_start: Vec<u32>,
     items: Vec<u32>,
+    /// Per cell column: holds a grain that is not fixed. An immobile
+    /// grain (fixed, or frozen by the active zone) with no such column
+    /// next to it can only pair with big bodies, so its cell search is
+    /// skipped: with the active zone the rebuild then costs little for the
+    /// frozen bulk of a long bed.
+    col_mobile: Vec<bool>,
 }
 
 impl Grid {
@@ -140,6 +146,7 @@ impl Grid {
             y0: ymin,
             cell_start: vec![0; ncx * ncy + 1],
             items: vec![0; ns],
+            col_mobile: vec![false; ncx],
         };
         // Counting sort of the small grains into column-major cells.
         let mut cell_of = Vec::with_capacity(ns);
@@ -147,6 +154,9 @@ impl Grid {
             let (cx, cy) = g.coords(p[0], p[1]);
             let c = cx * ncy + cy;
             cell_of.push(c as u32);
+            if !inp.fixed[cell_of.len() - 1] {
+                g.col_mobile[cx] = true;
+            }
             g.cell_start[c + 1] += 1;
         }
         for c in 0..ncx * ncy {
@@ -330,7 +340,8 @@ fn build_rows(
             }
             let r0 = cy.saturating_sub(1);
             let r1 = (cy + 1).min(grid.ncy - 1);
-            for &col in cols.iter().filter(|&&c| c != usize::MAX) {
+            let search = !fi || cols.iter().any(|&c| c != usize::MAX && grid.col_mobile[c]);
+            for &col in cols.iter().filter(|&&c| search && c != usize::MAX) {
                 let c0 = col * grid.ncy + r0;
                 let c1 = col * grid.ncy + r1;
                 let (s, e) = (

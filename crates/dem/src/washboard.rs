@@ -225,6 +225,12 @@ impl Washboard {
         &self.sim
     }
 
+    /// Advances `steps` steps without recording (benchmarks; a later
+    /// [`Washboard::run_pass`] finishes the pass it lands in).
+    pub fn advance(&mut self, steps: u64) -> Result<(), DemError> {
+        self.sim.run_steps(steps)
+    }
+
     /// The wheel's id.
     pub fn wheel_id(&self) -> u32 {
         self.wheel
@@ -421,5 +427,46 @@ mod tests {
         assert_eq!(pa.track, pb.track);
         assert_eq!(a.sim().state(), b.sim().state());
         assert!(a.sim().frozen_count() > 0, "the active zone froze nothing");
+    }
+
+    #[test]
+    fn frozen_grains_stay_put_and_hold_up_the_active_ones() {
+        let (bed, mut p) = small_bed(60.0);
+        p.sim.active_zone = Some(ActiveZoneParams {
+            half_width_diameters: 8.0,
+            ..ActiveZoneParams::default()
+        });
+        let mut wb = Washboard::new(&bed, &p, &wheel(&p)).unwrap();
+        // The first refresh of the active set is at step 0, after that
+        // step's drift.
+        wb.advance(200).unwrap();
+        let before = wb.sim().to_grain_inits();
+        wb.advance(20_000).unwrap();
+        let after = wb.sim().to_grain_inits();
+        let l = p.sim.length_m;
+        let xw = wb.sim().grain(wb.wheel_id()).unwrap().x_m;
+        let d = p.grain.diameter_m;
+        let (mut far_still, mut near_moved) = (0, 0);
+        for (a, b) in before.iter().zip(&after).take(before.len() - 1) {
+            let dx = (a.x_m - xw).rem_euclid(l);
+            let dist = dx.min(l - dx);
+            // Behind the wheel's start (x = 0 .. -) and far ahead of it
+            // (the wheel travelled about 20 d): never in the window.
+            let far = (a.x_m - 0.0).rem_euclid(l) > 0.5 * l && dist > 20.0 * d;
+            if far && a.x_m == b.x_m && a.y_m == b.y_m {
+                far_still += 1;
+            }
+            if dist < 4.0 * d && (a.x_m != b.x_m || a.y_m != b.y_m) {
+                near_moved += 1;
+            }
+        }
+        assert!(far_still > 50, "{far_still} far grains frozen in place");
+        assert!(near_moved > 10, "{near_moved} grains near the wheel moved");
+        // Frozen grains are obstacles: nothing sank into them.
+        let mut worst: f64 = 0.0;
+        for c in wb.sim().contacts() {
+            worst = worst.max(c.overlap_m / d);
+        }
+        assert!(worst < 0.05, "largest overlap {worst} d");
     }
 }
