@@ -3,7 +3,7 @@
 # slurm-wlm and munge if missing, starts munged, slurmctld and slurmd on
 # localhost (one node, no cgroups), submits the emitted job array, waits
 # for it, collects the sweep and checks the table (one row per task, all
-# complete), then stops the daemons. Needs root (a container is fine).
+# complete), the fitted v_c and the figures, then stops the daemons. Needs root (a container is fine).
 #
 #   scripts/slurm_test.sh            # uses $CARGO_TARGET_DIR/debug/washboard, building it if needed
 #   WASHBOARD=path/to/washboard scripts/slurm_test.sh
@@ -26,27 +26,25 @@ trap 'slurm_down; rm -rf "$work"' EXIT
 slurm_up "$work/cluster"
 echo "== slurm up after $(($(date +%s) - start)) s"
 
-# A small array: a DEM bed settling, one task per seed and restitution.
-cat >"$work/scene.toml" <<'EOF'
-kind = "dem"
-name = "settling bed for the Slurm test"
-[dem]
-periodic_length_m = 0.16
-bed_thickness_diameters = 3.0
-duration_s = 0.01
-seed = 1
-EOF
+# A small array: a speed scan of the emulated rig (its ripples grow above
+# critical_speed_m_s = 1.5 m/s), one task per speed, so collect fits v_c
+# from sessions made by Slurm tasks. (The reduced model, which v_c scans
+# are for, takes its place when it can run.)
+sed 's/^critical_speed_m_s = 1.5$/critical_speed_m_s = 1.5\nspeedup = 25.0/' \
+    "$repo/rig-config/emulated.toml" >"$work/rig.toml"
+grep -q '^speedup = 25.0$' "$work/rig.toml"
 cat >"$work/spec.toml" <<'EOF'
-scene = "scene.toml"
-seeds = [1, 2]
+scene = "rig.toml"
 [grid]
-dem.restitution = [0.5, 0.9]
+table.rotation_hz = [0.3, 0.4, 0.65, 0.7, 0.75, 0.8]
+[run]
+rotations = 60
 [slurm]
 job_name = "washboard-test"
 time = "00:05:00"
 cpus_per_task = 1
 EOF
-tasks=4
+tasks=6
 
 "$WASHBOARD" sweep "$work/spec.toml" --emit slurm "$work/sweep"
 grep -q "^#SBATCH --array=0-$((tasks - 1))$" "$work/sweep/sweep.sbatch"
@@ -84,4 +82,15 @@ if [ "$rows" -ne "$tasks" ] || [ "$complete" -ne "$tasks" ]; then
     cat "$work/sweep/sweep.csv" >&2
     exit 1
 fi
-echo "== ok: $tasks Slurm tasks, $rows rows collected, all complete, in $(($(date +%s) - start)) s"
+# v_c of the emulated bed, above the slowest run (0.3 Hz, 0.905 m/s) and
+# below the slowest rippled one (0.65 Hz, 1.96 m/s), as in tests/cli.rs.
+vc=$(grep -o '"critical_speed_m_s": [0-9.]*' "$work/sweep/sweep.json" | head -1 | grep -o '[0-9.]*$' || true)
+if [ -z "$vc" ] || ! awk -v v="$vc" 'BEGIN { exit !(v > 0.905 && v < 1.96) }'; then
+    echo "FAIL: v_c '$vc' m/s is not between 0.905 and 1.96" >&2
+    cat "$work/sweep/sweep.json" >&2
+    exit 1
+fi
+for f in bifurcation.png collapse.png; do
+    [ -s "$work/sweep/$f" ] || { echo "FAIL: $f not drawn" >&2; exit 1; }
+done
+echo "== ok: $tasks Slurm tasks, $rows rows collected, all complete, v_c = $vc m/s, in $(($(date +%s) - start)) s"
