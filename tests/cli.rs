@@ -998,6 +998,13 @@ fn run_passes_writes_one_rotation_per_pass_with_the_wheel_track() {
         assert_eq!(r.profile.x_m[0], 0.0);
         assert!((r.profile.x_m[n - 1] - 0.2 * (n - 1) as f64 / n as f64).abs() < 1e-12);
         assert_eq!(r.wheel.len(), 40);
+        // The bed's force on the wheel, per sample: none without contact.
+        assert_eq!(r.wheel.fz_n.len(), 40);
+        for (k, &c) in r.wheel.in_contact.iter().enumerate() {
+            if !c {
+                assert_eq!((r.wheel.fx_n[k], r.wheel.fz_n[k]), (0.0, 0.0));
+            }
+        }
         // The wheel moves at 2 m/s along the pass.
         let w = &r.wheel;
         let dx = (w.x_m[20] - w.x_m[10]).rem_euclid(0.2);

@@ -18,6 +18,7 @@
 //! rotation = number:u32 flags:u8 [start_t_s:f64] [period_s:f64] [speed_m_s:f64]
 //!            dropped:u32 n:u32 x_m:f64*n height_m:f64*n
 //!            m:u32 t_s:f64*m x_m:f64*m z_m:f64*m in_contact:u8*m
+//!            [0x01 fx_n:f64*m fz_n:f64*m]   (wheel forces, when measured)
 //!            (flags bits 0, 1, 2: start, period, speed present)
 //! event    = the event as UTF-8 TOML text
 //! snapshot = t_s:f64 n:u32 id:u32*n x_m y_m radius_m vx_m_s vy_m_s omega_rad_s:f64*n each
@@ -94,6 +95,12 @@ fn encode_rotation(r: &Rotation, out: &mut Vec<u8>) {
     put_f64s(out, &r.wheel.x_m);
     put_f64s(out, &r.wheel.z_m);
     out.extend(r.wheel.in_contact.iter().map(|&c| u8::from(c)));
+    // Optional trailer: a record without forces is the version-1 record.
+    if !r.wheel.fz_n.is_empty() {
+        out.push(1);
+        put_f64s(out, &r.wheel.fx_n);
+        put_f64s(out, &r.wheel.fz_n);
+    }
 }
 
 fn encode_snapshot(s: &Snapshot, out: &mut Vec<u8>) {
@@ -335,6 +342,14 @@ fn decode_rotation(cur: &mut Cursor) -> Option<Rotation> {
     let wx = cur.f64s(m)?;
     let z_m = cur.f64s(m)?;
     let in_contact = cur.take(m)?.iter().map(|&b| b != 0).collect();
+    let (fx_n, fz_n) = if cur.bytes.is_empty() {
+        (Vec::new(), Vec::new())
+    } else {
+        if cur.take(1)? != [1] {
+            return None;
+        }
+        (cur.f64s(m)?, cur.f64s(m)?)
+    };
     Some(Rotation {
         rotation,
         start_t_s,
@@ -347,6 +362,8 @@ fn decode_rotation(cur: &mut Cursor) -> Option<Rotation> {
             x_m: wx,
             z_m,
             in_contact,
+            fx_n,
+            fz_n,
         },
     })
 }
@@ -373,6 +390,17 @@ mod tests {
                 x_m: vec![0.0, 1.4],
                 z_m: vec![0.01, -0.02],
                 in_contact: vec![true, false],
+                // Odd rotations carry wheel forces (the DEM's trailer).
+                fx_n: if n % 2 == 1 {
+                    vec![0.1, 0.0]
+                } else {
+                    Vec::new()
+                },
+                fz_n: if n % 2 == 1 {
+                    vec![0.5, 0.0]
+                } else {
+                    Vec::new()
+                },
             },
         }
     }

@@ -10,13 +10,19 @@ pub struct BedProfile {
 
 /// The wheel along one rotation: time since the rotation began, position
 /// on the track, height of the wheel's lowest point, and whether it
-/// touches the bed there.
+/// touches the bed there; and, where the source measures it (the DEM), the
+/// force of the bed on the wheel (its weight excluded).
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct WheelTrack {
     pub t_s: Vec<f64>,
     pub x_m: Vec<f64>,
     pub z_m: Vec<f64>,
     pub in_contact: Vec<bool>,
+    /// Horizontal force of the bed on the wheel (N), one per sample, or
+    /// empty when not measured.
+    pub fx_n: Vec<f64>,
+    /// Vertical force of the bed on the wheel (N), as `fx_n`.
+    pub fz_n: Vec<f64>,
 }
 
 impl WheelTrack {
@@ -70,12 +76,21 @@ impl Rotation {
                 w.in_contact.len()
             ));
         }
-        let columns: [(&str, &[f64]); 5] = [
+        if w.fx_n.len() != w.fz_n.len() || !(w.fx_n.is_empty() || w.fx_n.len() == n) {
+            return Err(format!(
+                "rotation {r}: wheel forces have {} and {} entries for {n} samples (give both or neither)",
+                w.fx_n.len(),
+                w.fz_n.len()
+            ));
+        }
+        let columns: [(&str, &[f64]); 7] = [
             ("profile x_m", &self.profile.x_m),
             ("profile height_m", &self.profile.height_m),
             ("wheel t_s", &w.t_s),
             ("wheel x_m", &w.x_m),
             ("wheel z_m", &w.z_m),
+            ("wheel fx_n", &w.fx_n),
+            ("wheel fz_n", &w.fz_n),
         ];
         for (name, values) in columns {
             if let Some(i) = values.iter().position(|v| !v.is_finite()) {

@@ -5,7 +5,11 @@
 //! | ------------------- | -------------------------------------------------------------- |
 //! | `rotations.parquet` | rotation u32, start_t_s?, period_s?, speed_m_s? f64, profile_samples, wheel_samples, dropped_samples u32 |
 //! | `profiles.parquet`  | rotation u32, x_m f64, height_m f64                            |
-//! | `wheel.parquet`     | rotation u32, t_s f64, x_m f64, z_m f64, in_contact bool       |
+//! | `wheel.parquet`     | rotation u32, t_s f64, x_m f64, z_m f64, in_contact bool, [fx_n? fz_n? f64] |
+//!
+//! `fx_n`, `fz_n` (force of the bed on the wheel, weight excluded) are
+//! written only when some rotation measured them (DEM sessions); null in
+//! the rows of rotations that did not.
 //!
 //! `?` marks nullable columns. Rows are in rotation order, then in order
 //! along the track (profiles) or in time (wheel).
@@ -123,7 +127,30 @@ pub(crate) fn write_all(
             ),
         ],
     );
-    write_table(dir, WHEEL, wheel_table)?;
+    let mut wheel_table = wheel_table.map_err(|e| Error::table(dir.join(WHEEL), e))?;
+    if rotations.iter().any(|r| !r.wheel.fz_n.is_empty()) {
+        let forces = |pick: fn(&WheelTrack) -> &Vec<f64>| -> Vec<Option<f64>> {
+            rotations
+                .iter()
+                .flat_map(|r| {
+                    let v = pick(&r.wheel);
+                    (0..r.wheel.len()).map(move |i| v.get(i).copied())
+                })
+                .collect()
+        };
+        for (name, pick) in [
+            (
+                "fx_n",
+                (|w: &WheelTrack| &w.fx_n) as fn(&WheelTrack) -> &Vec<f64>,
+            ),
+            ("fz_n", |w: &WheelTrack| &w.fz_n),
+        ] {
+            wheel_table
+                .with_column(Column::new(name.into(), forces(pick)))
+                .map_err(|e| Error::table(dir.join(WHEEL), e))?;
+        }
+    }
+    write_table(dir, WHEEL, Ok(wheel_table))?;
     [ROTATIONS, PROFILES, WHEEL]
         .iter()
         .map(|name| Ok((name.to_string(), digest(&dir.join(name))?)))
@@ -215,6 +242,24 @@ pub(crate) fn read_all(
     let w_x = f64_column(&wheel, "x_m", &path_w)?;
     let w_z = f64_column(&wheel, "z_m", &path_w)?;
     let w_c = bool_column(&wheel, "in_contact", &path_w)?;
+    let has_forces = wheel
+        .get_column_names()
+        .iter()
+        .any(|c| c.as_str() == "fz_n");
+    let (w_fx, w_fz) = if has_forces {
+        (
+            optional_f64_column(&wheel, "fx_n", &path_w)?,
+            optional_f64_column(&wheel, "fz_n", &path_w)?,
+        )
+    } else {
+        (Vec::new(), Vec::new())
+    };
+    // A rotation's forces: all present, or none (empty).
+    let forces_of = |v: &[Option<f64>], range: std::ops::Range<usize>| -> Vec<f64> {
+        v.get(range)
+            .and_then(|s| s.iter().copied().collect::<Option<Vec<f64>>>())
+            .unwrap_or_default()
+    };
 
     let mut rotations = Vec::with_capacity(numbers.len());
     let (mut p_at, mut w_at) = (0usize, 0usize);
@@ -240,7 +285,9 @@ pub(crate) fn read_all(
                 t_s: w_t[w_range.clone()].to_vec(),
                 x_m: w_x[w_range.clone()].to_vec(),
                 z_m: w_z[w_range.clone()].to_vec(),
-                in_contact: w_c[w_range].to_vec(),
+                in_contact: w_c[w_range.clone()].to_vec(),
+                fx_n: forces_of(&w_fx, w_range.clone()),
+                fz_n: forces_of(&w_fz, w_range),
             },
         });
     }

@@ -80,6 +80,9 @@ fn tables_have_the_documented_columns_and_types() {
                 ("x_m", "f64"),
                 ("z_m", "f64"),
                 ("in_contact", "bool"),
+                // The test rotations carry wheel forces in every third.
+                ("fx_n", "f64"),
+                ("fz_n", "f64"),
             ],
         ),
     ];

@@ -6,7 +6,8 @@
 //! even grid `x_i = i L / n` (n = L / (d/4), d the mean grain diameter;
 //! the surface is the top of the highest resting grain over each point, see
 //! `washboard_dem::Profile`), the wheel track (time since the pass began,
-//! wheel x, height of its lowest point, whether it touches a grain), the
+//! wheel x, height of its lowest point, whether it touches a grain, and
+//! the force of the bed on the wheel, `fx_n` and `fz_n`), the
 //! pass duration and wheel speed; grain snapshots of the initial bed and
 //! after every `snapshot_every_passes` passes.
 //!
@@ -85,6 +86,8 @@ fn rotation_of(pass: &Pass) -> Rotation {
         wheel.x_m.push(s.x_m);
         wheel.z_m.push(s.z_m);
         wheel.in_contact.push(s.in_contact);
+        wheel.fx_n.push(s.fx_n);
+        wheel.fz_n.push(s.fz_n);
     }
     Rotation {
         rotation: pass.index,

@@ -33,6 +33,17 @@ pub fn rotation(n: u32, samples: usize) -> Rotation {
                 .collect(),
             z_m: (0..m).map(|_| next() * 0.02).collect(),
             in_contact: (0..m).map(|_| next() > 0.3).collect(),
+            // Some rotations carry the wheel force (DEM sessions do).
+            fx_n: if n.is_multiple_of(3) {
+                (0..m).map(|i| i as f64 * 1e-3).collect()
+            } else {
+                Vec::new()
+            },
+            fz_n: if n.is_multiple_of(3) {
+                (0..m).map(|i| 0.05 + i as f64 * 1e-3).collect()
+            } else {
+                Vec::new()
+            },
         },
     }
 }
@@ -86,6 +97,8 @@ pub fn assert_bitwise_eq(a: &Rotation, b: &Rotation) {
     assert_eq!(bits(&a.profile.x_m), bits(&b.profile.x_m));
     assert_eq!(bits(&a.profile.height_m), bits(&b.profile.height_m));
     assert_eq!(bits(&a.wheel.t_s), bits(&b.wheel.t_s));
+    assert_eq!(bits(&a.wheel.fx_n), bits(&b.wheel.fx_n));
+    assert_eq!(bits(&a.wheel.fz_n), bits(&b.wheel.fz_n));
     assert_eq!(bits(&a.wheel.x_m), bits(&b.wheel.x_m));
     assert_eq!(bits(&a.wheel.z_m), bits(&b.wheel.z_m));
     assert_eq!(a.wheel.in_contact, b.wheel.in_contact);
