@@ -472,11 +472,16 @@ fn run_local(
     let bar = ProgressBar::new(total as u64);
     bar.set_style(
         ProgressStyle::with_template(
-            "{bar:40} {pos}/{len} runs [{elapsed_precise}, ETA {eta}] {msg}",
+            "{bar:30} {pos}/{len} runs [{elapsed_precise}, ETA {eta}] {msg}",
         )
         .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     bar.set_position(already as u64);
+    let to_run = pending.len();
+    let in_flight = |finished: usize| jobs.min(to_run - finished);
+    bar.set_message(format!("{} running", in_flight(0)));
+    // Runs can take minutes each: the clock and ETA move between them.
+    bar.enable_steady_tick(std::time::Duration::from_millis(500));
     let stop = super::stop_on_ctrl_c()?;
     let queue = Mutex::new(pending);
     let (tx, rx) = mpsc::channel::<(usize, anyhow::Result<Outcome>)>();
@@ -542,11 +547,12 @@ fn run_local(
                 }
             }
             bar.inc(1);
-            bar.set_message(if failed.is_empty() {
-                String::new()
-            } else {
-                format!("{} failed", failed.len())
-            });
+            let finished = ran + failed.len() + busy;
+            let mut message = format!("{} running", in_flight(finished.min(to_run)));
+            if !failed.is_empty() {
+                message.push_str(&format!(", {} failed", failed.len()));
+            }
+            bar.set_message(message);
         }
     });
     bar.finish_and_clear();

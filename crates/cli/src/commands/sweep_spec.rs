@@ -787,28 +787,18 @@ mod tests {
     #![allow(clippy::unwrap_used)]
     use super::*;
 
-    const SCENE: &str = r#"
-kind = "reduced"
-name = "test"
-
-[table]
-diameter_m = 1.0
-track_radius_m = 0.45
-rotation_hz = 0.6
-
-[wheel]
-mass_kg = 0.5
-diameter_m = 0.1
-width_m = 0.02
-
-[reduced]
-calibration = "cal.toml"
-"#;
+    /// The shipped reduced-model scene (its [reduced] section last), with
+    /// a calibration path relative to it.
+    fn scene() -> String {
+        let path =
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../rig-config/reduced-paper.toml");
+        std::fs::read_to_string(path).unwrap() + "calibration = \"cal.toml\"\n"
+    }
 
     /// A spec beside the test scene; returns the parse result.
     fn plan(spec: &str) -> anyhow::Result<Plan> {
         let dir = tempfile::tempdir().unwrap();
-        std::fs::write(dir.path().join("scene.toml"), SCENE).unwrap();
+        std::fs::write(dir.path().join("scene.toml"), scene()).unwrap();
         let path = dir.path().join("spec.toml");
         std::fs::write(&path, spec).unwrap();
         Plan::load(&path)
@@ -920,7 +910,7 @@ calibration = "cal.toml"
         assert!(e.contains("spec.toml:3:"), "{e}");
         // A combination the scene rejects names every value of the run.
         let e = err(
-            "scene = \"scene.toml\"\n[[set]]\ntable.diameter_m = 0.9\ntable.track_radius_m = 0.48\n",
+            "scene = \"scene.toml\"\n[[set]]\ntable.diameter_m = 0.97\ntable.track_radius_m = 0.49\n",
         );
         assert!(
             e.contains("spec.toml:3:") && e.contains("spec.toml:4:"),
