@@ -371,18 +371,30 @@ pub(crate) fn model_hierarchy(csv: &Csv) -> anyhow::Result<Panels> {
                     group: "levels, finest first".into(),
                     label: level[i].clone(),
                     x: wall[i],
-                    // An exact level (zero error) is drawn at 1e-6.
-                    y: err[i].abs().max(1e-6),
+                    y: err[i].abs(),
                     marker: Marker::Circle,
                 })
                 .collect();
+            // A linear error axis from zero: with a handful of levels a
+            // log axis stretches a 0.279-0.282 spread over the whole panel.
+            let top = points.iter().map(|p| p.y).fold(0.05_f64, f64::max) * 1.15;
             let mut c = speed_against_accuracy(
                 &m.trim_end_matches("_error").replace('_', " "),
                 Axis::log("wall time per pass (s)"),
-                Axis::log("relative error against the level above"),
+                Axis::linear("|relative error| against the level above").range(0.0, top),
                 &points,
             );
             c.legend = false;
+            // The reference levels (no level above them) as vertical rules
+            // at their cost, so the speed-up of each step down is visible.
+            for i in (0..level.len()).filter(|&i| wall[i] > 0.0 && !err[i].is_finite()) {
+                c.rules.push(Rule::vertical(
+                    wall[i],
+                    format!("{} (reference)", level[i]),
+                    Rgb(90, 90, 90),
+                ));
+                c.legend = true;
+            }
             Ok(c)
         })
         .collect::<anyhow::Result<Vec<_>>>()?;
