@@ -382,13 +382,6 @@ fn run_records_the_emulated_rig_in_one_command() {
     // What is not built yet says so.
     let e = fails(&[
         "run",
-        "rig-config/reduced-paper.toml",
-        "-o",
-        s(&tmp.path().join("reduced")),
-    ]);
-    assert!(e.contains("cannot run yet"), "{e}");
-    let e = fails(&[
-        "run",
         "rig-config/dem-paper.toml",
         "-o",
         s(&tmp.path().join("dem")),
@@ -1186,4 +1179,114 @@ fn a_dem_run_killed_after_a_checkpoint_is_resumed_by_its_task_not_redone() {
     let s = Session::open(&session).unwrap();
     assert_eq!(s.meta.status, washboard_session::Status::Complete);
     assert_eq!(s.rotations.len(), 4);
+}
+
+/// A reduced scene on the paper's track at `rotation_hz`, on a coarse grid.
+fn reduced_scene(dir: &Path, rotation_hz: f64, extra: &str) -> PathBuf {
+    let path = dir.join(format!("reduced-{rotation_hz}.toml"));
+    std::fs::write(
+        &path,
+        format!(
+            r#"kind = "reduced"
+name = "test reduced"
+[table]
+diameter_m = 1.0
+track_radius_m = 0.48
+rotation_hz = {rotation_hz}
+[wheel]
+mass_kg = 0.45
+diameter_m = 0.100
+width_m = 0.020
+[reduced]
+cells = 2048
+wheel_samples = 256
+passes = 300
+{extra}
+"#
+        ),
+    )
+    .unwrap();
+    path
+}
+
+#[test]
+fn run_writes_a_reduced_session_that_analyze_reads() {
+    let tmp = tempfile::tempdir().unwrap();
+    // 3.5 m/s, well above onset, and 1 m/s, well below.
+    let fast = reduced_scene(tmp.path(), 1.16, "");
+    let slow = reduced_scene(tmp.path(), 0.33, "");
+    let (a, b) = (tmp.path().join("fast"), tmp.path().join("slow"));
+    let (stdout, _) = ok(&["run", s(&fast), "-o", s(&a), "--passes", "120", "--quiet"]);
+    assert!(stdout.contains("120 passes"), "{stdout}");
+    assert!(stdout.contains("status complete"), "{stdout}");
+    ok(&["run", s(&slow), "-o", s(&b), "--passes", "120", "--quiet"]);
+    let session = Session::open(&a).unwrap();
+    assert_eq!(session.meta.source.kind.as_str(), "reduced");
+    assert_eq!(session.rotations.len(), 120);
+    let last = session.rotations.last().unwrap();
+    assert_eq!(last.profile.x_m.len(), 2048);
+    assert_eq!(last.wheel.t_s.len(), 256);
+    let c = 2.0 * std::f64::consts::PI * 0.48;
+    assert!(
+        (last.profile.x_m[1] - c / 2048.0).abs() < 1e-12,
+        "even grid"
+    );
+    assert!((last.speed_m_s.unwrap() - c * 1.16).abs() < 1e-9);
+    let range = |h: &[f64]| {
+        h.iter().cloned().fold(f64::MIN, f64::max) - h.iter().cloned().fold(f64::MAX, f64::min)
+    };
+    let fast_range = range(&last.profile.height_m);
+    let slow_range = range(&Session::open(&b).unwrap().rotations[119].profile.height_m);
+    assert!(
+        fast_range > 10.0 * slow_range,
+        "{fast_range} vs {slow_range}"
+    );
+    // The same analysis as for a rig session, speeds and masses included.
+    let sweep = tmp.path().join("sweep");
+    let (json, _) = ok(&["analyze", s(&a), s(&b), "--json", "--sweep-dir", s(&sweep)]);
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    assert_eq!(v[0]["rotations"], 120);
+    assert_eq!(v[0]["pattern"], true);
+    assert!(v[0]["ripple_count"].as_u64().unwrap() >= 1);
+    assert!(sweep.join("sweep.parquet").is_file());
+}
+
+#[test]
+fn a_reduced_scene_reads_its_calibration_and_names_a_bad_one() {
+    let tmp = tempfile::tempdir().unwrap();
+    std::fs::write(
+        tmp.path().join("cal.toml"),
+        "command = \"test\"\ncreated = \"2026-01-01T00:00:00Z\"\n[force_law]\ndynamic = 0.5\nplastic = 20.0\n",
+    )
+    .unwrap();
+    let scene = reduced_scene(tmp.path(), 0.6, "calibration = \"cal.toml\"");
+    let out = tmp.path().join("s");
+    ok(&["run", s(&scene), "-o", s(&out), "--passes", "2", "--quiet"]);
+    let session = Session::open(&out).unwrap();
+    assert!(
+        session
+            .meta
+            .events
+            .iter()
+            .any(|e| e.message.contains("cal.toml") && e.message.contains("delta = 0.5")),
+        "{:?}",
+        session.meta.events
+    );
+    std::fs::write(
+        tmp.path().join("cal.toml"),
+        "[force_law]\ndynamic = 0.5\nplastic = -1.0\n",
+    )
+    .unwrap();
+    let e = fails(&["run", s(&scene), "-o", s(&tmp.path().join("t")), "--force"]);
+    assert!(e.contains("cal.toml"), "{e}");
+    // --passes belongs to simulated scenes.
+    let e = fails(&[
+        "run",
+        "rig-config/emulated.toml",
+        "-o",
+        s(&tmp.path().join("d")),
+        "--passes",
+        "3",
+    ]);
+    assert!(e.contains("--passes"), "{e}");
 }

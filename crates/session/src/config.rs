@@ -550,12 +550,102 @@ pub struct ReducedConfig {
     /// Rotations to run. Default: 200.
     #[serde(default = "default_passes")]
     pub passes: u32,
-    /// Calibration file of the force law, relative to this file. Default: none.
+    /// Calibration file of the force law (written by `washboard calibrate
+    /// reduced`), relative to this file. Default: none, which uses the
+    /// coefficients of `washboard_reduced::ForceLaw::default()` (our
+    /// choice: the default calibration's fit is unphysical, see the README).
     #[serde(default)]
     pub calibration: Option<PathBuf>,
+    /// `c` in the sand flux `q = c z v` pushed by the wheel; not
+    /// calibrated (our choice). Default: 0.05.
+    #[serde(default = "default_flux", deserialize_with = "unit_interval")]
+    pub flux_coefficient: f64,
+    /// Wheel samples written per pass; must divide into `cells`. Default: 1024.
+    #[serde(default = "default_wheel_samples")]
+    pub wheel_samples: u32,
     /// Default: 1.
     #[serde(default = "default_seed")]
     pub seed: u64,
+}
+
+fn default_flux() -> f64 {
+    0.05
+}
+fn default_wheel_samples() -> u32 {
+    1024
+}
+fn unit_interval<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    checked(d, |v| (0.0..=1.0).contains(&v), "between 0 and 1")
+}
+
+/// A force-law calibration of the reduced model, as written by `washboard
+/// calibrate reduced`: the fitted coefficients, the DEM set-up they were
+/// measured on, and every measurement with its residual.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReducedCalibration {
+    /// The command line that produced the file.
+    pub command: String,
+    /// When it was produced (RFC 3339, UTC).
+    pub created: String,
+    pub force_law: ForceLawFit,
+    /// The DEM parameters of the measurements (free-form record).
+    #[serde(default)]
+    pub dem: toml::Table,
+    /// The grid of measurements.
+    #[serde(default)]
+    pub measurements: Vec<ForceMeasurement>,
+}
+
+/// Fitted force-law coefficients (dimensionless) and the fit quality.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ForceLawFit {
+    /// `delta` of the dynamic term `delta rho v^2 z`.
+    #[serde(deserialize_with = "non_negative")]
+    pub dynamic: f64,
+    /// `mu` of the plastic term `mu rho g z^2`.
+    #[serde(deserialize_with = "positive")]
+    pub plastic: f64,
+    #[serde(default)]
+    pub dynamic_stderr: f64,
+    #[serde(default)]
+    pub plastic_stderr: f64,
+    /// Root mean square of the relative residuals.
+    #[serde(default)]
+    pub rms_relative_residual: f64,
+}
+
+/// One DEM ride: its penetration history and the mean force on the wheel.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ForceMeasurement {
+    pub speed_m_s: f64,
+    pub wheel_mass_kg: f64,
+    /// Mean of the penetration depth where positive, `<z+>`.
+    pub penetration_m: f64,
+    /// Mean of `z+^2` while the wheel penetrates, `<z+^2 [dz/dt > 0]>`.
+    pub penetrating_square_m2: f64,
+    /// Mean vertical force of the bed, `m (g + du/T)`.
+    pub force_n: f64,
+    /// 2D bed density of the DEM bed.
+    pub bed_density_kg_m2: f64,
+    /// `(F_fit - F) / F`.
+    pub relative_residual: f64,
+    /// Fraction of the ride's measuring window the wheel touched the bed.
+    #[serde(default)]
+    pub contact_fraction: f64,
+    /// Samples of the wheel over the window.
+    #[serde(default)]
+    pub samples: u32,
+}
+
+impl ReducedCalibration {
+    /// Reads and checks a calibration file.
+    pub fn load(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        toml::from_str(&text).map_err(|e| Error::from_toml(path, &text, &e))
+    }
 }
 
 fn default_cells() -> u32 {

@@ -2,6 +2,7 @@
 
 mod analyze;
 mod bench_charts;
+mod calibrate;
 mod check;
 mod emulate;
 mod import;
@@ -12,6 +13,7 @@ mod report;
 mod run;
 mod run_dem;
 mod run_passes;
+mod run_reduced;
 mod structure_fig;
 mod sweep;
 mod sweep_collect;
@@ -41,6 +43,7 @@ enum Command {
     Recover(recover::Args),
     Check(check::Args),
     Sweep(sweep::Args),
+    Calibrate(calibrate::Args),
 }
 
 pub fn run(cli: Cli) -> anyhow::Result<()> {
@@ -55,6 +58,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Recover(args) => recover::run(args),
         Command::Check(args) => check::run(args),
         Command::Sweep(args) => sweep::run(args),
+        Command::Calibrate(args) => calibrate::run(args),
     }
 }
 

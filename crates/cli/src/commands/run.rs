@@ -27,7 +27,12 @@ use washboard_session::{RigConfig, RigKind, Rotation};
 /// at any moment continues with `--resume` (same scene, same OUTPUT) into
 /// the same session. A DEM scene without passes runs for its `duration_s`
 /// (grain snapshots every `snapshot_interval_s`, surface profiles as
-/// rotations). The reduced model cannot run yet.
+/// rotations).
+///
+/// A reduced-model scene (kind `reduced`) runs its `passes` (or
+/// `--passes`) with a progress bar: each pass of the wheel is a rotation
+/// of the session (bed profile, wheel track, speed, start time). Ctrl-C
+/// stops after the current pass, status `aborted`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Rig file (rig-config/*.toml).
@@ -41,8 +46,9 @@ pub struct Args {
     /// Stop after this many seconds.
     #[arg(long)]
     duration: Option<f64>,
-    /// DEM scenes: passes of the wheel (overrides the scene's `passes`).
-    #[arg(long)]
+    /// DEM and reduced-model scenes: passes of the wheel (overrides the
+    /// scene's `passes`).
+    #[arg(long, conflicts_with_all = ["rotations", "duration"])]
     passes: Option<u32>,
     /// DEM scenes: continue the session at OUTPUT from its last checkpoint
     /// (after a kill or a crash), with the same scene file.
@@ -90,14 +96,24 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         settle_previous(previous, &args.output, result.is_ok())?;
         return result;
     }
-    if args.resume || args.passes.is_some() {
+    if args.resume {
         bail!(
-            "{}: --passes and --resume apply to DEM scenes only",
+            "{}: --resume applies to DEM scenes only",
+            args.rig.display()
+        );
+    }
+    if args.passes.is_some() && rig.kind != RigKind::Reduced {
+        bail!(
+            "{}: --passes applies to DEM and reduced-model scenes only",
             args.rig.display()
         );
     }
     let previous = set_aside(&args.output, args.force)?;
-    let result = { record_rig(&args, rig) };
+    let result = if rig.kind == RigKind::Reduced {
+        super::run_reduced::run(&rig, &args.rig, &args.output, args.passes, args.quiet)
+    } else {
+        record_rig(&args, rig)
+    };
     settle_previous(previous, &args.output, result.is_ok())?;
     result
 }
@@ -160,10 +176,7 @@ fn record_rig(args: &Args, mut rig: RigConfig) -> anyhow::Result<()> {
             }
         }
         RigKind::Dem => bail!("DEM scenes are run before the rig set-up (internal error)"),
-        RigKind::Reduced => bail!(
-            "{}: `reduced` scenes cannot run yet: the reduced model is not built (see the README's status table)",
-            args.rig.display()
-        ),
+        RigKind::Reduced => bail!("reduced scenes are run before the rig set-up (internal error)"),
     };
     let circumference = rig.circumference_m().unwrap_or(1.0);
     let mut analyzer = RotationAnalyzer::new();

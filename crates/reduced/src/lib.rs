@@ -1,0 +1,114 @@
+//! The reduced washboard model (level 4 of the model hierarchy): a wheel
+//! with vertical dynamics moving at constant horizontal speed `v` over a
+//! 1D periodic sand height field `h(x)`, after the scaling model of
+//! Taberlet, Morris & McElwaine, "Washboard road", PRL 2007.
+//!
+//! DESIGN.md suggests the reduced model in `crates/dem`; it is a crate of
+//! its own so that sweeps and the emulated rig can use it without the DEM
+//! engine (it depends on nothing but `thiserror`). The DEM enters only
+//! through the calibration of its force law, done by the binary
+//! (`washboard calibrate reduced`), which fits [`fit::fit_force_law`] to
+//! DEM measurements.
+//!
+//! # The model
+//!
+//! - **Track**: `N` cells of width `dx = C / N` on a periodic track of
+//!   length `C`; one pass of the wheel is one rotation of the table.
+//!   Heights `h_i` start flat with white roughness (seeded).
+//! - **Wheel**: mass `m`, lowest point at height `y`, vertical velocity
+//!   `u`, gravity `g`; its lower contour is a circle of the wheel's radius
+//!   (or the flat bottom of the paper's non-rotating square). It advances
+//!   one cell per step, `dt = dx / v`. The penetration depth `z` is the
+//!   deepest overlap of the contour with the bed,
+//!   `z = max_j (h_j - contour_j) - y`.
+//! - **Normal force** (paper, Eq. 1; [`ForceLaw`]): `N = 0` out of
+//!   contact; `delta rho v^2 z` while the wheel rises out of the bed;
+//!   `delta rho v^2 z + mu rho g z^2` while it penetrates (`dz/dt > 0`,
+//!   where `dz/dt` includes the bed rising under the moving wheel). At rest
+//!   in the bed the plastic term is a yield force up to `mu rho g z^2`, as
+//!   Coulomb friction is, so a slow wheel is held by the bed instead of
+//!   creeping into it. `m du/dt = N - m g`, semi-implicit Euler in enough
+//!   substeps to resolve `sqrt(delta rho v^2 / m)`.
+//! - **Sand flux** (paper: "roughly proportional to `z v`"): under the
+//!   wheel each cell with local overlap `z_j > 0` sends `q_j = c z_j v
+//!   f(slope)` forward to the next cell; the bed follows the Exner equation
+//!   in flux form, `dh/dt = -dq/dx`, upwind (Courant number `c f <= 1`).
+//!   Sand is taken from the rear of the contact and put at its front: the
+//!   wheel pushes a bow of sand ahead; where its penetration falls (the
+//!   wheel rising, taking off) the load is left behind as a bump, where it
+//!   grows (landing, digging in) a trough is dug. This phase lag between
+//!   flux and force, opened by the wheel's bounce, is the paper's
+//!   mechanism of the instability. `f = 1 / (1 + slope / tan theta)`: the
+//!   paper's flux "should diverge as the surface angle approaches the angle
+//!   of repose" (capped at `1/c`).
+//! - **Avalanches**: any slope steeper than the angle of repose `theta`
+//!   relaxes (half the excess of a pair moves from the high cell to the
+//!   low one) locally after each step and over the whole bed after each
+//!   pass, until no slope exceeds `tan theta` by more than a part in 10^3.
+//!
+//! Sand is only moved: the total volume is conserved to rounding (test
+//! `sand_is_moved_not_created`). The run is a pure function of
+//! [`ReducedParams`] (seed included).
+//!
+//! # Coefficients
+//!
+//! `delta` and `mu` are dimensionless, so a fit on the DEM's bed (2D
+//! density of its disks) carries over to the rig's sand (3D density times
+//! wheel width). `washboard calibrate reduced` measures them on DEM rides
+//! and fits them ([`fit`]); with its default grid the fit comes out
+//! unphysical (negative `mu`, `docs/reduced_calibration.log`) because the
+//! DEM wheel rides on grain impacts with mean penetrations of hundredths
+//! of a millimetre, or digs in by several grains: the continuum depth `z`
+//! of the law is not resolved by 8 mm grains under a 100 mm wheel. The
+//! defaults of [`ForceLaw`] are therefore our choice, not a calibration;
+//! `c`, the flux coefficient, is not calibrated either.
+//!
+//! # Use
+//!
+//! ```
+//! use std::ops::ControlFlow;
+//! use washboard_reduced::{Model, PassRecord, ReducedParams};
+//! let params = ReducedParams { cells: 512, wheel_samples: 128, ..ReducedParams::default() };
+//! let mut model = Model::new(&params)?;
+//! let mut amplitude = Vec::new();
+//! model.run(5, &mut |p: &PassRecord<'_>| {
+//!     let (lo, hi) = p.height_m.iter().fold((f64::MAX, f64::MIN), |(a, b), &h| (a.min(h), b.max(h)));
+//!     amplitude.push(hi - lo);
+//!     ControlFlow::Continue(())
+//! });
+//! assert_eq!(amplitude.len(), 5);
+//! # Ok::<(), washboard_reduced::ReducedError>(())
+//! ```
+
+pub mod fit;
+mod model;
+mod params;
+mod rng;
+
+pub use fit::{ForceFit, ForceRow, ForceSample, fit_force_law, fit_force_rows};
+pub use model::{Model, PassObserver, PassRecord, RunSummary, WheelTrack, relax_periodic};
+pub use params::{ForceLaw, ReducedParams, WheelShape};
+
+/// What can go wrong.
+#[derive(Debug, thiserror::Error)]
+pub enum ReducedError {
+    /// A parameter out of range.
+    #[error("reduced model parameter `{field}` = {value} is out of range: must be {must}")]
+    InvalidParameter {
+        field: &'static str,
+        value: f64,
+        must: &'static str,
+    },
+    /// The force-law fit could not be made.
+    #[error("force-law fit: {0}")]
+    Fit(String),
+}
+
+impl ReducedError {
+    fn invalid(field: &'static str, value: f64, must: &'static str) -> ReducedError {
+        ReducedError::InvalidParameter { field, value, must }
+    }
+}
+
+#[cfg(test)]
+mod tests;

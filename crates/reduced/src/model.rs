@@ -1,0 +1,438 @@
+//! The wheel and the height field, stepped one cell of travel at a time.
+
+use std::ops::ControlFlow;
+
+use crate::params::{ReducedParams, WheelShape};
+use crate::{ReducedError, rng::Pcg};
+
+/// The wheel along one pass, sampled every `cells / wheel_samples` steps.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct WheelTrack {
+    /// Time since the pass began.
+    pub t_s: Vec<f64>,
+    /// Position of the wheel's axle (and lowest point) on the track.
+    pub x_m: Vec<f64>,
+    /// Height of the wheel's lowest point, in the bed's height coordinate.
+    pub z_m: Vec<f64>,
+    /// Whether the wheel penetrates the bed (penetration depth > 0).
+    pub in_contact: Vec<bool>,
+    /// Normal force of the bed on the wheel.
+    pub force_n: Vec<f64>,
+}
+
+impl WheelTrack {
+    fn clear(&mut self) {
+        self.t_s.clear();
+        self.x_m.clear();
+        self.z_m.clear();
+        self.in_contact.clear();
+        self.force_n.clear();
+    }
+}
+
+/// What an observer receives after each pass.
+#[derive(Debug)]
+pub struct PassRecord<'a> {
+    /// Pass number, from 0.
+    pub pass: u64,
+    /// Model time at the start of the pass (`pass * C / v`).
+    pub start_t_s: f64,
+    /// Duration of a pass, `C / v`.
+    pub period_s: f64,
+    /// The even grid `x_i = i C / N`.
+    pub x_m: &'a [f64],
+    /// Bed heights on that grid at the end of the pass.
+    pub height_m: &'a [f64],
+    /// The wheel during the pass.
+    pub wheel: &'a WheelTrack,
+    /// Mean normal force over the pass (equals the weight `m g` when the
+    /// wheel neither gains nor loses height over the pass).
+    pub mean_force_n: f64,
+    /// Fraction of the steps in contact.
+    pub contact_fraction: f64,
+    /// Moves the end-of-pass relaxation made (0: no slope was too steep).
+    pub relax_moves: usize,
+}
+
+/// Receives every pass; `ControlFlow::Break` stops the run after it.
+pub trait PassObserver {
+    fn pass(&mut self, record: &PassRecord<'_>) -> ControlFlow<()>;
+}
+
+impl<F: FnMut(&PassRecord<'_>) -> ControlFlow<()>> PassObserver for F {
+    fn pass(&mut self, record: &PassRecord<'_>) -> ControlFlow<()> {
+        self(record)
+    }
+}
+
+/// What a run did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RunSummary {
+    /// Passes completed by this call.
+    pub passes: u64,
+    /// Whether the observer stopped the run.
+    pub stopped: bool,
+}
+
+/// The reduced model (see the crate docs for the equations).
+#[derive(Debug, Clone)]
+pub struct Model {
+    p: ReducedParams,
+    /// Bed heights, one per cell.
+    h: Vec<f64>,
+    x: Vec<f64>,
+    /// Height of the wheel's lower contour above its lowest point, for the
+    /// cells `-half..=half` around the axle.
+    contour: Vec<f64>,
+    half: usize,
+    dx: f64,
+    dt: f64,
+    substeps: usize,
+    tan_repose: f64,
+    /// Upper bound of the slope factor of the flux (keeps the upwind
+    /// update's Courant number `c f` at most 1).
+    max_slope_factor: f64,
+    /// Height of the wheel's lowest point, and its vertical velocity.
+    y: f64,
+    u: f64,
+    /// Previous `max_j (h - contour)` under the wheel, for dz/dt.
+    reach_prev: f64,
+    pass: u64,
+    track: WheelTrack,
+    window: Vec<f64>,
+    flux: Vec<f64>,
+}
+
+impl Model {
+    /// A flat bed with white roughness of `initial_roughness_m` (zero
+    /// mean), the wheel resting on it at its equilibrium depth.
+    pub fn new(params: &ReducedParams) -> Result<Model, ReducedError> {
+        params.check()?;
+        let p = params.clone();
+        let n = p.cells;
+        let dx = p.circumference_m / n as f64;
+        let mut rng = Pcg::new(p.seed);
+        let mut h: Vec<f64> = (0..n)
+            .map(|_| p.initial_roughness_m * rng.normal())
+            .collect();
+        let mean = h.iter().sum::<f64>() / n as f64;
+        h.iter_mut().for_each(|v| *v -= mean);
+        let r = p.wheel_diameter_m / 2.0;
+        let half = (r / dx).floor() as usize;
+        let contour = (0..=2 * half)
+            .map(|k| {
+                let s = (k as f64 - half as f64) * dx;
+                match p.wheel_shape {
+                    WheelShape::Disk => r - (r * r - s * s).max(0.0).sqrt(),
+                    WheelShape::Square => 0.0,
+                }
+            })
+            .collect();
+        // The wheel advances exactly one cell per step: the contour never
+        // needs re-sampling, and the height-field update is an upwind
+        // scheme with Courant number c (see `step`).
+        let dt = dx / p.speed_m_s;
+        // Resolve the fastest vertical oscillation (the dynamic spring
+        // delta rho v^2 on the mass) with at least 20 substeps a radian.
+        let omega =
+            (p.force.dynamic * p.bed_density_kg_m2 * p.speed_m_s.powi(2) / p.wheel_mass_kg).sqrt();
+        let substeps = ((omega * dt * 20.0).ceil() as usize).max(1);
+        let tan_repose = p.repose_angle_deg.to_radians().tan();
+        let max_slope_factor = if p.flux_coefficient > 0.0 {
+            (1.0 / p.flux_coefficient).min(4.0)
+        } else {
+            4.0
+        };
+        let mut m = Model {
+            x: (0..n).map(|i| i as f64 * dx).collect(),
+            h,
+            contour,
+            half,
+            dx,
+            dt,
+            substeps,
+            tan_repose,
+            max_slope_factor,
+            y: 0.0,
+            u: 0.0,
+            reach_prev: 0.0,
+            pass: 0,
+            track: WheelTrack::default(),
+            window: vec![0.0; 2 * half + 3],
+            flux: vec![0.0; 2 * half + 3],
+            p,
+        };
+        relax_periodic(&mut m.h, m.tan_repose * m.dx);
+        let reach = m.reach(0);
+        let z0 = m.p.force.equilibrium_depth_m(
+            m.p.wheel_mass_kg,
+            m.p.speed_m_s,
+            m.p.bed_density_kg_m2,
+            m.p.gravity_m_s2,
+        );
+        m.y = reach - z0.min(r);
+        m.reach_prev = reach;
+        Ok(m)
+    }
+
+    pub fn params(&self) -> &ReducedParams {
+        &self.p
+    }
+
+    /// Bed heights now.
+    pub fn heights_m(&self) -> &[f64] {
+        &self.h
+    }
+
+    /// The grid `x_i = i C / N`.
+    pub fn x_m(&self) -> &[f64] {
+        &self.x
+    }
+
+    /// Passes done so far.
+    pub fn passes(&self) -> u64 {
+        self.pass
+    }
+
+    /// Time step: one cell of travel, `C / (N v)`.
+    pub fn dt_s(&self) -> f64 {
+        self.dt
+    }
+
+    /// Vertical substeps per step.
+    pub fn substeps(&self) -> usize {
+        self.substeps
+    }
+
+    /// `max_j (h_j - contour_j)` around cell `i`: the height the wheel's
+    /// lowest point would have when just touching the bed.
+    fn reach(&self, i: usize) -> f64 {
+        let n = self.h.len();
+        let mut best = f64::NEG_INFINITY;
+        for (k, c) in self.contour.iter().enumerate() {
+            let j = (i + n + k - self.half) % n;
+            best = best.max(self.h[j] - c);
+        }
+        best
+    }
+
+    /// Runs `passes` passes, handing each to `observer`.
+    pub fn run(&mut self, passes: u64, observer: &mut impl PassObserver) -> RunSummary {
+        for done in 0..passes {
+            let (mean_force_n, contact_fraction, relax_moves) = self.one_pass();
+            let period_s = self.p.circumference_m / self.p.speed_m_s;
+            let record = PassRecord {
+                pass: self.pass - 1,
+                start_t_s: (self.pass - 1) as f64 * period_s,
+                period_s,
+                x_m: &self.x,
+                height_m: &self.h,
+                wheel: &self.track,
+                mean_force_n,
+                contact_fraction,
+                relax_moves,
+            };
+            if observer.pass(&record).is_break() {
+                return RunSummary {
+                    passes: done + 1,
+                    stopped: true,
+                };
+            }
+        }
+        RunSummary {
+            passes,
+            stopped: false,
+        }
+    }
+
+    /// One pass: `cells` steps, then the whole bed relaxed to the angle of
+    /// repose. Returns the mean force, the contact fraction and the relaxation sweeps.
+    fn one_pass(&mut self) -> (f64, f64, usize) {
+        let n = self.h.len();
+        let stride = (n / self.p.wheel_samples).max(1);
+        self.track.clear();
+        let mut impulse = 0.0;
+        let mut contact_steps = 0usize;
+        for s in 0..n {
+            let (force, z) = self.step(s);
+            impulse += force;
+            if z > 0.0 {
+                contact_steps += 1;
+            }
+            if s % stride == 0 {
+                self.track.t_s.push(s as f64 * self.dt);
+                self.track.x_m.push(self.x[s]);
+                self.track.z_m.push(self.y);
+                self.track.in_contact.push(z > 0.0);
+                self.track.force_n.push(force);
+            }
+        }
+        let sweeps = relax_periodic(&mut self.h, self.tan_repose * self.dx);
+        self.pass += 1;
+        (impulse / n as f64, contact_steps as f64 / n as f64, sweeps)
+    }
+
+    /// One step with the wheel's axle over cell `i`: vertical dynamics
+    /// under the force law, then the flux `q = c z v` moves sand forward
+    /// under the wheel, then local slopes relax. Returns the mean force
+    /// over the step and the penetration depth at its end.
+    fn step(&mut self, i: usize) -> (f64, f64) {
+        let n = self.h.len();
+        let w = 2 * self.half + 3;
+        // Window: cells i - half - 1 ..= i + half + 1; contour index k - 1.
+        let first = (i + n - self.half - 1) % n;
+        gather(&self.h, first, &mut self.window);
+        let mut reach = f64::NEG_INFINITY;
+        for (k, c) in self.contour.iter().enumerate() {
+            reach = reach.max(self.window[k + 1] - c);
+        }
+        // Rate at which the bed under the wheel rises (the wheel moving
+        // into a slope), part of dz/dt.
+        let rise = (reach - self.reach_prev) / self.dt;
+        self.reach_prev = reach;
+        let force = self.vertical(reach, rise);
+        // Exner update in flux form on the window: face flux from cell k
+        // to k + 1 is v Z_k (Z = c z_k f), so dh_k = -(Z_k - Z_{k-1})
+        // (dt v / dx = 1). Telescoping: sand is moved, never created.
+        let c = self.p.flux_coefficient;
+        let (mut lo, mut hi) = (usize::MAX, 0usize);
+        self.flux[0] = 0.0;
+        self.flux[w - 1] = 0.0;
+        for k in 1..w - 1 {
+            let z = self.window[k] - self.contour[k - 1] - self.y;
+            if z > 0.0 {
+                let slope = (self.window[k + 1] - self.window[k - 1]) / (2.0 * self.dx);
+                self.flux[k] = c * z * self.slope_factor(slope);
+                lo = lo.min(k);
+                hi = hi.max(k);
+            } else {
+                self.flux[k] = 0.0;
+            }
+        }
+        if lo <= hi {
+            for k in lo..=hi + 1 {
+                self.window[k] -= self.flux[k] - self.flux[k - 1];
+            }
+            let a = lo.saturating_sub(2);
+            let b = (hi + 3).min(w - 1);
+            relax_open(&mut self.window[a..=b], self.tan_repose * self.dx);
+            relax_open(&mut self.window[a..=b], self.tan_repose * self.dx);
+            scatter(&mut self.h, (first + a) % n, &self.window[a..=b]);
+        }
+        (force, reach - self.y)
+    }
+
+    /// The paper: the flux "will also depend on the slope angle and should
+    /// diverge as the surface angle approaches the angle of repose". Sand
+    /// pushed down a slope steepening towards repose (`slope -> -tan
+    /// theta` ahead of the wheel) flows ever more easily; up a slope, less.
+    /// `f = 1 / (1 + slope / tan theta)`, capped so that `c f <= 1`.
+    fn slope_factor(&self, slope: f64) -> f64 {
+        let d = 1.0 + slope / self.tan_repose;
+        if d * self.max_slope_factor <= 1.0 {
+            self.max_slope_factor
+        } else {
+            1.0 / d
+        }
+    }
+
+    /// Vertical motion of the wheel over one step, in substeps
+    /// (semi-implicit Euler). The plastic term acts while the wheel
+    /// penetrates and, at rest in the bed, as a yield force up to its
+    /// maximum: it stops the penetration if it can. Returns the mean force.
+    fn vertical(&mut self, reach: f64, rise_m_s: f64) -> f64 {
+        let p = &self.p;
+        let h = self.dt / self.substeps as f64;
+        let (m, g, rho, v) = (
+            p.wheel_mass_kg,
+            p.gravity_m_s2,
+            p.bed_density_kg_m2,
+            p.speed_m_s,
+        );
+        let mut total = 0.0;
+        for _ in 0..self.substeps {
+            let z = reach - self.y;
+            let dynamic = p.force.dynamic_n(z, v, rho);
+            let u_trial = self.u + (dynamic / m - g) * h;
+            // Penetration rate if only gravity and the dynamic term acted.
+            let z_rate = rise_m_s - u_trial;
+            let plastic = if z > 0.0 && z_rate > 0.0 {
+                let stop = m * z_rate / h;
+                p.force.plastic_max_n(z, rho, g).min(stop)
+            } else {
+                0.0
+            };
+            self.u = u_trial + plastic / m * h;
+            self.y += self.u * h;
+            total += dynamic + plastic;
+        }
+        total / self.substeps as f64
+    }
+}
+
+/// Relaxes every slope of a periodic profile to at most `max_drop` per
+/// cell, moving half the excess of each pair from the high cell to the
+/// low one (mass conserved), until no pair exceeds the bound by more than
+/// a part in 10^3. Pairs are worked from a queue: a move can only upset
+/// the two neighbouring pairs, which are queued in turn, so the cost is
+/// the number of moves, not sweeps over the whole bed. Returns the moves.
+pub fn relax_periodic(h: &mut [f64], max_drop: f64) -> usize {
+    let n = h.len();
+    let tol = max_drop * 1e-3;
+    let excess = |h: &[f64], i: usize| (h[(i + 1) % n] - h[i]).abs() - max_drop;
+    let mut queued = vec![false; n];
+    let mut queue: Vec<usize> = (0..n).filter(|&i| excess(h, i) > tol).collect();
+    for &i in &queue {
+        queued[i] = true;
+    }
+    let mut moves = 0;
+    while let Some(i) = queue.pop() {
+        queued[i] = false;
+        let j = (i + 1) % n;
+        let d = h[j] - h[i];
+        let e = d.abs() - max_drop;
+        if e <= tol {
+            continue;
+        }
+        let shift = 0.5 * e * d.signum();
+        h[j] -= shift;
+        h[i] += shift;
+        moves += 1;
+        for k in [(i + n - 1) % n, j] {
+            if !queued[k] && excess(h, k) > tol {
+                queued[k] = true;
+                queue.push(k);
+            }
+        }
+    }
+    moves
+}
+
+/// `out[k] = h[(first + k) % n]`, in at most two copies.
+fn gather(h: &[f64], first: usize, out: &mut [f64]) {
+    let tail = (h.len() - first).min(out.len());
+    out[..tail].copy_from_slice(&h[first..first + tail]);
+    let rest = out.len() - tail;
+    out[tail..].copy_from_slice(&h[..rest]);
+}
+
+/// `h[(first + k) % n] = values[k]`, in at most two copies.
+fn scatter(h: &mut [f64], first: usize, values: &[f64]) {
+    let tail = (h.len() - first).min(values.len());
+    h[first..first + tail].copy_from_slice(&values[..tail]);
+    let rest = values.len() - tail;
+    h[..rest].copy_from_slice(&values[tail..]);
+}
+
+/// One forward sweep of the same relaxation on an open stretch.
+fn relax_open(h: &mut [f64], max_drop: f64) {
+    for i in 0..h.len().saturating_sub(1) {
+        let d = h[i + 1] - h[i];
+        let excess = d.abs() - max_drop;
+        if excess > 0.0 {
+            let e = 0.5 * excess * d.signum();
+            h[i + 1] -= e;
+            h[i] += e;
+        }
+    }
+}
