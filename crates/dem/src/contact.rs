@@ -74,6 +74,9 @@ pub(crate) struct ForceInput<'a> {
     pub floor_y: Option<f64>,
     pub ceiling_y: Option<f64>,
     pub background_damping: f64,
+    /// Active zone: skip immobile rows without pairs (their forces are
+    /// never read: zero inverse mass).
+    pub skip_idle_rows: bool,
 }
 
 /// Largest overlap fraction seen and where.
@@ -215,6 +218,11 @@ pub(crate) fn force_chunk(g: &ForceInput<'_>, mut c: ChunkMut<'_>) -> MaxOverlap
     let base = g.start[a] as usize;
     for i in a..b {
         let (s0, s1) = (g.start[i] as usize - base, g.start[i + 1] as usize - base);
+        if g.skip_idle_rows && s0 == s1 && g.prop[i][1] == 0.0 && !g.deferred[i] {
+            // Reactions from earlier rows of the chunk may have arrived.
+            c.acc[i - a] = [0.0; 3];
+            continue;
+        }
         let [xi, yi] = g.pos[i];
         let ri = g.prop[i][0];
         let [vxi, vyi, oi] = g.vp[i];

@@ -43,8 +43,10 @@
 //! # Pipeline and determinism
 //!
 //! A step is `integrate::kick_drift` (half kick merged with the previous
-//! closing kick, drift, predicted velocity), `neighbour` rebuild when
-//! needed, then the fused `contact` pass (pairs, walls, drag, gravity) in
+//! closing kick, drift, predicted velocity), the optional active-zone stage
+//! (every `update_interval_steps`: freeze grains far from the wheel and at
+//! rest, release those the window reaches; [`ActiveZoneParams`]),
+//! `neighbour` rebuild when needed, then the fused `contact` pass (pairs, walls, drag, gravity) in
 //! fixed chunks of 2,048 rows run in parallel with rayon. The summation order
 //! of every force depends only on the neighbour list, never on the threads:
 //! results are bit-identical for any thread count, and a run resumed from a
@@ -88,6 +90,16 @@
 //! # Ok(())
 //! # }
 //! ```
+//!
+//! # Washboard runs
+//!
+//! [`Washboard`] puts the wheel on a settled bed and runs it pass after
+//! pass ([`Washboard::run_pass`]: wheel track with the bed's force on the
+//! wheel, surface profile on the even grid at the end of the pass); pass
+//! boundaries are step numbers, so a run continued from a [`State`]
+//! written at a boundary is bit-identical. `examples/dem_washboard.rs`
+//! measures the active zone and projects the paper's and the table's
+//! scenes to 500 passes.
 //!
 //! # Blow-up detection
 //!

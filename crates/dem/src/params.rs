@@ -220,10 +220,15 @@ pub struct SimParams {
 /// it is *frozen*: zero velocity, zero inverse mass, not integrated. Frozen
 /// grains still act as obstacles: pairs of an active and a frozen grain are
 /// listed and computed (the frozen side as immovable, like a fixed grain),
-/// pairs of two frozen (or fixed) grains are not. Chunks of the force and
-/// integration passes with no active grain and no listed pair are skipped,
-/// so the cost per step follows the active grains, not the box length
-/// (the neighbour rebuild stays O(N), amortised over the rebuild interval).
+/// pairs of two frozen (or fixed) grains are not. Blocks of 256 rows with
+/// no active grain and no listed pair are skipped by the integration pass,
+/// whole force chunks made of such blocks by the force pass, and frozen
+/// rows without pairs inside the chunks it processes; the neighbour search
+/// skips the cell search of frozen grains with no mobile grain in the
+/// neighbouring cell columns. So the cost per step follows the active
+/// grains, not the box length (the rebuild still visits every grain,
+/// amortised over the rebuild interval: measured 1.19x from 300 to 1500 d,
+/// `examples/dem_washboard.rs`).
 ///
 /// What is lost: the slow creep of a frozen grain, the tangential history
 /// between two frozen grains (dropped: such pairs are not listed; springs

@@ -101,8 +101,8 @@ pub struct Simulation {
     frozen: Vec<bool>,
     /// `fixed || frozen`: what the neighbour search treats as immovable.
     immobile: Vec<bool>,
-    /// Per chunk of `CHUNK` rows: must be processed (some mobile body or
-    /// some listed pair). All true without the active zone.
+    /// Per block of `BUSY_BLOCK` rows: must be processed (some mobile body
+    /// or some listed pair). All true without the active zone.
     busy: Vec<bool>,
     /// Mean diameter of the small grains (the active zone's unit).
     d_mean: f64,
@@ -142,6 +142,13 @@ impl std::fmt::Debug for Simulation {
 }
 
 const BODY_CHUNK: usize = 2048;
+
+/// Granularity of the active zone's skipping (rows). Finer than `CHUNK`
+/// (which fixes the summation order and must not change with the active
+/// set): the integration pass skips idle blocks of this size, the force
+/// pass skips a whole chunk when all its blocks are idle and, inside a
+/// chunk it processes, the immobile rows without pairs.
+const BUSY_BLOCK: usize = 256;
 
 fn median(v: &[f64]) -> f64 {
     if v.is_empty() {
@@ -442,7 +449,7 @@ impl Simulation {
                 vec![false; n]
             },
             immobile: vec![false; n],
-            busy: vec![true; n.div_ceil(CHUNK)],
+            busy: vec![true; n.div_ceil(BUSY_BLOCK)],
             d_mean,
             imposed_vx: st.imposed_vx_m_s.clone(),
             rot_locked: st.rotation_locked.clone(),
@@ -594,11 +601,18 @@ impl Simulation {
         let n = self.id.len();
         let zone = self.params.sim.active_zone.is_some();
         for (c, b) in self.busy.iter_mut().enumerate() {
-            let (a, e) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
+            let (a, e) = (c * BUSY_BLOCK, ((c + 1) * BUSY_BLOCK).min(n));
             *b = !zone
                 || self.nl.start[a] != self.nl.start[e]
                 || self.immobile[a..e].iter().any(|&m| !m);
         }
+    }
+
+    /// Whether force chunk `c` (of `CHUNK` rows) has a busy block.
+    fn chunk_busy(&self, c: usize) -> bool {
+        let per = CHUNK / BUSY_BLOCK;
+        let end = ((c + 1) * per).min(self.busy.len());
+        self.busy[(c * per).min(end)..end].iter().any(|&b| b)
     }
 
     /// The active-zone stage (see [`crate::ActiveZoneParams`]): freezes
@@ -658,6 +672,7 @@ impl Simulation {
         let parallel = self.parallel();
         let sp = &self.params.sim;
         let n = self.id.len();
+        let cbusy: Vec<bool> = (0..n.div_ceil(CHUNK)).map(|c| self.chunk_busy(c)).collect();
         let nl = &mut self.nl;
         let g = ForceInput {
             pos: &self.pos,
@@ -679,6 +694,7 @@ impl Simulation {
             },
             ceiling_y: sp.ceiling_y_m,
             background_damping: sp.background_damping_1_s,
+            skip_idle_rows: sp.active_zone.is_some(),
         };
         let nch = n.div_ceil(CHUNK);
         let bounds: Vec<usize> = (0..=nch)
@@ -701,7 +717,7 @@ impl Simulation {
                 else {
                     break;
                 };
-                if !self.busy[c] {
+                if !cbusy[c] {
                     continue;
                 }
                 chunks.push(ChunkMut {
@@ -741,7 +757,7 @@ impl Simulation {
                 else {
                     break;
                 };
-                if !self.busy[c] {
+                if !cbusy[c] {
                     continue;
                 }
                 let lo = nl.def.partition_point(|&j| (j as usize) < a);
@@ -849,22 +865,23 @@ impl Simulation {
         // chunk that is not busy changes nothing.
         let max_v2 = if parallel {
             self.pos
-                .par_chunks_mut(BODY_CHUNK)
-                .zip(self.vel.par_chunks_mut(BODY_CHUNK))
-                .zip(self.vp.par_chunks_mut(BODY_CHUNK))
-                .zip(self.force.par_chunks(BODY_CHUNK))
-                .zip(self.inv.par_chunks(BODY_CHUNK))
+                .par_chunks_mut(BUSY_BLOCK)
+                .zip(self.vel.par_chunks_mut(BUSY_BLOCK))
+                .zip(self.vp.par_chunks_mut(BUSY_BLOCK))
+                .zip(self.force.par_chunks(BUSY_BLOCK))
+                .zip(self.inv.par_chunks(BUSY_BLOCK))
+                .with_min_len(BODY_CHUNK / BUSY_BLOCK)
                 .enumerate()
                 .filter(|(c, _)| busy[*c])
                 .map(|(_, ((((p, v), w), f), m))| kick_drift(p, v, w, f, m, dt, kick, l))
                 .reduce(|| 0.0, f64::max)
         } else {
             self.pos
-                .chunks_mut(BODY_CHUNK)
-                .zip(self.vel.chunks_mut(BODY_CHUNK))
-                .zip(self.vp.chunks_mut(BODY_CHUNK))
-                .zip(self.force.chunks(BODY_CHUNK))
-                .zip(self.inv.chunks(BODY_CHUNK))
+                .chunks_mut(BUSY_BLOCK)
+                .zip(self.vel.chunks_mut(BUSY_BLOCK))
+                .zip(self.vp.chunks_mut(BUSY_BLOCK))
+                .zip(self.force.chunks(BUSY_BLOCK))
+                .zip(self.inv.chunks(BUSY_BLOCK))
                 .enumerate()
                 .filter(|(c, _)| busy[*c])
                 .map(|(_, ((((p, v), w), f), m))| kick_drift(p, v, w, f, m, dt, kick, l))
@@ -914,7 +931,7 @@ impl Simulation {
         let mut ke = 0.0;
         let mut worst = (0.0_f64, 0usize);
         for k in 0..self.id.len() {
-            if !self.busy[k / CHUNK] {
+            if !self.busy[k / BUSY_BLOCK] {
                 continue;
             }
             let [vx, vy, om] = self.v_full(k);
