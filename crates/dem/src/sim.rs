@@ -751,13 +751,13 @@ impl Simulation {
             let mut partial = self.partial.chunks_mut(CHUNK);
             let mut force = self.force.chunks_mut(CHUNK);
             let mut wall = self.wall_xi.chunks_mut(CHUNK);
-            for c in 0..nch {
+            for (c, &busy) in cbusy.iter().enumerate().take(nch) {
                 let (a, b) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
                 let (Some(pa), Some(fo), Some(wa)) = (partial.next(), force.next(), wall.next())
                 else {
                     break;
                 };
-                if !cbusy[c] {
+                if !busy {
                     continue;
                 }
                 let lo = nl.def.partition_point(|&j| (j as usize) < a);
