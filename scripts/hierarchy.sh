@@ -10,10 +10,9 @@
 #
 # Defaults: rig-config/dem-hierarchy.toml, the scene's passes, a temporary
 # directory. Levels: 1 full DEM; 2 active zone; 3 active zone + coarse
-# grains (coarse_factor = 2); 4 the reduced model, when the binary can
-# run rig-config/reduced-paper.toml (its row is then against level 3,
-# on its own scene: see the README). Takes about 10 minutes with the
-# default scene on this 2-core machine.
+# grains (coarse_factor = 2); 4 the reduced model on the same track,
+# speed and wheel (rig-config/reduced-hierarchy.toml, default force law).
+# Takes about 5 minutes with the default scene on this 2-core machine.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scene=${1:-rig-config/dem-hierarchy.toml}
@@ -40,7 +39,14 @@ run_level 1 ""
 run_level 2 "active_zone = true\n"
 run_level 3 "active_zone = true\ncoarse_factor = 2.0\n"
 levels="1 2 3"
-if "$bin" run rig-config/reduced-paper.toml -o "$out/level4" --force --quiet "${pass_args[@]}" > "$out/level4.run.txt" 2> "$out/level4.err.txt"; then
+# Level 4: the reduced model on the same geometry, speed and wheel
+# (rig-config/reduced-hierarchy.toml); its run prints no wall time, so the
+# script times it.
+t0=$(date +%s.%N)
+if "$bin" run rig-config/reduced-hierarchy.toml -o "$out/level4" --force --quiet "${pass_args[@]}" > "$out/level4.run.txt" 2> "$out/level4.err.txt"; then
+    t1=$(date +%s.%N)
+    n=$(python3 -c "import json,sys; print(json.load(open(sys.argv[1]))[0]['rotations'])" <("$bin" inspect "$out/level4" --json))
+    python3 -c "import sys; print(f'{(float(sys.argv[2]) - float(sys.argv[1])) / int(sys.argv[3]):.6g} s wall per pass (timed by the script, process start included)')" "$t0" "$t1" "$n" >> "$out/level4.run.txt"
     "$bin" analyze "$out/level4" --json > "$out/level4.json"
     levels="1 2 3 4"
 else
