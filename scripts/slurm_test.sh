@@ -26,10 +26,21 @@ trap 'slurm_down; rm -rf "$work"' EXIT
 slurm_up "$work/cluster"
 echo "== slurm up after $(($(date +%s) - start)) s"
 
-# A small array: a speed scan of the emulated rig (its ripples grow above
-# critical_speed_m_s = 1.5 m/s), one task per speed, so collect fits v_c
-# from sessions made by Slurm tasks. (The reduced model, which v_c scans
-# are for, takes its place when it can run.)
+# Two small arrays, submitted together:
+# - reduced-model runs (three speeds, 20 passes each), one task each;
+# - a speed scan of the emulated rig, whose ripples grow above
+#   critical_speed_m_s = 1.5 m/s, so collect fits v_c from sessions made
+#   by Slurm tasks (the uncalibrated reduced model shows no onset yet).
+cat >"$work/reduced.toml" <<EOF
+scene = "$repo/rig-config/reduced-paper.toml"
+[grid]
+table.rotation_hz = [0.3, 0.5, 0.7]
+[run]
+passes = 20
+[slurm]
+job_name = "washboard-reduced"
+time = "00:05:00"
+EOF
 sed 's/^critical_speed_m_s = 1.5$/critical_speed_m_s = 1.5\nspeedup = 25.0/' \
     "$repo/rig-config/emulated.toml" >"$work/rig.toml"
 grep -q '^speedup = 25.0$' "$work/rig.toml"
@@ -40,48 +51,63 @@ table.rotation_hz = [0.3, 0.4, 0.65, 0.7, 0.75, 0.8]
 [run]
 rotations = 60
 [slurm]
-job_name = "washboard-test"
+job_name = "washboard-vc"
 time = "00:05:00"
 cpus_per_task = 1
 EOF
-tasks=6
 
-"$WASHBOARD" sweep "$work/spec.toml" --emit slurm "$work/sweep"
-grep -q "^#SBATCH --array=0-$((tasks - 1))$" "$work/sweep/sweep.sbatch"
-job=$(sbatch --parsable "$work/sweep/sweep.sbatch")
-echo "== submitted job array $job ($tasks tasks)"
+# submit SPEC DIR TASKS: emit, check the array range, sbatch; prints the job id.
+submit() {
+    "$WASHBOARD" sweep "$1" --emit slurm "$2" >/dev/null
+    grep -q "^#SBATCH --array=0-$(($3 - 1))$" "$2/sweep.sbatch"
+    sbatch --parsable "$2/sweep.sbatch"
+}
+
+# check JOB DIR TASKS: every task COMPLETED, collected table of TASKS
+# complete rows.
+check() {
+    local job=$1 dir=$2 tasks=$3 completed rows complete
+    # No accounting database here: the job-completion log has each task's state.
+    echo "== job $job task states:"
+    grep "ArrayJobId=$job " "$work/cluster/log/jobcomp.txt" | grep -o 'JobState=[A-Z_]*' | sort | uniq -c
+    completed=$(grep "ArrayJobId=$job " "$work/cluster/log/jobcomp.txt" | grep -c 'JobState=COMPLETED' || true)
+    if [ "$completed" -ne "$tasks" ]; then
+        echo "FAIL: $completed of $tasks tasks completed; Slurm output in $dir/slurm:" >&2
+        tail -n 5 "$dir"/slurm/* >&2 || true
+        exit 1
+    fi
+    "$WASHBOARD" sweep collect "$dir"
+    rows=$(tail -n +2 "$dir/sweep.csv" | wc -l)
+    complete=$(tail -n +2 "$dir/sweep.csv" | cut -d, -f2 | grep -c '^complete$' || true)
+    if [ "$rows" -ne "$tasks" ] || [ "$complete" -ne "$tasks" ]; then
+        echo "FAIL: the collected table has $rows rows, $complete complete; expected $tasks" >&2
+        cat "$dir/sweep.csv" >&2
+        exit 1
+    fi
+}
+
+reduced_job=$(submit "$work/reduced.toml" "$work/reduced" 3)
+vc_job=$(submit "$work/spec.toml" "$work/sweep" 6)
+echo "== submitted job arrays $reduced_job (3 reduced-model tasks) and $vc_job (6 emulated-rig tasks)"
 
 timeout_s=300
 waited=0
-while [ -n "$(squeue -h -j "$job" 2>/dev/null)" ]; do
+while [ -n "$(squeue -h -j "$reduced_job,$vc_job" 2>/dev/null)" ]; do
     if [ "$waited" -ge "$timeout_s" ]; then
-        echo "FAIL: job $job still queued or running after $timeout_s s" >&2
-        squeue -j "$job" >&2 || true
+        echo "FAIL: jobs still queued or running after $timeout_s s" >&2
+        squeue >&2 || true
         exit 1
     fi
     sleep 2
     waited=$((waited + 2))
 done
 
-# No accounting database here: the job-completion log has each task's state.
-states=$(grep "ArrayJobId=$job " "$work/cluster/log/jobcomp.txt" | grep -o 'JobState=[A-Z_]*' | sort | uniq -c)
-echo "== task states:"
-echo "$states"
-completed=$(grep "ArrayJobId=$job " "$work/cluster/log/jobcomp.txt" | grep -c 'JobState=COMPLETED' || true)
-if [ "$completed" -ne "$tasks" ]; then
-    echo "FAIL: $completed of $tasks tasks completed; Slurm output in $work/sweep/slurm:" >&2
-    tail -n 5 "$work"/sweep/slurm/* >&2 || true
-    exit 1
-fi
+check "$reduced_job" "$work/reduced" 3
+grep -q '^kind = "reduced"' "$work/reduced/runs/rotation_hz=0.5/session/session.toml"
+check "$vc_job" "$work/sweep" 6
+tasks=9
+rows=9
 
-"$WASHBOARD" sweep collect "$work/sweep"
-rows=$(tail -n +2 "$work/sweep/sweep.csv" | wc -l)
-complete=$(tail -n +2 "$work/sweep/sweep.csv" | cut -d, -f2 | grep -c '^complete$' || true)
-if [ "$rows" -ne "$tasks" ] || [ "$complete" -ne "$tasks" ]; then
-    echo "FAIL: the collected table has $rows rows, $complete complete; expected $tasks" >&2
-    cat "$work/sweep/sweep.csv" >&2
-    exit 1
-fi
 # v_c of the emulated bed, above the slowest run (0.3 Hz, 0.905 m/s) and
 # below the slowest rippled one (0.65 Hz, 1.96 m/s), as in tests/cli.rs.
 vc=$(grep -o '"critical_speed_m_s": [0-9.]*' "$work/sweep/sweep.json" | head -1 | grep -o '[0-9.]*$' || true)

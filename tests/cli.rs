@@ -1290,3 +1290,39 @@ fn a_reduced_scene_reads_its_calibration_and_names_a_bad_one() {
     ]);
     assert!(e.contains("--passes"), "{e}");
 }
+
+#[test]
+fn a_reduced_model_sweep_runs_each_speed_and_collects_them() {
+    let tmp = tempfile::tempdir().unwrap();
+    let spec = tmp.path().join("spec.toml");
+    let scene = root().join("rig-config/reduced-paper.toml");
+    std::fs::write(
+        &spec,
+        format!(
+            "scene = {:?}\nseeds = [1, 2]\n[grid]\ntable.rotation_hz = [0.3, 0.7]\n[run]\npasses = 10\n",
+            s(&scene)
+        ),
+    )
+    .unwrap();
+    let (_, stderr) = ok(&["sweep", s(&spec), "-j", "2"]);
+    assert!(stderr.contains("4 to run"), "{stderr}");
+    let dir = tmp.path().join("spec");
+    let (stdout, _) = ok(&["sweep", "collect", s(&dir)]);
+    assert!(stdout.contains("4 of 4 runs complete"), "{stdout}");
+    for (name, hz) in [
+        ("rotation_hz=0.3_seed=2", 0.3),
+        ("rotation_hz=0.7_seed=1", 0.7),
+    ] {
+        let session = Session::open(&dir.join("runs").join(name).join("session")).unwrap();
+        assert_eq!(
+            session.meta.source.kind,
+            washboard_session::SourceKind::Reduced
+        );
+        assert_eq!(session.rotations.len(), 10, "{name}: --passes 10");
+        let v = session.meta.run.speed_m_s.unwrap();
+        let nominal = hz * 2.0 * std::f64::consts::PI * 0.48;
+        assert!((v - nominal).abs() < 1e-9, "{name}: {v} vs {nominal}");
+    }
+    let csv = std::fs::read_to_string(dir.join("sweep.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 5, "{csv}");
+}
