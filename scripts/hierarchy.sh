@@ -45,7 +45,7 @@ levels="1 2 3"
 t0=$(date +%s.%N)
 if "$bin" run rig-config/reduced-hierarchy.toml -o "$out/level4" --force --quiet "${pass_args[@]}" > "$out/level4.run.txt" 2> "$out/level4.err.txt"; then
     t1=$(date +%s.%N)
-    n=$(python3 -c "import json,sys; print(json.load(open(sys.argv[1]))[0]['rotations'])" <("$bin" inspect "$out/level4" --json))
+    n=$(python3 -c "import json,sys; print(json.load(open(sys.argv[1]))['rotations'])" <("$bin" inspect "$out/level4" --json))
     python3 -c "import sys; print(f'{(float(sys.argv[2]) - float(sys.argv[1])) / int(sys.argv[3]):.6g} s wall per pass (timed by the script, process start included)')" "$t0" "$t1" "$n" >> "$out/level4.run.txt"
     "$bin" analyze "$out/level4" --json > "$out/level4.json"
     levels="1 2 3 4"
