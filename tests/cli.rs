@@ -1326,3 +1326,21 @@ fn a_reduced_model_sweep_runs_each_speed_and_collects_them() {
     let csv = std::fs::read_to_string(dir.join("sweep.csv")).unwrap();
     assert_eq!(csv.lines().count(), 5, "{csv}");
 }
+
+/// `washboard inspect S | head` closes the pipe before we print: we stop
+/// quietly with SIGPIPE's status (141), not with a "Broken pipe" panic.
+#[test]
+fn a_closed_stdout_ends_the_command_quietly() {
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader); // every write to `writer` now fails with EPIPE
+    let out = Command::new(env!("CARGO_BIN_EXE_washboard"))
+        .args(["inspect", "fixtures/sessions/ripples-import"])
+        .current_dir(root())
+        .stdout(writer)
+        .stderr(std::process::Stdio::piped())
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert_eq!(out.status.code(), Some(141), "{stderr}");
+}
