@@ -104,26 +104,8 @@ impl SessionWriter {
         drop_rotations_from: u32,
         drop_snapshots_after_t_s: f64,
     ) -> Result<Self> {
-        let meta = read_meta(dir)?;
-        if meta.status != Status::Recording {
-            return Err(Error::state(
-                dir,
-                format!(
-                    "session is {}, not recording: it cannot be continued",
-                    meta.status.as_str()
-                ),
-            ));
-        }
-        let journal_path = dir.join(journal::FILE_NAME);
-        {
-            let old = File::open(&journal_path).map_err(|e| Error::io(&journal_path, e))?;
-            if old.try_lock().is_err() {
-                return Err(Error::state(
-                    &journal_path,
-                    "is locked by a live writer: the session is still recording",
-                ));
-            }
-        }
+        let (meta, journal_path, old) = open_abandoned_journal(dir, "it cannot be continued")?;
+        drop(old); // reopened for writing below
         let bytes = fs::read(&journal_path).map_err(|e| Error::io(&journal_path, e))?;
         let contents = journal::decode(&bytes).map_err(|message| Error::Journal {
             path: journal_path.clone(),
@@ -282,16 +264,16 @@ pub struct Recovery {
     pub damage: Vec<Damage>,
 }
 
-/// Rebuilds a session whose writer died: every complete rotation in the
-/// journal is kept, damaged bytes are reported in the event log, and the
-/// status becomes `recovered`.
-pub fn recover(dir: &Path) -> Result<Recovery> {
+/// The journal of a session left `recording` by a writer that is gone,
+/// opened and locked (so no second writer or recovery starts on it).
+/// `refusal` finishes the error for a session that is not `recording`.
+fn open_abandoned_journal(dir: &Path, refusal: &str) -> Result<(SessionMeta, PathBuf, File)> {
     let meta = read_meta(dir)?;
     if meta.status != Status::Recording {
         return Err(Error::state(
             dir,
             format!(
-                "session is {}, not recording: there is nothing to recover",
+                "session is {}, not recording: {refusal}",
                 meta.status.as_str()
             ),
         ));
@@ -304,6 +286,14 @@ pub fn recover(dir: &Path) -> Result<Recovery> {
             "is locked by a live writer: the session is still recording",
         ));
     }
+    Ok((meta, journal_path, journal))
+}
+
+/// Rebuilds a session whose writer died: every complete rotation in the
+/// journal is kept, damaged bytes are reported in the event log, and the
+/// status becomes `recovered`.
+pub fn recover(dir: &Path) -> Result<Recovery> {
+    let (meta, journal_path, journal) = open_abandoned_journal(dir, "there is nothing to recover")?;
     finalize(dir, Status::Recovered, journal)
 }
 
