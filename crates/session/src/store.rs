@@ -293,7 +293,7 @@ fn open_abandoned_journal(dir: &Path, refusal: &str) -> Result<(SessionMeta, Pat
 /// journal is kept, damaged bytes are reported in the event log, and the
 /// status becomes `recovered`.
 pub fn recover(dir: &Path) -> Result<Recovery> {
-    let (meta, journal_path, journal) = open_abandoned_journal(dir, "there is nothing to recover")?;
+    let (_, _, journal) = open_abandoned_journal(dir, "there is nothing to recover")?;
     finalize(dir, Status::Recovered, journal)
 }
 
