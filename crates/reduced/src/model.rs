@@ -282,10 +282,7 @@ impl Model {
         // Window: cells i - half - 1 ..= i + half + 1; contour index k - 1.
         let first = (i + n - self.half - 1) % n;
         gather(&self.h, first, &mut self.window);
-        let mut reach = f64::NEG_INFINITY;
-        for (k, c) in self.contour.iter().enumerate() {
-            reach = reach.max(self.window[k + 1] - c);
-        }
+        let reach = contact_reach(&self.window[1..], &self.contour);
         // Rate at which the bed under the wheel rises (the wheel moving
         // into a slope), part of dz/dt.
         let rise = (reach - self.reach_prev) / self.dt;
@@ -303,8 +300,11 @@ impl Model {
             if z > 0.0 {
                 let slope = (self.window[k + 1] - self.window[k - 1]) / (2.0 * self.dx);
                 self.flux[k] = c * z * self.slope_factor(slope);
-                lo = lo.min(k);
-                hi = hi.max(k);
+                // k only grows: the first contact cell is `lo`, the last `hi`.
+                if lo == usize::MAX {
+                    lo = k;
+                }
+                hi = k;
             } else {
                 self.flux[k] = 0.0;
             }
@@ -435,4 +435,23 @@ fn relax_open(h: &mut [f64], max_drop: f64) {
             h[i] += e;
         }
     }
+}
+
+/// `max_k (h[k] - contour[k])`: the height the wheel's lowest point would
+/// have when just touching the bed. Four running maxima instead of one, so
+/// the comparisons do not wait on each other (the serial chain was a sixth
+/// of a run); a maximum does not depend on the order it is taken in.
+fn contact_reach(h: &[f64], contour: &[f64]) -> f64 {
+    let mut best = [f64::NEG_INFINITY; 4];
+    let mut hs = h[..contour.len()].chunks_exact(4);
+    let mut cs = contour.chunks_exact(4);
+    for (hc, cc) in (&mut hs).zip(&mut cs) {
+        for lane in 0..4 {
+            best[lane] = best[lane].max(hc[lane] - cc[lane]);
+        }
+    }
+    for (hv, cv) in hs.remainder().iter().zip(cs.remainder()) {
+        best[0] = best[0].max(hv - cv);
+    }
+    best[0].max(best[1]).max(best[2].max(best[3]))
 }
