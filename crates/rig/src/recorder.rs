@@ -18,10 +18,10 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use serialport::{DataBits, Parity as SpParity, SerialPort, StopBits, TTYPort};
-use washboard_session::config::{Parity, PortConfig, PortName, RigConfig, RigKind};
+use washboard_session::config::{Parity, PortConfig, PortName, RigConfig};
 use washboard_session::{
-    BedProfile, Event, EventKind, Rotation, RunParameters, SessionMeta, SessionWriter, Source,
-    SourceKind, Status, WheelTrack,
+    BedProfile, Event, EventKind, Rotation, RunParameters, SessionMeta, SessionWriter, Status,
+    WheelTrack,
 };
 
 use crate::calibration::Calibration;
@@ -642,15 +642,7 @@ fn run_recording(
         return Err(RecordError::Setup(all.join("; ")));
     }
     let nominal_period_s = 1.0 / table.rotation_hz;
-    let source = Source {
-        kind: if rig.kind == RigKind::Emulated {
-            SourceKind::Emulated
-        } else {
-            SourceKind::Rig
-        },
-        name: rig.name.clone(),
-        description: rig.to_table(),
-    };
+    let source = rig.source();
     let run = RunParameters {
         circumference_m: table.circumference_m(),
         speed_m_s: Some(table.nominal_speed_m_s()),

@@ -804,6 +804,22 @@ impl RigConfig {
     pub fn to_table(&self) -> toml::Table {
         toml::Table::try_from(self).unwrap_or_default()
     }
+
+    /// What a session recorded from this rig or scene says of its source:
+    /// the kind follows the file's kind, and the whole file is kept.
+    pub fn source(&self) -> crate::meta::Source {
+        use crate::meta::SourceKind;
+        crate::meta::Source {
+            kind: match self.kind {
+                RigKind::Physical => SourceKind::Rig,
+                RigKind::Emulated => SourceKind::Emulated,
+                RigKind::Dem => SourceKind::Dem,
+                RigKind::Reduced => SourceKind::Reduced,
+            },
+            name: self.name.clone(),
+            description: self.to_table(),
+        }
+    }
 }
 
 /// The sections every rig (physical or emulated) has.

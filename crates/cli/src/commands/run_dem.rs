@@ -14,8 +14,7 @@ use washboard_dem::{
 use washboard_session::config::{DemConfig, Floor};
 use washboard_session::grains::{GrainRow, Snapshot, read_grain_table};
 use washboard_session::{
-    BedProfile, Event, EventKind, RigConfig, Rotation, RunParameters, SessionWriter, Source,
-    SourceKind, Status,
+    BedProfile, Event, EventKind, RigConfig, Rotation, RunParameters, SessionWriter, Status,
 };
 
 /// Engine parameters from a scene's `[dem]` section (grains scaled by its
@@ -158,11 +157,7 @@ pub fn run(
     let params = engine_params(dem);
     let mut sim = initial_bed(dem, &params, scene_path, quiet)?;
     sim.reset_clock();
-    let source = Source {
-        kind: SourceKind::Dem,
-        name: rig.name.clone(),
-        description: rig.to_table(),
-    };
+    let source = rig.source();
     let run = RunParameters {
         circumference_m: dem.periodic_length_m,
         gravity_m_s2: Some(dem.gravity_m_s2),

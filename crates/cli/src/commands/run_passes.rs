@@ -31,7 +31,7 @@ use washboard_dem::{
 use washboard_session::config::DemConfig;
 use washboard_session::{
     BedProfile, Event, EventKind, RigConfig, Rotation, RunParameters, Session, SessionWriter,
-    Source, SourceKind, Status, WheelTrack,
+    Status, WheelTrack,
 };
 
 use super::run_dem::{DemOptions, engine_params, initial_bed, snapshot_of};
@@ -153,11 +153,7 @@ pub fn run(
         let bed = initial_bed(dem, &engine_params(dem), scene_path, opts.quiet)?;
         let wheel = wheel_params(dem, speed);
         let wb = Washboard::new(&bed, &params, &wheel).context("putting the wheel on the bed")?;
-        let source = Source {
-            kind: SourceKind::Dem,
-            name: rig.name.clone(),
-            description: rig.to_table(),
-        };
+        let source = rig.source();
         let run = RunParameters {
             circumference_m: dem.periodic_length_m,
             speed_m_s: Some(speed),

@@ -13,8 +13,8 @@ use indicatif::{ProgressBar, ProgressStyle};
 use washboard_reduced::{ForceLaw, Model, PassRecord, ReducedParams, WheelShape};
 use washboard_session::config::{ReducedCalibration, WheelShape as ConfigShape};
 use washboard_session::{
-    BedProfile, Event, EventKind, RigConfig, Rotation, RunParameters, SessionWriter, Source,
-    SourceKind, Status, WheelTrack,
+    BedProfile, Event, EventKind, RigConfig, Rotation, RunParameters, SessionWriter, Status,
+    WheelTrack,
 };
 
 /// The model's parameters from a reduced scene, and where its force law
@@ -111,11 +111,7 @@ pub fn run(
         .unwrap_or(200);
     let mut model = Model::new(&params).context("starting the reduced model")?;
     let stop = super::stop_on_ctrl_c()?;
-    let source = Source {
-        kind: SourceKind::Reduced,
-        name: rig.name.clone(),
-        description: rig.to_table(),
-    };
+    let source = rig.source();
     let run = RunParameters {
         circumference_m: params.circumference_m,
         speed_m_s: Some(params.speed_m_s),
