@@ -82,6 +82,14 @@ impl<'a> GrainView<'a> {
     pub fn iter(&self) -> impl Iterator<Item = GrainRecord> + '_ {
         (0..self.len()).map(|k| self.get(k))
     }
+    /// All bodies in increasing id order (what snapshot tables hold, so a
+    /// table does not depend on the engine's internal order, which the
+    /// periodic re-sort changes).
+    pub fn iter_by_id(&self) -> impl Iterator<Item = GrainRecord> + '_ {
+        let mut order: Vec<usize> = (0..self.len()).collect();
+        order.sort_unstable_by_key(|&k| self.id[k]);
+        order.into_iter().map(|k| self.get(k))
+    }
     /// Ids, internal order.
     pub fn ids(&self) -> &'a [u32] {
         self.id
@@ -178,7 +186,7 @@ impl Observer for NoObserver {}
 /// An observer that keeps everything in memory (tests, small runs).
 #[derive(Debug, Default, Clone)]
 pub struct Recorder {
-    /// `(t_s, grains)` per snapshot.
+    /// `(t_s, grains)` per snapshot, grains in id order.
     pub snapshots: Vec<(f64, Vec<GrainRecord>)>,
     /// `(t_s, profile)` per profile.
     pub profiles: Vec<(f64, Profile)>,
@@ -188,7 +196,7 @@ pub struct Recorder {
 
 impl Observer for Recorder {
     fn snapshot(&mut self, t_s: f64, grains: &GrainView<'_>) {
-        self.snapshots.push((t_s, grains.iter().collect()));
+        self.snapshots.push((t_s, grains.iter_by_id().collect()));
     }
     fn profile(&mut self, t_s: f64, profile: &Profile) {
         self.profiles.push((t_s, profile.clone()));

@@ -207,6 +207,19 @@ pub struct SimParams {
     /// grains near a big body (the wheel) or still moving are integrated.
     /// Default `None`: every grain is integrated (the full DEM).
     pub active_zone: Option<ActiveZoneParams>,
+    /// Every this many steps (when the step number is a multiple of it,
+    /// so a resumed run re-sorts at the same steps), the small grains are
+    /// re-sorted into cell order (by cell column, then height) if they
+    /// have drifted out of it, and the neighbour list is rebuilt; ids, the
+    /// tangential history and the big bodies (kept last) follow. 0 = never
+    /// (the order stays the one made at construction). Default 10,000: a
+    /// re-sort costs about one rebuild from scratch plus a sort (tens of
+    /// steps' worth at most), under 0.1 % of the steps in between, and in
+    /// 10,000 steps (28 ms with the paper's grains) a grain flowing at
+    /// 0.3 m/s moves one diameter, too little to lose locality. Re-sorting
+    /// changes the summation order, so a run with it agrees with one
+    /// without to rounding, not bitwise, once the order has changed.
+    pub resort_interval_steps: u64,
 }
 
 /// Active-zone integration: a pipeline stage run every
@@ -282,6 +295,7 @@ impl Default for SimParams {
             parallel_threshold: 4096,
             blowup: BlowUpParams::default(),
             active_zone: None,
+            resort_interval_steps: 10_000,
         }
     }
 }

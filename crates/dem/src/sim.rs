@@ -125,6 +125,8 @@ pub struct Simulation {
     last_snapshot_t: f64,
     last_profile_t: f64,
     pool: Option<Arc<rayon::ThreadPool>>,
+    /// Re-sorts that changed the order (see [`SimParams::resort_interval_steps`]).
+    resorts: u64,
 }
 
 impl std::fmt::Debug for Simulation {
@@ -223,27 +225,17 @@ impl Simulation {
             let w = x.rem_euclid(l);
             if w >= l { 0.0 } else { w }
         };
-        // Locality order: small grains by cell column, then height; big last.
-        let mut order: Vec<usize> = (0..grains.len()).collect();
-        let key = |k: usize| -> (u8, u64, f64) {
-            let g = &grains[k];
-            if is_big(g.radius_m) {
-                (1, k as u64, 0.0)
-            } else {
-                (0, (wrap(g.x_m) / cell) as u64, g.y_m)
-            }
-        };
-        order.sort_by(|&a, &b| {
-            let (ka, kb) = (key(a), key(b));
-            ka.0.cmp(&kb.0)
-                .then(ka.1.cmp(&kb.1))
-                .then(ka.2.total_cmp(&kb.2))
-                .then(a.cmp(&b))
-        });
-        let n_small = order
-            .iter()
-            .filter(|&&k| !is_big(grains[k].radius_m))
-            .count();
+        // Locality order: small grains by cell column, then height; big last
+        // (in id order).
+        let (small, big): (Vec<usize>, Vec<usize>) =
+            (0..grains.len()).partition(|&k| !is_big(grains[k].radius_m));
+        let n_small = small.len();
+        let mut order = locality_order(
+            small,
+            |k| (wrap(grains[k].x_m), grains[k].y_m, k as u32),
+            cell,
+        );
+        order.extend(big);
         let mut st = State {
             t_s: 0.0,
             step: 0,
@@ -311,22 +303,14 @@ impl Simulation {
             sim.fresh = false;
         }
         sim.rebuild()?;
-        for ((&a, &b), &xi) in state
-            .contact_i
-            .iter()
-            .zip(&state.contact_j)
-            .zip(&state.contact_xi_m)
-        {
-            let (ia, ib) = (sim.index(a)?, sim.index(b)?);
-            let (i, j, s) = if ia < ib {
-                (ia, ib, 1.0)
-            } else {
-                (ib, ia, -1.0)
-            };
-            if let Some(slot) = sim.nl.find(i, j) {
-                sim.nl.hist[slot] = s * xi;
-            }
-        }
+        sim.set_history(
+            state
+                .contact_i
+                .iter()
+                .zip(&state.contact_j)
+                .zip(&state.contact_xi_m)
+                .map(|((&a, &b), &xi)| (a, b, xi)),
+        )?;
         // The predicted velocities of the last force pass are not stored;
         // the full-step velocities stand in for them in measurements until
         // the next step recomputes them (forces come from the state).
@@ -334,6 +318,95 @@ impl Simulation {
         sim.refresh_contacts();
         sim.ke_last_check = sim.kinetic_energy_j();
         Ok(sim)
+    }
+
+    /// Puts tangential spring elongations `(id_a, id_b, xi)` into the
+    /// listed pairs; pairs that are not listed are dropped. The elongation
+    /// does not depend on which member is first: swapping them flips both
+    /// the relative velocity and the tangent `t`, so the slip along `t`
+    /// (and the rolling term `r_i w_i + r_j w_j`) is unchanged.
+    fn set_history(
+        &mut self,
+        pairs: impl Iterator<Item = (u32, u32, f64)>,
+    ) -> Result<(), DemError> {
+        for (a, b, xi) in pairs {
+            let (ia, ib) = (self.index(a)?, self.index(b)?);
+            if let Some(slot) = self.nl.find(ia.min(ib), ia.max(ib)) {
+                self.nl.hist[slot] = xi;
+            }
+        }
+        Ok(())
+    }
+
+    /// The tangential spring elongations of the listed pairs that have one,
+    /// as `(id_i, id_j, xi)`.
+    fn history(&self) -> Vec<(u32, u32, f64)> {
+        self.nl
+            .hist
+            .iter()
+            .enumerate()
+            .filter(|&(_, &h)| h != 0.0)
+            .map(|(k, &h)| {
+                (
+                    self.id[self.nl.pi[k] as usize],
+                    self.id[self.nl.pj[k] as usize],
+                    h,
+                )
+            })
+            .collect()
+    }
+
+    /// Re-sorts the small grains into cell order (see
+    /// [`SimParams::resort_interval_steps`]) when they have left it:
+    /// permutes every per-body array, rebuilds the neighbour list from
+    /// scratch and carries the tangential history over by id. Returns
+    /// whether the order changed. Runs between the drift and the force
+    /// pass, so `force` (the last step's, already used by the kick) and
+    /// `vp` (this step's prediction) are permuted like the rest; `acc`
+    /// (zero between passes) and `partial` (written before it is read)
+    /// are scratch.
+    fn resort(&mut self) -> Result<bool, DemError> {
+        let ns = self.n_small;
+        let rmax_small = self.radius[..ns].iter().copied().fold(0.0, f64::max);
+        let cell = 2.0 * rmax_small + self.skin;
+        let mut order = locality_order(
+            (0..ns).collect(),
+            |k| (self.pos[k][0], self.pos[k][1], self.id[k]),
+            cell,
+        );
+        if order.iter().enumerate().all(|(k, &o)| k == o) {
+            return Ok(false);
+        }
+        order.extend(ns..self.id.len());
+        let hist = self.history();
+        permute(&mut self.id, &order);
+        permute(&mut self.pos, &order);
+        permute(&mut self.vel, &order);
+        permute(&mut self.vp, &order);
+        permute(&mut self.force, &order);
+        permute(&mut self.radius, &order);
+        permute(&mut self.mass, &order);
+        permute(&mut self.inertia, &order);
+        permute(&mut self.inv, &order);
+        permute(&mut self.prop, &order);
+        permute(&mut self.fixed, &order);
+        permute(&mut self.frozen, &order);
+        permute(&mut self.immobile, &order);
+        permute(&mut self.imposed_vx, &order);
+        permute(&mut self.rot_locked, &order);
+        permute(&mut self.wall_xi, &order);
+        permute(&mut self.ncontact, &order);
+        for (k, &id) in self.id.iter().enumerate() {
+            self.index_of[id as usize] = k as u32;
+        }
+        self.nl = NeighbourList {
+            builds: self.nl.builds,
+            ..NeighbourList::default()
+        };
+        self.rebuild()?;
+        self.set_history(hist.into_iter())?;
+        self.resorts += 1;
+        Ok(true)
     }
 
     fn assemble(
@@ -470,6 +543,7 @@ impl Simulation {
             last_snapshot_t: f64::NEG_INFINITY,
             last_profile_t: f64::NEG_INFINITY,
             pool,
+            resorts: 0,
         };
         for k in 0..n {
             sim.apply_constraints(k);
@@ -897,7 +971,9 @@ impl Simulation {
         {
             self.nl.valid = false;
         }
-        if !self.nl.valid || self.nl.moved_bound_m > 0.5 * self.skin {
+        let every = self.params.sim.resort_interval_steps;
+        let resorted = every > 0 && self.step.is_multiple_of(every) && self.resort()?;
+        if !resorted && (!self.nl.valid || self.nl.moved_bound_m > 0.5 * self.skin) {
             self.rebuild()?;
         }
         let worst = self.compute_forces(dt);
@@ -1131,12 +1207,10 @@ impl Simulation {
             st.vy_half_m_s = self.vel.iter().map(|v| v[1]).collect();
             st.omega_half_rad_s = self.vel.iter().map(|v| v[2]).collect();
         }
-        for (k, &h) in self.nl.hist.iter().enumerate() {
-            if h != 0.0 {
-                st.contact_i.push(self.id[self.nl.pi[k] as usize]);
-                st.contact_j.push(self.id[self.nl.pj[k] as usize]);
-                st.contact_xi_m.push(h);
-            }
+        for (a, b, h) in self.history() {
+            st.contact_i.push(a);
+            st.contact_j.push(b);
+            st.contact_xi_m.push(h);
         }
         st
     }
@@ -1172,6 +1246,11 @@ impl Simulation {
     /// Neighbour-list builds so far.
     pub fn neighbour_builds(&self) -> u64 {
         self.nl.builds
+    }
+    /// Re-sorts into cell order so far that changed the body order (see
+    /// [`SimParams::resort_interval_steps`]).
+    pub fn resorts(&self) -> u64 {
+        self.resorts
     }
     /// Listed pairs (within the skin).
     pub fn listed_pairs(&self) -> usize {
@@ -1469,6 +1548,33 @@ impl Simulation {
             dx * dx + dy * dy < rs * rs
         }))
     }
+}
+
+/// `rows` sorted into cell order: by cell column of width `cell_m` (from
+/// the wrapped x), then height, ties by id; `key(k)` is `(x, y, id)` of row
+/// `k`. Shared by construction and the periodic re-sort so both make the
+/// same order.
+fn locality_order(
+    mut rows: Vec<usize>,
+    key: impl Fn(usize) -> (f64, f64, u32),
+    cell_m: f64,
+) -> Vec<usize> {
+    let k = |r: usize| {
+        let (x, y, id) = key(r);
+        ((x / cell_m) as u64, y, id)
+    };
+    rows.sort_by(|&a, &b| {
+        let (ka, kb) = (k(a), k(b));
+        ka.0.cmp(&kb.0)
+            .then(ka.1.total_cmp(&kb.1))
+            .then(ka.2.cmp(&kb.2))
+    });
+    rows
+}
+
+/// `v` reordered so that entry `k` is the old entry `order[k]`.
+fn permute<T: Copy>(v: &mut Vec<T>, order: &[usize]) {
+    *v = order.iter().map(|&k| v[k]).collect();
 }
 
 fn validate_sim(sp: &SimParams) -> Result<(), DemError> {

@@ -62,6 +62,179 @@ fn checkpoint_resume_is_bit_identical() {
     }
 }
 
+/// A wheel (12.5 d, imposed 1 m/s) ploughing a settled bed 30 d long and
+/// 3 d thick: dense, sheared flow that takes grains out of cell order
+/// within a few hundred steps. Re-sorted every `resort` steps.
+fn ploughed_scene(threads: usize, parallel_threshold: usize, resort: u64) -> Simulation {
+    let mut p = DemParams::default();
+    let d = p.grain.diameter_m;
+    p.sim.length_m = 30.0 * d;
+    p.sim.threads = threads;
+    p.sim.parallel_threshold = parallel_threshold;
+    let bed = BedParams {
+        thickness_diameters: 3.0,
+        placement: Placement::Lattice,
+        settle_damping_1_s: 40.0,
+        ..BedParams::default()
+    };
+    let (settled, _) = make_bed(&bed, &p).unwrap();
+    let mut g = settled.to_grain_inits();
+    let (r, xw) = (12.5 * d / 2.0, 10.0 * d);
+    // Pressed 0.05 d into the grains under it.
+    let yw = g
+        .iter()
+        .filter(|q| (q.x_m - xw).abs() < q.radius_m + r)
+        .map(|q| q.y_m + ((q.radius_m + r).powi(2) - (q.x_m - xw).powi(2)).sqrt())
+        .fold(0.0, f64::max)
+        - 0.05 * d;
+    let wheel = g.len() as u32;
+    g.push(GrainInit {
+        x_m: xw,
+        y_m: yw,
+        radius_m: r,
+        mass_kg: Some(0.2 * p.grain.mass_of_diameter(2.0 * r)),
+        ..GrainInit::default()
+    });
+    p.sim.resort_interval_steps = resort;
+    let mut sim = Simulation::new(&g, &p).unwrap();
+    sim.set_imposed_vx(wheel, Some(1.0)).unwrap();
+    sim
+}
+
+#[test]
+fn resorting_is_thread_independent_and_resumes_bit_identically() {
+    // Re-sorts every 50 steps, one of them at the resume step 1,000.
+    let mut straight = ploughed_scene(1, usize::MAX, 50);
+    straight.run_steps(1600).unwrap();
+    assert!(
+        straight.resorts() >= 3,
+        "the plough takes grains out of order"
+    );
+    let mut two = ploughed_scene(2, 0, 50);
+    two.run_steps(1600).unwrap();
+    assert_eq!(two.state(), straight.state());
+
+    let mut first = ploughed_scene(1, usize::MAX, 50);
+    first.run_steps(1000).unwrap();
+    let dir = std::env::temp_dir().join(format!("wbdem-resort-ck-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("state.ck");
+    first.state().write_checkpoint(&path).unwrap();
+    let st = State::read_checkpoint(&path).unwrap();
+    std::fs::remove_dir_all(&dir).unwrap();
+    let mut resumed = Simulation::from_state(&st, first.params()).unwrap();
+    resumed.run_steps(600).unwrap();
+    assert!(resumed.resorts() > 0, "re-sorted after the resume");
+    assert_eq!(resumed.state(), straight.state());
+}
+
+/// `st` with its small grains stored in reverse order (the big bodies stay
+/// last, where the engine keeps them).
+fn reversed(st: &State, big: usize) -> State {
+    let n = st.len();
+    let mut order: Vec<usize> = (0..n - big).rev().collect();
+    order.extend(n - big..n);
+    let mut r = st.clone();
+    macro_rules! perm {
+        ($($f:ident),*) => {$(
+            if st.$f.len() == n {
+                r.$f = order.iter().map(|&k| st.$f[k]).collect();
+            }
+        )*};
+    }
+    perm!(
+        id,
+        x_m,
+        y_m,
+        vx_m_s,
+        vy_m_s,
+        omega_rad_s,
+        radius_m,
+        mass_kg,
+        fixed,
+        imposed_vx_m_s,
+        rotation_locked,
+        fx_n,
+        fy_n,
+        torque_n_m,
+        floor_xi_m,
+        ceiling_xi_m,
+        frozen,
+        vx_half_m_s,
+        vy_half_m_s,
+        omega_half_rad_s
+    );
+    r
+}
+
+#[test]
+fn resort_from_a_scrambled_order_is_bitwise_the_sorted_run() {
+    // One physical state stored in two orders: once both are re-sorted (at
+    // step 500, a multiple of the interval) they hold the same order, the
+    // same tangential history (carried over by id) and the same forces, so
+    // they stay bitwise equal, wheel included.
+    let mut a = ploughed_scene(1, usize::MAX, 0);
+    a.run_steps(500).unwrap();
+    let st = a.state();
+    assert!(st.contact_xi_m.len() > 20, "springs are loaded");
+    let mut p = a.params().clone();
+    p.sim.resort_interval_steps = 500;
+    let mut sorted = Simulation::from_state(&st, &p).unwrap();
+    let mut scrambled = Simulation::from_state(&reversed(&st, 1), &p).unwrap();
+    assert_ne!(scrambled.state(), sorted.state(), "different storage order");
+    scrambled.run_steps(400).unwrap();
+    sorted.run_steps(400).unwrap();
+    assert_eq!(scrambled.resorts(), 1);
+    assert_eq!(scrambled.state(), sorted.state());
+}
+
+/// Largest difference by id between two runs of the same bodies: position
+/// (in grain diameters) and velocity (m/s).
+fn largest_difference(a: &Simulation, b: &Simulation) -> (f64, f64) {
+    let d = a.params().grain.diameter_m;
+    let (mut dx, mut dv) = (0.0_f64, 0.0_f64);
+    for id in 0..a.len() as u32 {
+        let (g, h) = (a.grain(id).unwrap(), b.grain(id).unwrap());
+        dx = dx.max((g.x_m - h.x_m).abs().max((g.y_m - h.y_m).abs()) / d);
+        dv = dv.max((g.vx_m_s - h.vx_m_s).abs().max((g.vy_m_s - h.vy_m_s).abs()));
+        dv = dv.max((g.omega_rad_s - h.omega_rad_s).abs() * d);
+    }
+    (dx, dv)
+}
+
+#[test]
+fn resorting_changes_the_physics_only_by_rounding() {
+    // Re-sorting changes the summation order of the forces, so runs with and
+    // without it agree to rounding, not bitwise; compared by id. (A wrong
+    // sign of the carried-over tangential history showed up here as 1e-2
+    // m/s within ten steps of the first re-sort.)
+    let mut with = ploughed_scene(1, usize::MAX, 20);
+    let mut without = ploughed_scene(1, usize::MAX, 0);
+    with.run_steps(600).unwrap();
+    without.run_steps(600).unwrap();
+    assert!(with.resorts() > 0);
+    assert_eq!(without.resorts(), 0);
+    assert_ne!(with.state().id, without.state().id, "the orders differ");
+    let (dx, dv) = largest_difference(&with, &without);
+    println!("largest difference: {dx:.2e} d in position, {dv:.2e} m/s in velocity");
+    assert!(dx < 1e-9 && dv < 1e-9, "{dx:e} d, {dv:e} m/s");
+}
+
+#[test]
+fn a_checkpoint_in_any_order_resumes_the_same_physics() {
+    // A state whose bodies are stored in another order (and whose springs
+    // are therefore listed with their members swapped) continues the same
+    // motion, to rounding, without any re-sort.
+    let mut a = ploughed_scene(1, usize::MAX, 0);
+    a.run_steps(500).unwrap();
+    let st = a.state();
+    let mut b = Simulation::from_state(&reversed(&st, 1), a.params()).unwrap();
+    a.run_steps(300).unwrap();
+    b.run_steps(300).unwrap();
+    let (dx, dv) = largest_difference(&a, &b);
+    assert!(dx < 1e-9 && dv < 1e-9, "{dx:e} d, {dv:e} m/s");
+}
+
 #[test]
 fn time_step_above_limit_is_refused_unless_forced() {
     let mut p = DemParams::default();

@@ -69,12 +69,14 @@ impl SessionObserver<'_> {
     }
 }
 
+/// A session snapshot of the bodies, in id order (the engine's internal
+/// order changes when it re-sorts for locality).
 pub(super) fn snapshot_of(t_s: f64, grains: &GrainView<'_>) -> Snapshot {
     let mut s = Snapshot {
         t_s,
         ..Snapshot::default()
     };
-    for g in grains.iter() {
+    for g in grains.iter_by_id() {
         s.ids.push(g.id);
         s.grains.push(GrainRow {
             x_m: g.x_m,
