@@ -46,6 +46,8 @@
 //! closing kick, drift, predicted velocity), the optional active-zone stage
 //! (every `update_interval_steps`: freeze grains far from the wheel and at
 //! rest, release those the window reaches; [`ActiveZoneParams`]),
+//! the periodic re-sort into cell order (every `resort_interval_steps`,
+//! at fixed step numbers; [`SimParams::resort_interval_steps`]),
 //! `neighbour` rebuild when needed, then the fused `contact` pass (pairs, walls, drag, gravity) in
 //! fixed chunks of 2,048 rows run in parallel with rayon. The summation order
 //! of every force depends only on the neighbour list, never on the threads:
