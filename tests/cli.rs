@@ -1055,6 +1055,63 @@ fn a_killed_pass_run_resumes_into_the_same_session() {
 }
 
 #[test]
+fn the_square_wheel_runs_is_killed_resumes_bit_identically_and_is_analysed_and_drawn() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scene = mini_wheel_scene(tmp.path(), "wheel_shape = \"square\"\n");
+    let whole = tmp.path().join("whole");
+    ok(&["run", s(&scene), "-o", s(&whole), "--quiet"]);
+    let session = Session::open(&whole).unwrap();
+    assert_eq!(session.rotations.len(), 6);
+    // Side 12.5 d = 0.1 m, 1/5 of the grains' 2D density (0.16 g per
+    // 8 mm disk): 4/pi times the disk wheel's mass.
+    let areal = 0.16e-3 / (std::f64::consts::PI * 4e-3 * 4e-3);
+    let mass = session.meta.run.wheel_mass_kg.unwrap();
+    assert!((mass - 0.2 * areal * 0.1 * 0.1).abs() < 1e-12, "{mass}");
+    for r in &session.rotations {
+        assert_eq!(r.wheel.len(), 40);
+        for (k, &c) in r.wheel.in_contact.iter().enumerate() {
+            if !c {
+                assert_eq!((r.wheel.fx_n[k], r.wheel.fz_n[k]), (0.0, 0.0));
+            }
+        }
+    }
+    // Its bottom face rides on the 3 d bed (24 mm): touching it in some
+    // samples, never below half the bed nor far above it.
+    let z: Vec<(f64, bool)> = session
+        .rotations
+        .iter()
+        .flat_map(|r| {
+            r.wheel
+                .z_m
+                .iter()
+                .copied()
+                .zip(r.wheel.in_contact.iter().copied())
+        })
+        .collect();
+    assert!(z.iter().any(|&(_, c)| c));
+    assert!(z.iter().all(|&(z, _)| (0.012..0.06).contains(&z)), "{z:?}");
+    // Killed after two passes and resumed: the same tables.
+    let cut = tmp.path().join("cut");
+    let mut child = spawn_run(&scene, &cut);
+    wait_for_rotations(&cut, 2);
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert!(rotation_count(&cut) < 6, "killed before the end");
+    let (stdout, _) = ok(&["run", s(&scene), "-o", s(&cut), "--resume", "--quiet"]);
+    assert!(stdout.contains("6 passes"), "{stdout}");
+    assert_eq!(
+        table_bytes(&whole),
+        table_bytes(&cut),
+        "bit-identical tables"
+    );
+    let (json, _) = ok(&["analyze", s(&whole), "--json"]);
+    assert!(json.contains("\"pattern\""), "{json}");
+    let png = tmp.path().join("fig5.png");
+    ok(&["plot", s(&whole), "--figure", "fig5", "-o", s(&png)]);
+    assert!(std::fs::read(&png).unwrap().starts_with(b"\x89PNG"));
+}
+
+#[test]
 fn a_speed_sweep_of_the_emulated_rig_finds_its_critical_speed_and_draws_the_figures() {
     let _turn = emulator_turn();
     let tmp = tempfile::tempdir().unwrap();

@@ -30,9 +30,12 @@
 //! `-F_n n + F_t t`; on `j` the opposite; torques `r_i F_t` and `r_j F_t`.
 //! The normal force is not clipped at zero (as in LAMMPS), so the measured
 //! restitution is exactly the oscillator's `e`; contact ends when the
-//! overlap does.
+//! overlap does. A pair with a square body (the square "wheel") uses the
+//! offset to the square's stand-in disk (`square`), and then exactly this
+//! law.
 
 use crate::neighbour::min_image;
+use crate::square::pair_offset;
 
 /// Rows per chunk of the force pass (fixed, so results do not depend on
 /// the number of threads).
@@ -70,6 +73,12 @@ pub(crate) struct ForceInput<'a> {
     pub overlap_limit: f64,
     /// Smallest radius of all bodies.
     pub min_radius: f64,
+    /// Half-side of each square body (0 for a disk; see `square`).
+    pub half_side: &'a [f64],
+    /// Internal index of the first square body (the body count when there
+    /// is none): pairs with a second member below it are two disks, so
+    /// the hot loop pays one well-predicted comparison for the squares.
+    pub first_square: usize,
     pub gravity: [f64; 2],
     pub floor_y: Option<f64>,
     pub ceiling_y: Option<f64>,
@@ -155,6 +164,13 @@ fn finish(
     let mut tq = ri * st;
     let m = g.mass[i];
     let dt = g.dt_s;
+    // A square meets a flat wall with a face: half its side, not its
+    // circumscribed radius.
+    let ri = if i >= g.first_square && g.half_side[i] > 0.0 {
+        g.half_side[i]
+    } else {
+        ri
+    };
     if wi > 0.0 {
         let y = g.pos[i][1];
         let [vx, vy, om] = g.vp[i];
@@ -231,9 +247,11 @@ pub(crate) fn force_chunk(g: &ForceInput<'_>, mut c: ChunkMut<'_>) -> MaxOverlap
         for s in s0..s1 {
             let j = c.pj[s] as usize;
             let [xj, yj] = g.pos[j];
-            let dx = min_image(xj - xi, l, half);
-            let dy = yj - yi;
+            let (mut dx, mut dy) = (min_image(xj - xi, l, half), yj - yi);
             let rj = g.prop[j][0];
+            if j >= g.first_square {
+                (dx, dy) = pair_offset(dx, dy, g.half_side[i], g.half_side[j], ri, rj);
+            }
             let rs = ri + rj;
             let d2 = dx * dx + dy * dy;
             // Branch-free: a pair that does not touch gets zero force and a

@@ -4,7 +4,9 @@
 //! gravity, above an optional flat frictional floor (and below an optional
 //! ceiling), among optional fixed grains, with optional big bodies (the
 //! wheel: a disk 12.5 grain diameters across, with an imposed horizontal
-//! velocity, free vertically and in rotation). The reference is Taberlet,
+//! velocity, free vertically and in rotation; or the paper's non-rotating
+//! square, [`GrainInit::square`], whose contact geometry is in the `square`
+//! module). The reference is Taberlet,
 //! Morris and McElwaine, PRL 2007.
 //!
 //! # Units and conventions
@@ -150,6 +152,7 @@ pub mod observe;
 pub mod params;
 pub mod rng;
 mod sim;
+mod square;
 pub mod state;
 pub mod structure;
 pub mod table;
@@ -167,4 +170,4 @@ pub use params::{
 };
 pub use sim::{ContactRecord, DemParams, GrainInit, RunSummary, Simulation};
 pub use state::State;
-pub use washboard::{Pass, PassOptions, Washboard, WheelParams, WheelSample};
+pub use washboard::{Pass, PassOptions, Washboard, WheelParams, WheelSample, WheelShape};

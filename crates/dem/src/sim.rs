@@ -45,6 +45,27 @@ pub struct GrainInit {
     pub mass_kg: Option<f64>,
     /// Fixed body: never moves (velocities are set to zero).
     pub fixed: bool,
+    /// `Some(side)`: the body is a square of that side (m) with its sides
+    /// along x and y that never rotates (its angular velocity is held at
+    /// zero; see the `square` module for the contact geometry). It must be
+    /// a big body, `radius_m` must be its circumscribed radius
+    /// `side / sqrt 2` ([`GrainInit::square`]), and a scene holds at most
+    /// one. `None` (default): a disk.
+    pub square_side_m: Option<f64>,
+}
+
+impl GrainInit {
+    /// A square body of side `side_m` centred at `(x_m, y_m)`, at rest.
+    pub fn square(x_m: f64, y_m: f64, side_m: f64, mass_kg: f64) -> GrainInit {
+        GrainInit {
+            x_m,
+            y_m,
+            radius_m: side_m / std::f64::consts::SQRT_2,
+            mass_kg: Some(mass_kg),
+            square_side_m: Some(side_m),
+            ..GrainInit::default()
+        }
+    }
 }
 
 /// One grain-grain contact at the last step.
@@ -94,6 +115,10 @@ pub struct Simulation {
     radius: Vec<f64>,
     mass: Vec<f64>,
     inertia: Vec<f64>,
+    /// Half-side of each square body, 0 for disks (see `square`).
+    half_side: Vec<f64>,
+    /// Internal index of the first square (`len()` when there is none).
+    first_square: usize,
     inv: Vec<[f64; 3]>,
     prop: Vec<[f64; 2]>,
     fixed: Vec<bool>,
@@ -213,6 +238,41 @@ impl Simulation {
         let radii: Vec<f64> = grains.iter().map(|g| g.radius_m).collect();
         let med = median(&radii);
         let is_big = |r: f64| r > sp.big_body_radius_factor * med;
+        let mut squares = 0;
+        for (k, g) in grains.iter().enumerate() {
+            let Some(side) = g.square_side_m else {
+                continue;
+            };
+            let bad = |field, value, reason| DemError::InvalidGrain {
+                index: k,
+                field,
+                value,
+                reason,
+            };
+            squares += 1;
+            if squares > 1 {
+                return Err(bad(
+                    "square_side_m",
+                    side,
+                    "only one square body is supported (square-square contacts are not modelled)",
+                ));
+            }
+            check_square(side, g.radius_m).map_err(|reason| bad("square_side_m", side, reason))?;
+            if !is_big(g.radius_m) {
+                return Err(bad(
+                    "square_side_m",
+                    side,
+                    "a square must be a big body (radius above big_body_radius_factor times the median)",
+                ));
+            }
+            if g.omega_rad_s != 0.0 {
+                return Err(bad(
+                    "omega_rad_s",
+                    g.omega_rad_s,
+                    "a square does not rotate",
+                ));
+            }
+        }
         let rmax_small = radii
             .iter()
             .copied()
@@ -255,7 +315,13 @@ impl Simulation {
             st.fixed.push(g.fixed);
             st.frozen.push(false);
             st.imposed_vx_m_s.push(None);
-            st.rotation_locked.push(false);
+            st.rotation_locked.push(g.square_side_m.is_some());
+        }
+        if squares > 0 {
+            st.square_side_m = order
+                .iter()
+                .map(|&k| grains[k].square_side_m.unwrap_or(0.0))
+                .collect();
         }
         let mut sim = Simulation::assemble(&st, params, n_small, skin)?;
         sim.initial_forces()?;
@@ -449,8 +515,40 @@ impl Simulation {
                 .ok_or(DemError::UnknownGrain(id))?;
             *slot = k as u32;
         }
+        let mut half_side = vec![0.0; n];
+        for (k, &side) in st.square_side_m.iter().enumerate() {
+            if side != 0.0 {
+                check_square(side, st.radius_m[k]).map_err(|reason| DemError::Checkpoint {
+                    path: "<state>".into(),
+                    reason: format!("body {}: square_side_m {side}: {reason}", st.id[k]),
+                })?;
+                if k < n_small {
+                    return Err(DemError::Checkpoint {
+                        path: "<state>".into(),
+                        reason: format!("body {}: a square must be a big body", st.id[k]),
+                    });
+                }
+                half_side[k] = 0.5 * side;
+            }
+        }
+        if half_side.iter().filter(|&&h| h > 0.0).count() > 1 {
+            return Err(DemError::Checkpoint {
+                path: "<state>".into(),
+                reason: "more than one square body".into(),
+            });
+        }
+        let first_square = half_side.iter().position(|&h| h > 0.0).unwrap_or(n);
+        // Disk: m r^2 / 2; square: m s^2 / 6 (only for the energy books:
+        // a square never rotates).
         let inertia: Vec<f64> = (0..n)
-            .map(|k| 0.5 * st.mass_kg[k] * st.radius_m[k] * st.radius_m[k])
+            .map(|k| {
+                let h = half_side[k];
+                if h > 0.0 {
+                    st.mass_kg[k] * 4.0 * h * h / 6.0
+                } else {
+                    0.5 * st.mass_kg[k] * st.radius_m[k] * st.radius_m[k]
+                }
+            })
             .collect();
         let law = Law {
             k_n: c.k_n_n_m,
@@ -513,6 +611,8 @@ impl Simulation {
             radius: st.radius_m.clone(),
             mass: st.mass_kg.clone(),
             inertia,
+            half_side,
+            first_square,
             inv: vec![[0.0; 3]; n],
             prop: vec![[0.0; 2]; n],
             fixed: st.fixed.clone(),
@@ -586,7 +686,8 @@ impl Simulation {
         if self.imposed_vx[k].is_some() {
             inv[0] = 0.0;
         }
-        if self.rot_locked[k] {
+        let square = self.half_side[k] > 0.0;
+        if self.rot_locked[k] || square {
             inv[2] = 0.0;
         }
         self.inv[k] = inv;
@@ -594,6 +695,10 @@ impl Simulation {
         let mut v = v_full;
         if let Some(vx) = self.imposed_vx[k] {
             v[0] = vx;
+        }
+        if square {
+            // A square never rotates, whatever it is told.
+            v[2] = 0.0;
         }
         self.set_full_velocity(k, v);
     }
@@ -761,6 +866,8 @@ impl Simulation {
             dt_s: dt_slip,
             overlap_limit: sp.blowup.max_overlap_fraction,
             min_radius: self.min_radius,
+            half_side: &self.half_side,
+            first_square: self.first_square,
             gravity: sp.gravity_m_s2,
             floor_y: match sp.floor {
                 Floor::None => None,
@@ -887,8 +994,7 @@ impl Simulation {
     fn slot_force(&self, k: usize) -> Option<([f64; 3], f64)> {
         let l = self.params.sim.length_m;
         let (i, j) = (self.nl.pi[k] as usize, self.nl.pj[k] as usize);
-        let dx = min_image(self.pos[j][0] - self.pos[i][0], l, 0.5 * l);
-        let dy = self.pos[j][1] - self.pos[i][1];
+        let (dx, dy) = self.offset(i, j, l);
         let rs = self.radius[i] + self.radius[j];
         let d2 = dx * dx + dy * dy;
         if d2 >= rs * rs || d2 == 0.0 {
@@ -918,7 +1024,7 @@ impl Simulation {
             Floor::None => None,
         };
         for k in 0..self.id.len() {
-            let (r, y) = (self.radius[k], self.pos[k][1]);
+            let (r, y) = (self.wall_radius(k), self.pos[k][1]);
             if floor.is_some_and(|f| y - f < r) {
                 self.ncontact[k] += 1;
             }
@@ -1200,6 +1306,11 @@ impl Simulation {
             floor_xi_m: self.wall_xi.iter().map(|w| w[0]).collect(),
             ceiling_xi_m: self.wall_xi.iter().map(|w| w[1]).collect(),
             frozen: self.frozen.clone(),
+            square_side_m: if self.first_square < n {
+                self.half_side.iter().map(|h| 2.0 * h).collect()
+            } else {
+                Vec::new()
+            },
             ..State::default()
         };
         if !self.fresh {
@@ -1287,6 +1398,7 @@ impl Simulation {
                 omega_rad_s: self.v_full(k)[2],
                 mass_kg: Some(self.mass[k]),
                 fixed: self.fixed[k],
+                square_side_m: (self.half_side[k] > 0.0).then(|| 2.0 * self.half_side[k]),
             };
         }
         v
@@ -1377,8 +1489,7 @@ impl Simulation {
         let mut e = 0.0;
         for k in 0..self.nl.pj.len() {
             let (i, j) = (self.nl.pi[k] as usize, self.nl.pj[k] as usize);
-            let dx = min_image(self.pos[j][0] - self.pos[i][0], l, 0.5 * l);
-            let dy = self.pos[j][1] - self.pos[i][1];
+            let (dx, dy) = self.offset(i, j, l);
             let delta = self.radius[i] + self.radius[j] - dx.hypot(dy);
             if delta > 0.0 {
                 e += 0.5 * kn * delta * delta;
@@ -1389,7 +1500,7 @@ impl Simulation {
             if self.fixed[k] {
                 continue;
             }
-            let (r, y) = (self.radius[k], self.pos[k][1]);
+            let (r, y) = (self.wall_radius(k), self.pos[k][1]);
             if let Floor::Flat { y_m } = self.params.sim.floor {
                 let d = r - (y - y_m);
                 if d > 0.0 {
@@ -1487,7 +1598,7 @@ impl Simulation {
             if self.fixed[k] {
                 continue;
             }
-            let d = self.radius[k] - (self.pos[k][1] - y_m);
+            let d = self.wall_radius(k) - (self.pos[k][1] - y_m);
             if d > 0.0 {
                 let c = self.law.damp * (self.mass[k] * self.law.k_n).sqrt();
                 f += self.law.k_n * d - c * self.v_full(k)[1];
@@ -1528,26 +1639,73 @@ impl Simulation {
     pub fn touching(&self, id: u32) -> Result<bool, DemError> {
         let k = self.index(id)?;
         let l = self.params.sim.length_m;
-        let [x, y] = self.pos[k];
-        let r = self.radius[k];
+        let y = self.pos[k][1];
+        let (r, rw) = (self.radius[k], self.wall_radius(k));
         if let Floor::Flat { y_m } = self.params.sim.floor
-            && y - y_m < r
+            && y - y_m < rw
         {
             return Ok(true);
         }
-        if self.params.sim.ceiling_y_m.is_some_and(|c| c - y < r) {
+        if self.params.sim.ceiling_y_m.is_some_and(|c| c - y < rw) {
             return Ok(true);
         }
         Ok((0..self.n_small).any(|j| {
             if j == k {
                 return false;
             }
-            let dx = min_image(self.pos[j][0] - x, l, 0.5 * l);
-            let dy = self.pos[j][1] - y;
+            let (dx, dy) = self.offset(k, j, l);
             let rs = r + self.radius[j];
             dx * dx + dy * dy < rs * rs
         }))
     }
+
+    /// Side of body `id` when it is a square (`None` for a disk).
+    pub fn square_side_m(&self, id: u32) -> Result<Option<f64>, DemError> {
+        let h = self.half_side[self.index(id)?];
+        Ok((h > 0.0).then_some(2.0 * h))
+    }
+
+    /// Height of the lowest point of body `id` (m): its centre minus its
+    /// radius, or minus half its side for a square.
+    pub fn bottom_m(&self, id: u32) -> Result<f64, DemError> {
+        let k = self.index(id)?;
+        Ok(self.pos[k][1] - self.wall_radius(k))
+    }
+
+    /// How far body `k` reaches down to a flat wall: its radius, or half
+    /// its side for a square.
+    fn wall_radius(&self, k: usize) -> f64 {
+        match self.half_side[k] {
+            h if h > 0.0 => h,
+            _ => self.radius[k],
+        }
+    }
+
+    /// Centre offset from body `i` to body `j` (minimum image) as the
+    /// force law sees it: to the stand-in disk of a square (`square`).
+    fn offset(&self, i: usize, j: usize, l: f64) -> (f64, f64) {
+        let dx = min_image(self.pos[j][0] - self.pos[i][0], l, 0.5 * l);
+        let dy = self.pos[j][1] - self.pos[i][1];
+        crate::square::pair_offset(
+            dx,
+            dy,
+            self.half_side[i],
+            self.half_side[j],
+            self.radius[i],
+            self.radius[j],
+        )
+    }
+}
+
+/// A square's side must be positive and its radius the circumscribed one.
+fn check_square(side: f64, radius: f64) -> Result<(), &'static str> {
+    if !(side > 0.0 && side.is_finite()) {
+        return Err("must be positive and finite");
+    }
+    if (radius - side / std::f64::consts::SQRT_2).abs() > 1e-9 * side {
+        return Err("radius_m must be the circumscribed radius side / sqrt 2");
+    }
+    Ok(())
 }
 
 /// `rows` sorted into cell order: by cell column of width `cell_m` (from

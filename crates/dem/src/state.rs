@@ -3,17 +3,20 @@
 //! [`State`] holds plain `Vec` fields, one entry per body in the engine's
 //! internal order (which is kept by [`crate::Simulation::from_state`], so a
 //! resumed run is bit-identical to an uninterrupted one). The checkpoint
-//! file is little-endian: the magic `WBDEMCK3`, then the fields in the
+//! file is little-endian: the magic `WBDEMCK4`, then the fields in the
 //! order of the struct, each vector as a `u64` length followed by its
 //! elements (`bool` as one byte, `Option<f64>` as an `f64` with NaN for
-//! `None`).
+//! `None`). `WBDEMCK3` files (before square bodies) are the same without
+//! the last field and still read.
 
 use std::io::{Read, Write};
 use std::path::Path;
 
 use crate::error::DemError;
 
-const MAGIC: &[u8; 8] = b"WBDEMCK3";
+const MAGIC: &[u8; 8] = b"WBDEMCK4";
+/// The format before square bodies: no `square_side_m`.
+const MAGIC_V3: &[u8; 8] = b"WBDEMCK3";
 
 /// Everything needed to continue a run exactly (with the same parameters).
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -73,6 +76,8 @@ pub struct State {
     pub contact_xi_m: Vec<f64>,
     /// Frozen by the active zone (empty = none frozen).
     pub frozen: Vec<bool>,
+    /// Side of each square body (m), 0 for a disk (empty = all disks).
+    pub square_side_m: Vec<f64>,
 }
 
 impl State {
@@ -160,14 +165,17 @@ impl State {
         put_u32s(b, &self.contact_j);
         put_f64s(b, &self.contact_xi_m);
         put_bools(b, &self.frozen);
+        put_f64s(b, &self.square_side_m);
     }
 
     /// Decodes bytes written by [`State::encode`].
     pub fn decode(bytes: &[u8]) -> Result<State, String> {
         let mut r = Reader { b: bytes, at: 0 };
-        if r.take(8)? != MAGIC {
-            return Err("bad magic (not a washboard-dem checkpoint)".into());
-        }
+        let v3 = match r.take(8)? {
+            m if m == MAGIC => false,
+            m if m == MAGIC_V3 => true,
+            _ => return Err("bad magic (not a washboard-dem checkpoint)".into()),
+        };
         let mut s = State {
             t_s: r.f64()?,
             step: r.u64()?,
@@ -201,6 +209,9 @@ impl State {
         s.contact_j = r.u32s()?;
         s.contact_xi_m = r.f64s()?;
         s.frozen = r.bools()?;
+        if !v3 {
+            s.square_side_m = r.f64s()?;
+        }
         if r.at != bytes.len() {
             return Err(format!("{} trailing bytes", bytes.len() - r.at));
         }
@@ -246,6 +257,12 @@ impl State {
             return Err(format!(
                 "field frozen has {} entries, id has {n}",
                 self.frozen.len()
+            ));
+        }
+        if !self.square_side_m.is_empty() && self.square_side_m.len() != n {
+            return Err(format!(
+                "field square_side_m has {} entries, id has {n}",
+                self.square_side_m.len()
             ));
         }
         let m = self.contact_i.len();

@@ -95,6 +95,8 @@ pub fn read_grain_csv(path: &Path) -> Result<Vec<GrainInit>, DemError> {
             omega_rad_s: optnum(opt[2], "omega_rad_s")?.unwrap_or(0.0),
             mass_kg: optnum(opt[3], "mass_kg")?,
             fixed,
+            // Grain tables hold disks.
+            square_side_m: None,
         });
     }
     Ok(out)

@@ -4,7 +4,10 @@
 //! The wheel is a big body (a disk, by default 12.5 mean grain diameters
 //! across with 1/5 of the grains' 2D density) with an imposed horizontal
 //! velocity, free vertically and in rotation. It starts at `x = 0`, just
-//! above the highest grain under it, rolling (`omega = -v / R`). Pass `k`
+//! above the highest grain under it, rolling (`omega = -v / R`). The
+//! other shape is the paper's non-rotating square ([`WheelShape::Square`]):
+//! sides along x and z, angular velocity held at zero, free vertically,
+//! started at rest in rotation with its bottom face just above the bed. Pass `k`
 //! is the interval of steps `[b(k), b(k+1))` with `b(k) = round(k T / dt)`
 //! and `T = L / v`: one traversal of the periodic box, the simulation's
 //! rotation. Pass boundaries are step numbers, so a run resumed from a
@@ -24,15 +27,32 @@ use crate::observe::Profile;
 use crate::sim::{DemParams, GrainInit, Simulation};
 use crate::state::State;
 
+/// Shape of the wheel.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum WheelShape {
+    /// A disk of diameter `diameter_m`, free to rotate (default).
+    #[default]
+    Disk,
+    /// A square of side `diameter_m` with sides along x and z that never
+    /// rotates (the paper's non-rotating square "wheel"). The side equals
+    /// the disk's diameter so that both present the same height and length
+    /// to the bed, as the reduced model's square does (a flat bottom one
+    /// diameter long); the paper gives no size. With the same 2D density it
+    /// is `4 / pi` = 1.27 times heavier than the disk.
+    Square,
+}
+
 /// The wheel.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct WheelParams {
-    /// Diameter (m).
+    /// Diameter of a disk, side of a square (m).
     pub diameter_m: f64,
     /// Mass (kg).
     pub mass_kg: f64,
     /// Imposed horizontal speed (m/s), in the +x direction; must be > 0.
     pub speed_m_s: f64,
+    /// Default [`WheelShape::Disk`].
+    pub shape: WheelShape,
 }
 
 impl WheelParams {
@@ -51,6 +71,22 @@ impl WheelParams {
             diameter_m: d,
             mass_kg: density_ratio * areal_density_kg_m2 * std::f64::consts::PI * 0.25 * d * d,
             speed_m_s,
+            shape: WheelShape::Disk,
+        }
+    }
+
+    /// The same wheel with another shape, of the same size (`diameter_m`
+    /// is a square's side) and the same 2D density: the mass follows the
+    /// area (`pi d^2 / 4` for a disk, `d^2` for a square).
+    pub fn with_shape(self, shape: WheelShape) -> WheelParams {
+        let area = |s: WheelShape| match s {
+            WheelShape::Disk => std::f64::consts::PI * 0.25,
+            WheelShape::Square => 1.0,
+        };
+        WheelParams {
+            mass_kg: self.mass_kg * area(shape) / area(self.shape),
+            shape,
+            ..self
         }
     }
 }
@@ -161,15 +197,23 @@ impl Washboard {
             .map(|(_, h)| *h)
             .fold(f64::NEG_INFINITY, f64::max);
         let top = if top.is_finite() { top } else { 0.0 };
-        grains.push(GrainInit {
-            x_m: 0.0,
-            y_m: top + r + 0.05 * d,
-            radius_m: r,
-            vx_m_s: wheel.speed_m_s,
-            vy_m_s: 0.0,
-            omega_rad_s: -wheel.speed_m_s / r,
-            mass_kg: Some(wheel.mass_kg),
-            fixed: false,
+        grains.push(match wheel.shape {
+            WheelShape::Disk => GrainInit {
+                x_m: 0.0,
+                y_m: top + r + 0.05 * d,
+                radius_m: r,
+                vx_m_s: wheel.speed_m_s,
+                vy_m_s: 0.0,
+                omega_rad_s: -wheel.speed_m_s / r,
+                mass_kg: Some(wheel.mass_kg),
+                fixed: false,
+                square_side_m: None,
+            },
+            // Half the side is r; the footprint |x| < r is the same.
+            WheelShape::Square => GrainInit {
+                vx_m_s: wheel.speed_m_s,
+                ..GrainInit::square(0.0, top + r + 0.05 * d, wheel.diameter_m, wheel.mass_kg)
+            },
         });
         let id = (grains.len() - 1) as u32;
         let mut sim = Simulation::new(&grains, params)?;
@@ -272,7 +316,7 @@ impl Washboard {
         Ok(WheelSample {
             t_s: self.sim.time_s() - t0,
             x_m: w.x_m,
-            z_m: w.y_m - w.radius_m,
+            z_m: self.sim.bottom_m(self.wheel)?,
             in_contact: self.sim.touching(self.wheel)?,
             fx_n: f[0] - w.mass_kg * g[0],
             fz_n: f[1] - w.mass_kg * g[1],

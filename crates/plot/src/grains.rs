@@ -49,6 +49,43 @@ pub struct GrainPanels {
     /// Period of the box in x, when it is periodic: an outline crossing
     /// the edge is drawn at both ends.
     pub period_m: Option<f64>,
+    /// How the outlines are drawn. Default [`OutlineShape::Circle`].
+    pub outline_shape: OutlineShape,
+}
+
+/// The shape of the big bodies' outlines.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum OutlineShape {
+    /// A circle of the body's radius (the disk wheel).
+    #[default]
+    Circle,
+    /// A square with sides along the axes whose circumscribed radius is
+    /// the body's radius (the DEM's non-rotating square wheel).
+    Square,
+}
+
+impl OutlineShape {
+    /// Point `k` of 360 around the outline of `d` (x, y in metres).
+    fn point(self, d: &Disk, k: usize) -> (f64, f64) {
+        let t = k as f64 * std::f64::consts::PI / 180.0;
+        match self {
+            OutlineShape::Circle => (d.x_m + d.radius_m * t.cos(), d.y_m + d.radius_m * t.sin()),
+            OutlineShape::Square => {
+                // The square's perimeter, walked at even steps from its
+                // top-right corner (so the corners are vertices).
+                let h = d.radius_m / std::f64::consts::SQRT_2;
+                let u = (k % 360) as f64 / 90.0;
+                let (side, f) = (u.floor() as usize, u.fract());
+                let (x, y) = match side {
+                    0 => (h - 2.0 * h * f, h),
+                    1 => (-h, h - 2.0 * h * f),
+                    2 => (-h + 2.0 * h * f, -h),
+                    _ => (h, -h + 2.0 * h * f),
+                };
+                (d.x_m + x, d.y_m + y)
+            }
+        }
+    }
 }
 
 const MISSING: RGBColor = RGBColor(190, 190, 190);
@@ -85,6 +122,7 @@ impl GrainPanels {
             width: 1200,
             outlines: Vec::new(),
             period_m: None,
+            outline_shape: OutlineShape::default(),
         })
     }
 
@@ -132,11 +170,10 @@ impl GrainPanels {
                 None => vec![0.0],
             };
             for shift in shifts {
-                let pts: Vec<(f64, f64)> = (0..=180)
+                let pts: Vec<(f64, f64)> = (0..=360)
                     .map(|k| {
-                        let t = k as f64 * std::f64::consts::PI / 90.0;
-                        let x = d.x_m + shift + d.radius_m * t.cos();
-                        let y = d.y_m + d.radius_m * t.sin();
+                        let (x, y) = self.outline_shape.point(d, k);
+                        let x = x + shift;
                         if x >= a && x <= b && y >= ylo && y <= yhi {
                             (x, y * 1e3)
                         } else {

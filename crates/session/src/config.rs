@@ -430,13 +430,19 @@ pub struct DemConfig {
     /// Default: `flat`.
     #[serde(default)]
     pub floor: Floor,
-    /// Wheel diameter over mean grain diameter. Default: 12.5.
+    /// Wheel diameter (a square wheel's side) over mean grain diameter.
+    /// Default: 12.5.
     #[serde(default = "default_wheel_ratio", deserialize_with = "positive")]
     pub wheel_diameter_ratio: f64,
-    /// Wheel 2D density over grain 2D density. Default: 0.2.
+    /// Wheel 2D density over grain 2D density; the mass is this times the
+    /// grains' areal density times the wheel's area (`pi d^2 / 4`, or
+    /// `d^2` for a square). Default: 0.2.
     #[serde(default = "default_wheel_density", deserialize_with = "positive")]
     pub wheel_density_ratio: f64,
-    /// Default: `disk`.
+    /// `disk` (rolls) or `square` (the paper's non-rotating square: side
+    /// `wheel_diameter_ratio` grain diameters, sides along x and z, never
+    /// rotates, the same size as the disk and as the reduced model's
+    /// square). Default: `disk`.
     #[serde(default)]
     pub wheel_shape: WheelShape,
     /// Imposed horizontal wheel speed; scenes without the wheel (a bed

@@ -271,6 +271,8 @@ pub(super) fn initial_bed(
                     omega_rad_s: g.omega_rad_s,
                     mass_kg: g.mass_kg,
                     fixed: g.fixed,
+                    // Grain tables hold disks.
+                    square_side_m: None,
                 })
                 .collect();
             Simulation::new(&grains, params)

@@ -6,7 +6,7 @@
 //! even grid `x_i = i L / n` (n = L / (d/4), d the mean grain diameter;
 //! the surface is the top of the highest resting grain over each point, see
 //! `washboard_dem::Profile`), the wheel track (time since the pass began,
-//! wheel x, height of its lowest point, whether it touches a grain, and
+//! wheel x, height of its lowest point (a square's bottom face), whether it touches a grain, and
 //! the force of the bed on the wheel, `fx_n` and `fz_n`), the
 //! pass duration and wheel speed; grain snapshots of the initial bed and
 //! after every `snapshot_every_passes` passes.
@@ -26,9 +26,9 @@ use std::time::Instant;
 use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use washboard_dem::{
-    ActiveZoneParams, DemParams, Pass, PassOptions, State, Washboard, WheelParams,
+    ActiveZoneParams, DemParams, Pass, PassOptions, State, Washboard, WheelParams, WheelShape,
 };
-use washboard_session::config::DemConfig;
+use washboard_session::config::{DemConfig, WheelShape as ConfigShape};
 use washboard_session::{
     BedProfile, Event, EventKind, RigConfig, Rotation, RunParameters, Session, SessionWriter,
     Status, WheelTrack,
@@ -58,6 +58,8 @@ fn run_params(dem: &DemConfig) -> DemParams {
 fn wheel_params(dem: &DemConfig, speed_m_s: f64) -> WheelParams {
     let r8 = 4.0e-3;
     // Tied to the original grain size and density, whatever coarse_factor.
+    // A square's side is the disk's diameter, its mass its area's share
+    // (`WheelShape::Square` says why).
     WheelParams::relative(
         dem.grain_diameter_m,
         dem.grain_mass_at_8mm_kg / (std::f64::consts::PI * r8 * r8),
@@ -65,6 +67,10 @@ fn wheel_params(dem: &DemConfig, speed_m_s: f64) -> WheelParams {
         dem.wheel_density_ratio,
         speed_m_s,
     )
+    .with_shape(match dem.wheel_shape {
+        ConfigShape::Disk => WheelShape::Disk,
+        ConfigShape::Square => WheelShape::Square,
+    })
 }
 
 fn pass_options(dem: &DemConfig) -> PassOptions {
@@ -122,12 +128,6 @@ pub fn run(
             scene_path.display()
         );
     };
-    if dem.wheel_shape != washboard_session::config::WheelShape::Disk {
-        bail!(
-            "{}: wheel_shape = \"square\" is not built yet (see the README's status table)",
-            scene_path.display()
-        );
-    }
     let params = run_params(dem);
     let checkpoint = out.join(CHECKPOINT);
     let (mut wb, mut writer) = if opts.resume {

@@ -8,7 +8,7 @@ use anyhow::{Context, bail};
 use washboard_dem::structure::{Bounds, radical_cells};
 use washboard_plot::AnyFigure;
 use washboard_plot::Rgb;
-use washboard_plot::grains::{Colouring, Disk, GrainPanels};
+use washboard_plot::grains::{Colouring, Disk, GrainPanels, OutlineShape};
 use washboard_session::Session;
 
 use super::plot::FigureOptions;
@@ -66,6 +66,14 @@ pub(crate) fn fig5(
         .and_then(|d| d.get("floor"))
         .and_then(toml::Value::as_str)
         .unwrap_or("flat");
+    let square = session
+        .meta
+        .source
+        .description
+        .get("dem")
+        .and_then(|d| d.get("wheel_shape"))
+        .and_then(toml::Value::as_str)
+        == Some("square");
     let bounds = Bounds {
         periodic_length_m: l,
         floor_y_m: (floor != "none").then_some(0.0),
@@ -146,5 +154,9 @@ pub(crate) fn fig5(
     let mut fig = GrainPanels::new(title, disks, panels, window)?;
     fig.outlines = outlines;
     fig.period_m = Some(l);
+    // The snapshot stores a square wheel by its circumscribed radius.
+    if square {
+        fig.outline_shape = OutlineShape::Square;
+    }
     Ok(AnyFigure::Grains(fig))
 }
