@@ -379,7 +379,13 @@ fn the_square_wheel_rides_the_bed_without_rotating_and_resumes_bit_identically()
 #[test]
 fn checkpoints_before_square_bodies_still_read() {
     let p = params(9.81);
-    let sim = Simulation::new(&scene(false, GrainInit::default()), &p).unwrap();
+    let grain = GrainInit {
+        x_m: 0.3,
+        y_m: 0.5 + 0.5 * SIDE + R + 1e-3,
+        ..GrainInit::default()
+    };
+    let mut sim = Simulation::new(&scene(false, grain), &p).unwrap();
+    sim.run_steps(10).unwrap();
     let mut b = Vec::new();
     sim.state().encode(&mut b);
     assert_eq!(&b[..8], b"WBDEMCK4");
