@@ -453,6 +453,9 @@ impl Simulation {
         permute(&mut self.radius, &order);
         permute(&mut self.mass, &order);
         permute(&mut self.inertia, &order);
+        // All zero for the small grains (a square is a big body), permuted
+        // so the arrays stay parallel whatever the order covers.
+        permute(&mut self.half_side, &order);
         permute(&mut self.inv, &order);
         permute(&mut self.prop, &order);
         permute(&mut self.fixed, &order);
