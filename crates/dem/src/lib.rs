@@ -123,21 +123,25 @@
 //! stable up to `dt = t_c/3` and blow up at `t_c/2.5` (bed) and `t_c/1.5`
 //! (gas): the refusal limit is 0.3 `t_c`.
 //!
-//! `cargo run --release -p washboard-dem --example dem_scaling`: one
-//! thread, 34-38 ns per particle-step at 2,000 disks (which fit in the
-//! 2 MB L2 cache) and 42-46 ns from 25,000 to 200,000 (memory-bound), a
-//! spread of 1.22-1.33 between runs against the 1.25 target; from 4,000 to
-//! 200,000 it is within 1.22. Two threads on the 25,000-disk bed: 1.95x
-//! one thread when the machine was otherwise idle (load average 1.5);
-//! 1.0x when the other users kept both cores busy. The CPU work per
-//! particle-step is the same with two threads as with one (efficiency
-//! 1.01), so the wall-clock gain is whatever free core the machine has.
+//! `cargo run --release -p washboard-dem --example dem_scaling` (all
+//! sizes in one process, interleaved rounds, minima): one thread, 34.7 CPU
+//! ns per particle-step at 2,000 disks (a 0.8 MB working set, inside the
+//! 2 MB L2 cache), 38 at 10,000, 42 at 25,000 and 49 at 200,000 (streamed
+//! from memory): a spread of 1.40 against the 1.25 target (1.28 from
+//! 10,000 up). Settled beds keep their cell order; a bed stored in random
+//! order costs 1.6x (25,000) to 2.8x (200,000) more until the periodic
+//! re-sort ([`SimParams::resort_interval_steps`]) restores it. Two threads
+//! on the 25,000-disk bed: 1.95x one thread when the machine was otherwise
+//! idle; about 1.0x when the other users kept both cores busy. The CPU
+//! work per particle-step is nearly the same with two threads as with one
+//! (efficiency 0.95-1.01), so the wall-clock gain is whatever free core
+//! the machine has.
 //!
 //! `scripts/lammps/compare.sh` (25,000-disk settled bed with small random
 //! velocities, 4,000 steps, one thread each, same grain table, parameters
 //! converted as documented in `examples/dem_lammps.rs`): 2.3e7 against
-//! 1.07e7 particle-steps per second for LAMMPS (29 Sep 2021, Debian)
-//! `gran/hooke/history`, ratio 2.15 (2.0-2.2 over runs on the shared
+//! 1.06e7 particle-steps per CPU second for LAMMPS (29 Sep 2021, Debian)
+//! `gran/hooke/history`, ratio 2.17 (2.0-2.2 over runs on the shared
 //! machine); kinetic energy within 1 % of LAMMPS's at every 1,000 steps,
 //! centre-of-mass height within 0.3 um, bed height within 3 um.
 

@@ -219,6 +219,61 @@ impl State {
         Ok(s)
     }
 
+    /// The same physical state with its bodies stored in another order:
+    /// entry `k` of every per-body vector is the old entry `order[k]`
+    /// (optional vectors that are empty stay empty; the contact list is by
+    /// id and unchanged). For tests and benchmarks of the engine's storage
+    /// order; a [`crate::Simulation`] needs the big bodies last.
+    pub fn reordered(&self, order: &[usize]) -> Result<State, String> {
+        let n = self.len();
+        let mut seen = vec![false; n];
+        for &k in order {
+            match seen.get_mut(k) {
+                Some(s) if !*s => *s = true,
+                _ => return Err(format!("order is not a permutation of 0..{n}")),
+            }
+        }
+        if order.len() != n {
+            return Err(format!("order has {} entries, the state {n}", order.len()));
+        }
+        fn take<T: Copy>(v: &[T], order: &[usize]) -> Vec<T> {
+            if v.is_empty() {
+                Vec::new()
+            } else {
+                order.iter().map(|&k| v[k]).collect()
+            }
+        }
+        Ok(State {
+            id: take(&self.id, order),
+            x_m: take(&self.x_m, order),
+            y_m: take(&self.y_m, order),
+            vx_m_s: take(&self.vx_m_s, order),
+            vy_m_s: take(&self.vy_m_s, order),
+            omega_rad_s: take(&self.omega_rad_s, order),
+            radius_m: take(&self.radius_m, order),
+            mass_kg: take(&self.mass_kg, order),
+            fixed: take(&self.fixed, order),
+            imposed_vx_m_s: take(&self.imposed_vx_m_s, order),
+            rotation_locked: take(&self.rotation_locked, order),
+            fx_n: take(&self.fx_n, order),
+            fy_n: take(&self.fy_n, order),
+            torque_n_m: take(&self.torque_n_m, order),
+            floor_xi_m: take(&self.floor_xi_m, order),
+            ceiling_xi_m: take(&self.ceiling_xi_m, order),
+            vx_half_m_s: take(&self.vx_half_m_s, order),
+            vy_half_m_s: take(&self.vy_half_m_s, order),
+            omega_half_rad_s: take(&self.omega_half_rad_s, order),
+            frozen: take(&self.frozen, order),
+            square_side_m: take(&self.square_side_m, order),
+            t_s: self.t_s,
+            step: self.step,
+            dt_s: self.dt_s,
+            contact_i: self.contact_i.clone(),
+            contact_j: self.contact_j.clone(),
+            contact_xi_m: self.contact_xi_m.clone(),
+        })
+    }
+
     /// Checks that all per-body vectors have the same length.
     pub fn check_lengths(&self) -> Result<(), String> {
         let n = self.id.len();

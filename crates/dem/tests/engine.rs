@@ -134,37 +134,7 @@ fn reversed(st: &State, big: usize) -> State {
     let n = st.len();
     let mut order: Vec<usize> = (0..n - big).rev().collect();
     order.extend(n - big..n);
-    let mut r = st.clone();
-    macro_rules! perm {
-        ($($f:ident),*) => {$(
-            if st.$f.len() == n {
-                r.$f = order.iter().map(|&k| st.$f[k]).collect();
-            }
-        )*};
-    }
-    perm!(
-        id,
-        x_m,
-        y_m,
-        vx_m_s,
-        vy_m_s,
-        omega_rad_s,
-        radius_m,
-        mass_kg,
-        fixed,
-        imposed_vx_m_s,
-        rotation_locked,
-        fx_n,
-        fy_n,
-        torque_n_m,
-        floor_xi_m,
-        ceiling_xi_m,
-        frozen,
-        vx_half_m_s,
-        vy_half_m_s,
-        omega_half_rad_s
-    );
-    r
+    st.reordered(&order).unwrap()
 }
 
 #[test]
@@ -180,6 +150,11 @@ fn resort_from_a_scrambled_order_is_bitwise_the_sorted_run() {
     let mut p = a.params().clone();
     p.sim.resort_interval_steps = 500;
     let mut sorted = Simulation::from_state(&st, &p).unwrap();
+    assert!(
+        st.reordered(&vec![0; st.len()]).is_err(),
+        "not a permutation"
+    );
+    assert!(st.reordered(&[0]).is_err(), "too short");
     let mut scrambled = Simulation::from_state(&reversed(&st, 1), &p).unwrap();
     assert_ne!(scrambled.state(), sorted.state(), "different storage order");
     scrambled.run_steps(400).unwrap();
