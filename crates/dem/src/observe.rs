@@ -2,6 +2,7 @@
 //! surface profile.
 
 use crate::error::DemError;
+use crate::neighbour::min_image;
 use crate::state::State;
 
 /// One grain as written in a snapshot.
@@ -112,8 +113,11 @@ impl<'a> GrainView<'a> {
 /// counting only grains that touch something (at least one contact with a
 /// grain or a wall) or are fixed, so grains in flight (ejecta) do not make
 /// spikes (grains frozen by the active zone count as resting). Big bodies
-/// (the wheel) are excluded. A bin no grain covers gets
-/// the floor height (0 without a floor).
+/// (the wheel) are excluded, and so are grains whose centre lies above a
+/// big body's centre within its horizontal extent: they ride on the wheel
+/// (grains land and stay on the flat top of the square wheel), they are
+/// not bed. A bin no grain covers gets the floor height (0 without a
+/// floor).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Profile {
     /// Bin centres (m).
@@ -239,13 +243,15 @@ impl<O: Observer> Observer for CheckpointOnBlowup<O> {
 }
 
 /// Computes the surface profile (see [`Profile`]) of the bodies in `g`;
-/// only bodies `[0, n_small)` are considered.
+/// only bodies `[0, n_small)` are considered, less those carried by a big
+/// body (`carriers`: its centre x, y and horizontal half-extent).
 ///
 /// The profile is sampled at `x_k = (k + offset) L / n`, `n` points:
 /// `offset = 0.5` gives bin centres, `offset = 0` the even grid from 0.
 pub(crate) fn surface_profile(
     g: &GrainView<'_>,
     n_small: usize,
+    carriers: &[[f64; 3]],
     length_m: f64,
     n: usize,
     offset: f64,
@@ -263,6 +269,13 @@ pub(crate) fn surface_profile(
         let [x, y] = g.pos[k];
         let r = g.radius[k];
         if !(x.is_finite() && y.is_finite()) {
+            continue;
+        }
+        let half = 0.5 * length_m;
+        if carriers
+            .iter()
+            .any(|c| y > c[1] && min_image(x - c[0], length_m, half).abs() < c[2])
+        {
             continue;
         }
         let b0 = ((x - r) / w - offset).ceil() as i64;

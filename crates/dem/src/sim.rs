@@ -1627,9 +1627,15 @@ impl Simulation {
             Floor::Flat { y_m } => y_m,
             Floor::None => 0.0,
         };
+        // Each big body's centre and horizontal half-extent: grains above
+        // its centre within it ride on it (on a square's top face).
+        let carriers: Vec<[f64; 3]> = (self.n_small..self.id.len())
+            .map(|k| [self.pos[k][0], self.pos[k][1], self.wall_radius(k)])
+            .collect();
         surface_profile(
             &self.grains(),
             self.n_small,
+            &carriers,
             self.params.sim.length_m,
             n,
             offset,

@@ -92,6 +92,12 @@ fn a_grain_rests_on_the_top_face_with_the_static_overlap() {
     let f = force_on_grain(&sim);
     assert!((f[1] - m * 9.81).abs() < 0.01 * m * 9.81, "{f:?}");
     assert!(f[0].abs() < 1e-6 * m * 9.81, "{f:?}");
+    // A grain riding on the square is not bed: the surface profile there
+    // is the floor level (0 without a floor), the spectators still show.
+    let prof = sim.surface_profile_grid(1000);
+    let at = |x: f64| prof.height_m[(x * 1000.0).round() as usize];
+    assert_eq!(at(g.x_m), 0.0);
+    assert!((at(0.6) - (0.5 + R)).abs() < 1e-9, "{}", at(0.6));
 }
 
 #[test]
