@@ -157,6 +157,13 @@ fn resort_from_a_scrambled_order_is_bitwise_the_sorted_run() {
     assert!(st.reordered(&[0]).is_err(), "too short");
     let mut scrambled = Simulation::from_state(&reversed(&st, 1), &p).unwrap();
     assert_ne!(scrambled.state(), sorted.state(), "different storage order");
+    // Snapshots (iter_by_id) do not show the storage order.
+    let ids = |s: &Simulation| s.grains().iter_by_id().map(|g| g.id).collect::<Vec<_>>();
+    assert_eq!(ids(&scrambled), (0..st.len() as u32).collect::<Vec<_>>());
+    assert_eq!(
+        scrambled.grains().iter_by_id().collect::<Vec<_>>(),
+        sorted.grains().iter_by_id().collect::<Vec<_>>()
+    );
     scrambled.run_steps(400).unwrap();
     sorted.run_steps(400).unwrap();
     assert_eq!(scrambled.resorts(), 1);
