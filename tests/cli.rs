@@ -1401,3 +1401,73 @@ fn a_closed_stdout_ends_the_command_quietly() {
     assert!(!stderr.contains("panicked"), "{stderr}");
     assert_eq!(out.status.code(), Some(141), "{stderr}");
 }
+
+/// A tiny calibration (36 d bed, 2 speeds x 2 depths, short windows):
+/// with the default residual gate its fit is refused and nothing is
+/// written; with the gate opened the file is written, parses, holds the
+/// grid, and a reduced scene runs with it.
+#[test]
+fn calibrate_reduced_drags_the_wheel_and_writes_a_calibration_a_scene_reads() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cal = tmp.path().join("cal.toml");
+    let tiny = [
+        "--speeds",
+        "1,3",
+        "--depths",
+        "0.5,2",
+        "--length-diameters",
+        "36",
+        "--thickness-diameters",
+        "5",
+        "--settle-wheel-diameters",
+        "0.3",
+        "--measure-wheel-diameters",
+        "0.5",
+        "--quiet",
+    ];
+    let mut args = vec!["calibrate", "reduced", "-o", s(&cal)];
+    args.extend(tiny);
+    let refused = fails(&args);
+    assert!(
+        refused.contains("not physical") && refused.contains("rms relative residual"),
+        "{refused}"
+    );
+    assert!(!cal.exists());
+    args.extend(["--max-rms-residual", "10"]);
+    let (stdout, _) = ok(&args);
+    assert!(stdout.contains("fit: delta = "), "{stdout}");
+    let c = washboard_session::config::ReducedCalibration::load(&cal).unwrap();
+    assert!(c.force_law.dynamic > 0.0 && c.force_law.plastic > 0.0);
+    assert_eq!(c.measurements.len(), 4);
+    let d = 0.008;
+    for (m, (v, z)) in c
+        .measurements
+        .iter()
+        .zip([(1.0, 0.5), (1.0, 2.0), (3.0, 0.5), (3.0, 2.0)])
+    {
+        assert_eq!(m.speed_m_s, v);
+        assert!((m.depth_m - z * d).abs() < 1e-12);
+        assert!(m.lift_n > 0.0 && m.drag_n > 0.0 && m.samples > 100, "{m:?}");
+    }
+    // The printed fit is the file's, and a reduced scene uses it.
+    let scene = reduced_scene(tmp.path(), 0.6, "calibration = \"cal.toml\"");
+    let out = tmp.path().join("r");
+    ok(&["run", s(&scene), "-o", s(&out), "--passes", "3", "--quiet"]);
+    let delta = format!("delta = {}", c.force_law.dynamic);
+    let events = Session::open(&out).unwrap().meta.events;
+    assert!(
+        events.iter().any(|e| e.message.contains(&delta)),
+        "{events:?}"
+    );
+    // Outside input is checked before any DEM work.
+    let bad = fails(&[
+        "calibrate",
+        "reduced",
+        "-o",
+        s(&cal),
+        "--force",
+        "--depths",
+        "0.5,-1",
+    ]);
+    assert!(bad.contains("--depths: -1"), "{bad}");
+}

@@ -174,4 +174,6 @@ pub use params::{
 };
 pub use sim::{ContactRecord, DemParams, GrainInit, RunSummary, Simulation};
 pub use state::State;
-pub use washboard::{Pass, PassOptions, Washboard, WheelParams, WheelSample, WheelShape};
+pub use washboard::{
+    ForceWindow, Pass, PassOptions, Washboard, WheelParams, WheelSample, WheelShape, WheelVertical,
+};

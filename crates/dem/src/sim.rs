@@ -132,6 +132,8 @@ pub struct Simulation {
     /// Mean diameter of the small grains (the active zone's unit).
     d_mean: f64,
     imposed_vx: Vec<Option<f64>>,
+    /// Vertical position held (vertical velocity zero).
+    y_held: Vec<bool>,
     rot_locked: Vec<bool>,
     wall_xi: Vec<[f64; 2]>,
     ncontact: Vec<u32>,
@@ -315,6 +317,7 @@ impl Simulation {
             st.fixed.push(g.fixed);
             st.frozen.push(false);
             st.imposed_vx_m_s.push(None);
+            st.vertical_held.push(false);
             st.rotation_locked.push(g.square_side_m.is_some());
         }
         if squares > 0 {
@@ -462,6 +465,7 @@ impl Simulation {
         permute(&mut self.frozen, &order);
         permute(&mut self.immobile, &order);
         permute(&mut self.imposed_vx, &order);
+        permute(&mut self.y_held, &order);
         permute(&mut self.rot_locked, &order);
         permute(&mut self.wall_xi, &order);
         permute(&mut self.ncontact, &order);
@@ -628,6 +632,11 @@ impl Simulation {
             busy: vec![true; n.div_ceil(BUSY_BLOCK)],
             d_mean,
             imposed_vx: st.imposed_vx_m_s.clone(),
+            y_held: if st.vertical_held.len() == n {
+                st.vertical_held.clone()
+            } else {
+                vec![false; n]
+            },
             rot_locked: st.rotation_locked.clone(),
             wall_xi: vec![[0.0; 2]; n],
             ncontact: vec![0; n],
@@ -689,6 +698,9 @@ impl Simulation {
         if self.imposed_vx[k].is_some() {
             inv[0] = 0.0;
         }
+        if self.y_held[k] {
+            inv[1] = 0.0;
+        }
         let square = self.half_side[k] > 0.0;
         if self.rot_locked[k] || square {
             inv[2] = 0.0;
@@ -698,6 +710,9 @@ impl Simulation {
         let mut v = v_full;
         if let Some(vx) = self.imposed_vx[k] {
             v[0] = vx;
+        }
+        if self.y_held[k] {
+            v[1] = 0.0;
         }
         if square {
             // A square never rotates, whatever it is told.
@@ -1302,6 +1317,7 @@ impl Simulation {
             mass_kg: self.mass.clone(),
             fixed: self.fixed.clone(),
             imposed_vx_m_s: self.imposed_vx.clone(),
+            vertical_held: self.y_held.clone(),
             rotation_locked: self.rot_locked.clone(),
             fx_n: self.force.iter().map(|f| f[0]).collect(),
             fy_n: self.force.iter().map(|f| f[1]).collect(),
@@ -1427,6 +1443,17 @@ impl Simulation {
     pub fn set_imposed_vx(&mut self, id: u32, vx_m_s: Option<f64>) -> Result<(), DemError> {
         let k = self.index(id)?;
         self.imposed_vx[k] = vx_m_s;
+        self.apply_constraints(k);
+        Ok(())
+    }
+
+    /// Holds (or releases) a body's height: its vertical velocity is set to
+    /// zero and no force moves it vertically, so it keeps its `y`; it stays
+    /// free horizontally (unless [`Simulation::set_imposed_vx`]) and in
+    /// rotation. A wheel dragged at an imposed depth uses it.
+    pub fn set_vertical_held(&mut self, id: u32, held: bool) -> Result<(), DemError> {
+        let k = self.index(id)?;
+        self.y_held[k] = held;
         self.apply_constraints(k);
         Ok(())
     }

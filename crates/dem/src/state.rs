@@ -47,6 +47,9 @@ pub struct State {
     pub fixed: Vec<bool>,
     /// Imposed horizontal velocity, if any.
     pub imposed_vx_m_s: Vec<Option<f64>>,
+    /// Vertical position held (vertical velocity zero). Empty in
+    /// checkpoints written before it existed, which means all false.
+    pub vertical_held: Vec<bool>,
     /// Rotation locked (angular velocity kept).
     pub rotation_locked: Vec<bool>,
     /// Force x at the current step (N), gravity included.
@@ -166,6 +169,8 @@ impl State {
         put_f64s(b, &self.contact_xi_m);
         put_bools(b, &self.frozen);
         put_f64s(b, &self.square_side_m);
+        // Last and optional, so checkpoints written before it still decode.
+        put_bools(b, &self.vertical_held);
     }
 
     /// Decodes bytes written by [`State::encode`].
@@ -211,6 +216,9 @@ impl State {
         s.frozen = r.bools()?;
         if !v3 {
             s.square_side_m = r.f64s()?;
+        }
+        if r.at < bytes.len() {
+            s.vertical_held = r.bools()?;
         }
         if r.at != bytes.len() {
             return Err(format!("{} trailing bytes", bytes.len() - r.at));
@@ -308,11 +316,13 @@ impl State {
                 return Err(format!("field {name} has {l} entries, id has {n}"));
             }
         }
-        if !self.frozen.is_empty() && self.frozen.len() != n {
-            return Err(format!(
-                "field frozen has {} entries, id has {n}",
-                self.frozen.len()
-            ));
+        for (name, l) in [
+            ("frozen", self.frozen.len()),
+            ("vertical_held", self.vertical_held.len()),
+        ] {
+            if l != 0 && l != n {
+                return Err(format!("field {name} has {l} entries, id has {n}"));
+            }
         }
         if !self.square_side_m.is_empty() && self.square_side_m.len() != n {
             return Err(format!(

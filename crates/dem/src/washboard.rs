@@ -42,6 +42,9 @@ pub enum WheelShape {
     Square,
 }
 
+mod depth;
+pub use depth::{ForceWindow, WheelVertical};
+
 /// The wheel.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct WheelParams {

@@ -622,26 +622,32 @@ pub struct ForceLawFit {
     pub rms_relative_residual: f64,
 }
 
-/// One DEM ride: its penetration history and the mean force on the wheel.
+/// One DEM drag: the wheel held at a depth below the settled bed's mean
+/// surface and driven at a speed, and the bed's mean force on it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ForceMeasurement {
     pub speed_m_s: f64,
-    pub wheel_mass_kg: f64,
-    /// Mean of the penetration depth where positive, `<z+>`.
-    pub penetration_m: f64,
-    /// Mean of `z+^2` while the wheel penetrates, `<z+^2 [dz/dt > 0]>`.
-    pub penetrating_square_m2: f64,
-    /// Mean vertical force of the bed, `m (g + du/T)`.
-    pub force_n: f64,
+    /// Depth of the wheel's lowest point below the mean surface.
+    pub depth_m: f64,
+    /// Mean vertical force of the bed on the wheel over the window.
+    pub lift_n: f64,
+    /// Standard error of `lift_n` (from block means).
+    #[serde(default)]
+    pub lift_stderr_n: f64,
+    /// Mean lift over the first and second half of the window.
+    #[serde(default)]
+    pub lift_halves_n: Vec<f64>,
+    /// Mean horizontal force of the bed against the motion.
+    pub drag_n: f64,
     /// 2D bed density of the DEM bed.
     pub bed_density_kg_m2: f64,
-    /// `(F_fit - F) / F`.
+    /// `(F_fit - F) / F` of the lift.
     pub relative_residual: f64,
-    /// Fraction of the ride's measuring window the wheel touched the bed.
+    /// Fraction of the window the wheel touched a grain.
     #[serde(default)]
     pub contact_fraction: f64,
-    /// Samples of the wheel over the window.
+    /// Force samples over the window.
     #[serde(default)]
     pub samples: u32,
 }

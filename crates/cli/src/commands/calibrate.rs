@@ -1,33 +1,28 @@
 //! `washboard calibrate reduced`: fit the reduced model's force law to DEM
 //! measurements of the force on the wheel.
 //!
-//! The wheel rides freely (vertically, and in rotation) at an imposed
-//! horizontal speed over a settled DEM bed, at several speeds and masses.
-//! After a transient it is sampled every 0.1 ms: its penetration depth
-//! `z`, defined as in the reduced model (the deepest overlap of its lower
-//! contour with the bed surface, `max_s (h(x + s) - contour(s)) -
-//! y_bottom`, the surface being the engine's profile of resting grains at
-//! that moment, the bow pushed by the wheel included), and whether `z`
-//! grows.
-//! Over the measuring window the bed carries the wheel's weight, up to its
-//! mean acceleration: `<F> = m (g + du/T)`. The law of the paper gives
-//! for the same history `<F> = delta <rho v^2 z+> + mu <rho g z+^2
-//! [dz/dt > 0]>`, one linear equation in `delta` and `mu` per ride, and
-//! the rides are fitted by least squares (`washboard_reduced::fit`). The
-//! instantaneous DEM force is a train of grain impacts, too spiky to fit
-//! sample by sample; the mean over a ride is exact. Riding freely needs no
-//! engine change (holding the wheel at a depth would need an imposed
-//! vertical velocity, which the engine lacks); the light paper wheel is
-//! airborne much of the time, which is why the default masses go up to
-//! four times the paper's.
-
+//! The paper's wheel is dragged over a settled DEM bed at an imposed
+//! depth and speed (`washboard_dem::WheelVertical::ImposedDepth`: its
+//! lowest point held `z` below the bed's mean surface, its horizontal
+//! speed imposed, free to rotate), on a grid of speeds and depths. After
+//! a transient (the bow it pushes builds up) the bed's force on the wheel
+//! is averaged over a window: the lift `F_z` and the drag. Eq. 1 of the
+//! paper for a wheel held at depth `z`, which penetrates fresh sand at its
+//! front all the time, is `F_z = delta rho v^2 z + mu rho g z^2` (`rho`:
+//! the bed's 2D density), linear in `delta` and `mu`; the grid is fitted
+//! by least squares on relative residuals (`washboard_reduced::fit`).
+//! (This replaces riding the wheel freely: the light paper wheel hops on
+//! grain impacts and never resolves the continuum depth, so that fit gave
+//! a negative `mu`.)
 use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
-use washboard_dem::{BedParams, DemParams, GrainInit, Simulation, make_bed};
-use washboard_reduced::{ForceRow, fit_force_rows};
+use washboard_dem::{
+    BedParams, DemParams, ForceWindow, Simulation, Washboard, WheelParams, WheelVertical, make_bed,
+};
+use washboard_reduced::{ForceFit, ForceRow, fit_force_rows};
 use washboard_session::config::{ForceLawFit, ForceMeasurement, ReducedCalibration};
 
 /// Calibrate a model's coefficients from DEM measurements.
@@ -42,39 +37,45 @@ enum What {
     Reduced(ReducedArgs),
 }
 
-/// Fit the reduced model's force law, F = delta rho v^2 z + mu rho g z^2,
-/// to DEM runs of a wheel riding over a settled bed at several speeds and
-/// masses. Prints the grid of measurements, the fit and its residuals,
-/// and writes them with the DEM parameters to OUTPUT (TOML), which a
-/// reduced scene names with `calibration = "..."`. The default grid takes
-/// a few minutes on two cores.
+/// Fit the reduced model's force law, F_z = delta rho v^2 z + mu rho g z^2
+/// (the paper's Eq. 1 for a penetrating wheel), to the lift measured on
+/// the DEM wheel dragged over a settled bed at imposed speeds v and depths
+/// z. Prints the grid of measurements (lift, drag), the fit with standard
+/// errors and residuals, and writes them with the DEM parameters to OUTPUT
+/// (TOML), which a reduced scene names with `calibration = "..."`, when
+/// the fit is physical (both coefficients positive, rms relative residual
+/// at most --max-rms-residual). The default grid takes several minutes on
+/// two cores (a slow wheel needs many steps to travel its distance).
 #[derive(Debug, clap::Args)]
 struct ReducedArgs {
     /// Calibration file to write.
     #[arg(short, long)]
     output: PathBuf,
     /// Wheel speeds (m/s), comma-separated.
-    #[arg(long, value_delimiter = ',', default_value = "1,2,3")]
+    #[arg(long, value_delimiter = ',', default_value = "0.5,1,2,3")]
     speeds: Vec<f64>,
-    /// Wheel masses as multiples of the paper's (1/5 the grain density,
-    /// 12.5 grain diameters across), comma-separated.
-    #[arg(long, value_delimiter = ',', default_value = "1,2,4")]
-    mass_factors: Vec<f64>,
+    /// Depths of the wheel's lowest point below the settled bed's mean
+    /// surface, in mean grain diameters, comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "0.25,0.5,1,2")]
+    depths: Vec<f64>,
     /// Length of the periodic bed, in mean grain diameters.
-    #[arg(long, default_value_t = 100.0)]
+    #[arg(long, default_value_t = 64.0)]
     length_diameters: f64,
     /// Bed thickness, in mean grain diameters.
     #[arg(long, default_value_t = 10.0)]
     thickness_diameters: f64,
     /// Distance the wheel travels before measuring (transient), in wheel
     /// diameters.
-    #[arg(long, default_value_t = 1.5)]
+    #[arg(long, default_value_t = 1.0)]
     settle_wheel_diameters: f64,
     /// Distance measured over, in wheel diameters (must fit, with the
-    /// transient, in one pass of the box: the wheel does not meet its own
-    /// track).
-    #[arg(long, default_value_t = 4.0)]
+    /// transient, in one pass of the box less two wheel diameters: the
+    /// wheel does not meet its own track).
+    #[arg(long, default_value_t = 2.0)]
     measure_wheel_diameters: f64,
+    /// Largest rms relative residual of a fit that is written.
+    #[arg(long, default_value_t = 0.3)]
+    max_rms_residual: f64,
     /// Seed of the bed.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -92,18 +93,31 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
 }
 
-/// One DEM ride, averaged over its measuring window.
-struct Ride {
+/// The paper's wheel against the grains: 12.5 mean diameters, 1/5 the
+/// grains' 2D density.
+const WHEEL_DIAMETER_RATIO: f64 = 12.5;
+const WHEEL_DENSITY_RATIO: f64 = 0.2;
+/// Force samples per window: every 5 steps, i.e. 10 per collision time at
+/// the default `dt = t_c / 50`, so each grain impact is sampled.
+const SAMPLE_EVERY_STEPS: u64 = 5;
+
+/// One drag of the wheel at imposed depth and speed.
+struct Drag {
     speed_m_s: f64,
-    mass_kg: f64,
-    /// `<z+>`.
-    penetration_m: f64,
-    /// `<z+^2 [dz/dt > 0]>`.
-    penetrating_square_m2: f64,
-    /// `m (g + du/T)`.
-    force_n: f64,
-    contact_fraction: f64,
-    samples: usize,
+    depth_m: f64,
+    window: ForceWindow,
+}
+
+fn check_list(name: &str, values: &[f64], ok: fn(f64) -> bool, what: &str) -> anyhow::Result<()> {
+    if values.is_empty() {
+        bail!("--{name}: give at least one value");
+    }
+    for &v in values {
+        if !(v.is_finite() && ok(v)) {
+            bail!("--{name}: {v} is not {what}");
+        }
+    }
+    Ok(())
 }
 
 fn reduced(args: ReducedArgs) -> anyhow::Result<()> {
@@ -113,20 +127,35 @@ fn reduced(args: ReducedArgs) -> anyhow::Result<()> {
             args.output.display()
         );
     }
-    for &v in &args.speeds {
+    check_list("speeds", &args.speeds, |v| v > 0.0, "a positive speed")?;
+    check_list("depths", &args.depths, |v| v > 0.0, "a positive depth")?;
+    for (name, v) in [
+        ("length-diameters", args.length_diameters),
+        ("thickness-diameters", args.thickness_diameters),
+        ("measure-wheel-diameters", args.measure_wheel_diameters),
+        ("max-rms-residual", args.max_rms_residual),
+    ] {
         if !(v.is_finite() && v > 0.0) {
-            bail!("--speeds: {v} is not a positive speed");
+            bail!("--{name}: {v} must be positive");
         }
     }
-    for &f in &args.mass_factors {
-        if !(f.is_finite() && f > 0.0) {
-            bail!("--mass-factors: {f} is not a positive factor");
-        }
+    if !(args.settle_wheel_diameters.is_finite() && args.settle_wheel_diameters >= 0.0) {
+        bail!(
+            "--settle-wheel-diameters: {} must be at least 0",
+            args.settle_wheel_diameters
+        );
+    }
+    let max_depth = args.depths.iter().fold(0.0_f64, |a, &b| a.max(b));
+    if max_depth > 0.5 * args.thickness_diameters {
+        bail!(
+            "--depths: {max_depth} diameters is more than half the {} diameter bed; thicken it with --thickness-diameters",
+            args.thickness_diameters
+        );
     }
     let travel = args.settle_wheel_diameters + args.measure_wheel_diameters;
     let mut params = DemParams::default();
     let d = params.grain.diameter_m;
-    let wheel_d = 12.5 * d;
+    let wheel_d = WHEEL_DIAMETER_RATIO * d;
     params.sim.length_m = args.length_diameters * d;
     if travel * wheel_d > params.sim.length_m - 2.0 * wheel_d {
         bail!(
@@ -149,95 +178,91 @@ fn reduced(args: ReducedArgs) -> anyhow::Result<()> {
     spinner.enable_steady_tick(std::time::Duration::from_millis(200));
     let (settled, report) = make_bed(&bed, &params).context("making the DEM bed")?;
     spinner.finish_and_clear();
-    let grains = settled.to_grain_inits();
-    let profile = settled.surface_profile(d / 8.0);
-    let surface_m = profile.mean_m();
-    let bed_mass: f64 = grains
-        .iter()
-        .filter(|g| !g.fixed)
-        .map(|g| {
-            g.mass_kg
-                .unwrap_or_else(|| params.grain.mass_of_diameter(2.0 * g.radius_m))
-        })
-        .sum();
-    // The paper's 2D density: mass per unit area of the bed (the floor is
-    // at y = 0).
-    let rho = bed_mass / (params.sim.length_m * surface_m);
-    let paper_mass = 0.2 * params.grain.mass_of_diameter(wheel_d);
+    let surface_m = settled.surface_profile(d / 8.0).mean_m();
+    let rho = bed_density(&settled, &params, surface_m);
     let g = -params.sim.gravity_m_s2[1];
+    let paper_wheel = WheelParams::relative(
+        d,
+        params.grain.areal_density_kg_m2,
+        WHEEL_DIAMETER_RATIO,
+        WHEEL_DENSITY_RATIO,
+        1.0,
+    );
     if !args.quiet {
         eprintln!(
-            "bed: {} grains, surface at {:.1} mm, 2D density {rho:.3} kg/m^2; paper wheel {:.2} g",
+            "bed: {} grains, surface at {:.1} mm, 2D density {rho:.3} kg/m^2; wheel {:.0} mm, {:.2} g",
             report.free_grains,
             surface_m * 1e3,
-            paper_mass * 1e3
+            wheel_d * 1e3,
+            paper_wheel.mass_kg * 1e3
         );
     }
-    let runs: Vec<(f64, f64)> = args
+    let grid: Vec<(f64, f64)> = args
         .speeds
         .iter()
-        .flat_map(|&v| args.mass_factors.iter().map(move |&f| (v, f * paper_mass)))
+        .flat_map(|&v| args.depths.iter().map(move |&z| (v, z * d)))
         .collect();
+    let dt = settled.dt_s();
+    let steps_of = |distance_m: f64, v: f64| (distance_m / v / dt).ceil() as u64;
+    let total: u64 = grid
+        .iter()
+        .map(|&(v, _)| steps_of(travel * wheel_d, v))
+        .sum();
     let bar = if args.quiet {
         ProgressBar::hidden()
     } else {
-        ProgressBar::new(runs.len() as u64).with_style(
-            ProgressStyle::with_template("{bar:30} {pos}/{len} rides  {msg}  ETA {eta}")
-                .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        ProgressBar::new(total).with_style(
+            ProgressStyle::with_template(
+                "{bar:30} {percent:>3}% of the steps, drag {msg}  {per_sec}  ETA {eta}",
+            )
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
         )
     };
     let started = Instant::now();
-    let mut rides = Vec::new();
-    for &(v, m) in &runs {
-        bar.set_message(format!("v = {v} m/s, m = {:.2} g", m * 1e3));
-        let ride = ride(&grains, &params, &profile, wheel_d, v, m, &args)
-            .with_context(|| format!("the DEM ride at {v} m/s with {:.2} g", m * 1e3))?;
-        rides.push(ride);
-        bar.inc(1);
+    let mut drags = Vec::new();
+    for (i, &(v, z)) in grid.iter().enumerate() {
+        bar.set_message(format!(
+            "{}/{}: v = {v} m/s, z = {:.2} d",
+            i + 1,
+            grid.len(),
+            z / d
+        ));
+        let wheel = WheelParams {
+            speed_m_s: v,
+            ..paper_wheel
+        };
+        let settle = steps_of(args.settle_wheel_diameters * wheel_d, v);
+        let measure = steps_of(args.measure_wheel_diameters * wheel_d, v);
+        let window = drag(&settled, &params, &wheel, z, settle, measure).with_context(|| {
+            format!("the DEM drag at {v} m/s, {:.2} grain diameters deep", z / d)
+        })?;
+        drags.push(Drag {
+            speed_m_s: v,
+            depth_m: z,
+            window,
+        });
+        bar.inc(settle + measure);
     }
     bar.finish_and_clear();
-    let rows: Vec<ForceRow> = rides
+    let wall_s = started.elapsed().as_secs_f64();
+    let rows: Vec<ForceRow> = drags
         .iter()
-        .map(|r| ForceRow {
-            dynamic_n: rho * r.speed_m_s * r.speed_m_s * r.penetration_m,
-            plastic_n: rho * g * r.penetrating_square_m2,
-            force_n: r.force_n,
-        })
+        .map(|r| force_row(r.speed_m_s, r.depth_m, r.window.fz_n, rho, g))
         .collect();
     let fit = fit_force_rows(&rows).context("fitting the force law")?;
+    print_table(&drags, &fit, d);
     println!(
-        "{:>6} {:>8} {:>8} {:>9} {:>11} {:>9} {:>9} {:>9}",
-        "v m/s", "m g", "contact", "<z+> mm", "<z+^2> mm2", "F mN", "fit mN", "residual"
-    );
-    for (r, res) in rides.iter().zip(&fit.relative_residuals) {
-        println!(
-            "{:>6.2} {:>8.3} {:>8.2} {:>9.3} {:>11.3} {:>9.3} {:>9.3} {:>+9.3}",
-            r.speed_m_s,
-            r.mass_kg * 1e3,
-            r.contact_fraction,
-            r.penetration_m * 1e3,
-            r.penetrating_square_m2 * 1e6,
-            r.force_n * 1e3,
-            r.force_n * (1.0 + res) * 1e3,
-            res
-        );
-    }
-    println!(
-        "fit: delta = {:.4} +- {:.4}, mu = {:.3} +- {:.3}, rms relative residual {:.3} ({} rides, {:.0} s)",
+        "fit: delta = {:.4} +- {:.4}, mu = {:.3} +- {:.3}, rms relative residual {:.3} ({} drags, {:.0} s of wall time)",
         fit.dynamic,
         fit.dynamic_stderr,
         fit.plastic,
         fit.plastic_stderr,
         fit.rms_relative_residual,
-        rides.len(),
-        started.elapsed().as_secs_f64()
+        drags.len(),
+        wall_s
     );
-    if !(fit.dynamic >= 0.0 && fit.plastic > 0.0) {
-        bail!(
-            "the fit is unphysical (delta = {:.4}, mu = {:.3}: both must be positive); not written",
-            fit.dynamic,
-            fit.plastic
-        );
+    if let Some(why) = unphysical(&fit, args.max_rms_residual) {
+        bail!("the fit is not physical ({why}); not written");
     }
     let mut dem = toml::Table::new();
     let mut put = |k: &str, v: f64| {
@@ -254,14 +279,19 @@ fn reduced(args: ReducedArgs) -> anyhow::Result<()> {
     put("friction", params.contact.friction);
     put("gravity_m_s2", g);
     put("wheel_diameter_m", wheel_d);
-    put("paper_wheel_mass_kg", paper_mass);
+    put("wheel_mass_kg", paper_wheel.mass_kg);
     put("bed_length_m", params.sim.length_m);
     put("bed_thickness_diameters", args.thickness_diameters);
     put("bed_surface_m", surface_m);
     put("bed_density_kg_m2", rho);
     put("settle_wheel_diameters", args.settle_wheel_diameters);
     put("measure_wheel_diameters", args.measure_wheel_diameters);
+    put("wall_time_s", wall_s);
     dem.insert("seed".into(), toml::Value::Integer(args.seed as i64));
+    dem.insert(
+        "sample_every_steps".into(),
+        toml::Value::Integer(SAMPLE_EVERY_STEPS as i64),
+    );
     let calibration = ReducedCalibration {
         command: std::env::args().collect::<Vec<_>>().join(" "),
         created: chrono::Utc::now().to_rfc3339_opts(chrono::SecondsFormat::Secs, true),
@@ -273,19 +303,20 @@ fn reduced(args: ReducedArgs) -> anyhow::Result<()> {
             rms_relative_residual: fit.rms_relative_residual,
         },
         dem,
-        measurements: rides
+        measurements: drags
             .iter()
             .zip(&fit.relative_residuals)
             .map(|(r, &res)| ForceMeasurement {
                 speed_m_s: r.speed_m_s,
-                wheel_mass_kg: r.mass_kg,
-                penetration_m: r.penetration_m,
-                penetrating_square_m2: r.penetrating_square_m2,
-                force_n: r.force_n,
+                depth_m: r.depth_m,
+                lift_n: r.window.fz_n,
+                lift_stderr_n: r.window.fz_stderr_n,
+                lift_halves_n: r.window.fz_halves_n.to_vec(),
+                drag_n: -r.window.fx_n,
                 bed_density_kg_m2: rho,
                 relative_residual: res,
-                contact_fraction: r.contact_fraction,
-                samples: r.samples as u32,
+                contact_fraction: r.window.contact_fraction,
+                samples: r.window.samples as u32,
             })
             .collect(),
     };
@@ -299,94 +330,82 @@ fn reduced(args: ReducedArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// The wheel dropped onto the bed just clear of it, driven at `v`; its
-/// penetration history and mean force over the measuring distance.
-fn ride(
-    bed: &[GrainInit],
-    params: &DemParams,
-    surface: &washboard_dem::Profile,
-    wheel_d: f64,
-    v: f64,
-    mass_kg: f64,
-    args: &ReducedArgs,
-) -> anyhow::Result<Ride> {
-    let r = wheel_d / 2.0;
-    let d = params.grain.diameter_m;
-    let top_m = surface.height_m.iter().fold(f64::MIN, |a, &b| a.max(b));
-    let mut grains = bed.to_vec();
-    grains.push(GrainInit {
-        x_m: wheel_d,
-        y_m: top_m + r + 0.1 * d,
-        radius_m: r,
-        vx_m_s: v,
-        mass_kg: Some(mass_kg),
-        ..GrainInit::default()
-    });
-    let wheel = (grains.len() - 1) as u32;
-    let mut sim = Simulation::new(&grains, params)?;
-    sim.set_imposed_vx(wheel, Some(v))?;
-    let dt = sim.dt_s();
-    let g = -params.sim.gravity_m_s2[1];
-    let settle_steps = (args.settle_wheel_diameters * wheel_d / v / dt).ceil() as u64;
-    let measure_steps = (args.measure_wheel_diameters * wheel_d / v / dt).ceil() as u64;
-    sim.run_steps(settle_steps)?;
-    // The wheel's lower contour on the bins of the surface profile.
-    let n = surface.height_m.len();
-    let bin = params.sim.length_m / n as f64;
-    let half = (r / bin).floor() as usize;
-    let contour: Vec<f64> = (0..=2 * half)
-        .map(|k| {
-            let s = (k as f64 - half as f64) * bin;
-            r - (r * r - s * s).max(0.0).sqrt()
+/// The paper's 2D density: mass of the free grains per unit area of the
+/// bed (its floor at y = 0, its surface at `surface_m`).
+fn bed_density(bed: &Simulation, params: &DemParams, surface_m: f64) -> f64 {
+    let mass: f64 = bed
+        .to_grain_inits()
+        .iter()
+        .filter(|g| !g.fixed)
+        .map(|g| {
+            g.mass_kg
+                .unwrap_or_else(|| params.grain.mass_of_diameter(2.0 * g.radius_m))
         })
-        .collect();
-    // Penetration into the bed as it is now (the bow the wheel pushes
-    // included), sampled on the same bins.
-    let depth = |sim: &Simulation, x_m: f64, y_bottom: f64| {
-        let now = sim.surface_profile(bin);
-        let m = now.height_m.len();
-        let centre = (x_m / bin).floor() as usize;
-        let mut reach = f64::MIN;
-        for (k, c) in contour.iter().enumerate() {
-            let j = (centre + m + k - half) % m;
-            reach = reach.max(now.height_m[j] - c);
-        }
-        reach - y_bottom
-    };
-    let every = ((1e-4 / dt).ceil() as u64).max(1);
-    let start = sim.grain(wheel)?;
-    let (mut sum_z, mut sum_z2, mut total, mut touching) = (0.0, 0.0, 0usize, 0usize);
-    let mut z_prev = depth(&sim, start.x_m, start.y_m - r);
-    let mut done = 0;
-    while done < measure_steps {
-        let k = every.min(measure_steps - done);
-        sim.run_steps(k)?;
-        done += k;
-        let w = sim.grain(wheel)?;
-        let z = depth(&sim, w.x_m, w.y_m - r);
-        total += 1;
-        if z > 0.0 {
-            sum_z += z;
-            if z > z_prev {
-                sum_z2 += z * z;
-            }
-        }
-        // body_force includes the weight; the rest is the bed's push.
-        if sim.body_force(wheel)?[1] + mass_kg * g > 0.0 {
-            touching += 1;
-        }
-        z_prev = z;
+        .sum();
+    mass / (params.sim.length_m * surface_m)
+}
+
+/// One equation of the fit: Eq. 1 with unit coefficients at `(v, z)`.
+fn force_row(v: f64, z: f64, lift_n: f64, rho: f64, g: f64) -> ForceRow {
+    ForceRow {
+        dynamic_n: rho * v * v * z,
+        plastic_n: rho * g * z * z,
+        force_n: lift_n,
     }
-    let end = sim.grain(wheel)?;
-    let t = done as f64 * dt;
-    let n = total.max(1) as f64;
-    Ok(Ride {
-        speed_m_s: v,
-        mass_kg,
-        penetration_m: sum_z / n,
-        penetrating_square_m2: sum_z2 / n,
-        force_n: mass_kg * (g + (end.vy_m_s - start.vy_m_s) / t),
-        contact_fraction: touching as f64 / n,
-        samples: total,
-    })
+}
+
+/// Why a fit is not written, if it is not.
+fn unphysical(fit: &ForceFit, max_rms: f64) -> Option<String> {
+    if !(fit.dynamic > 0.0 && fit.plastic > 0.0) {
+        Some(format!(
+            "delta = {:.4}, mu = {:.3}: both must be positive",
+            fit.dynamic, fit.plastic
+        ))
+    } else if fit.rms_relative_residual.is_nan() || fit.rms_relative_residual > max_rms {
+        Some(format!(
+            "rms relative residual {:.3} above --max-rms-residual {max_rms}",
+            fit.rms_relative_residual
+        ))
+    } else {
+        None
+    }
+}
+
+fn print_table(drags: &[Drag], fit: &ForceFit, d: f64) {
+    println!(
+        "{:>6} {:>6} {:>7} {:>8} {:>8} {:>13} {:>8} {:>8} {:>9}",
+        "v m/s", "z d", "z mm", "contact", "lift mN", "halves mN", "drag mN", "fit mN", "residual"
+    );
+    for (r, res) in drags.iter().zip(&fit.relative_residuals) {
+        let w = &r.window;
+        println!(
+            "{:>6.2} {:>6.2} {:>7.2} {:>8.2} {:>8.2} {:>6.2} {:>6.2} {:>8.2} {:>8.2} {:>+9.3}",
+            r.speed_m_s,
+            r.depth_m / d,
+            r.depth_m * 1e3,
+            w.contact_fraction,
+            w.fz_n * 1e3,
+            w.fz_halves_n[0] * 1e3,
+            w.fz_halves_n[1] * 1e3,
+            -w.fx_n * 1e3,
+            w.fz_n * (1.0 + res) * 1e3,
+            res
+        );
+    }
+}
+
+/// The wheel dragged `depth_m` deep at its speed: `settle` steps of
+/// transient, then the force averaged over `measure` steps.
+fn drag(
+    bed: &Simulation,
+    params: &DemParams,
+    wheel: &WheelParams,
+    depth_m: f64,
+    settle: u64,
+    measure: u64,
+) -> anyhow::Result<ForceWindow> {
+    let mut wb =
+        Washboard::with_vertical(bed, params, wheel, WheelVertical::ImposedDepth { depth_m })?;
+    wb.advance(settle)?;
+    Ok(wb.mean_bed_force(measure, SAMPLE_EVERY_STEPS)?)
 }
