@@ -54,7 +54,8 @@ pub struct ForceWindow {
 
 impl Washboard {
     /// Puts a wheel on a settled bed with the given vertical constraint
-    /// (`Free` is [`Washboard::new`]). At an imposed depth the grains the
+    /// (`Free` is [`Washboard::new`]; an imposed depth needs a disk
+    /// wheel). At an imposed depth the grains the
     /// wheel overlaps at its start are removed, so ids of the bodies after
     /// them shift down (the wheel is the last body).
     pub fn with_vertical(
@@ -70,6 +71,13 @@ impl Washboard {
             WheelVertical::Free => return Ok(free),
             WheelVertical::ImposedDepth { depth_m } => depth_m,
         };
+        if wheel.shape != super::WheelShape::Disk {
+            return Err(DemError::InvalidParameter {
+                name: "depth_m",
+                value: depth_m,
+                reason: "an imposed depth is for the disk wheel (its start clears a disk's footprint)",
+            });
+        }
         if !depth_m.is_finite() {
             return Err(DemError::InvalidParameter {
                 name: "depth_m",
