@@ -397,12 +397,14 @@ fn checkpoints_before_square_bodies_still_read() {
     assert_eq!(&b[..8], b"WBDEMCK4");
     let st = State::decode(&b).unwrap();
     assert_eq!(st, sim.state());
-    // The old format: another magic and no square_side_m field.
+    // The old format: another magic and no square_side_m field (nor the
+    // later optional vertical_held: two empty vectors, 8 bytes each).
     let mut disks = sim.state();
     disks.square_side_m.clear();
+    disks.vertical_held.clear();
     let mut old = Vec::new();
     disks.encode(&mut old);
-    old.truncate(old.len() - 8);
+    old.truncate(old.len() - 16);
     old[..8].copy_from_slice(b"WBDEMCK3");
     assert_eq!(State::decode(&old).unwrap(), disks);
 }
