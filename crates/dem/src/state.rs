@@ -262,6 +262,7 @@ impl State {
             mass_kg: take(&self.mass_kg, order),
             fixed: take(&self.fixed, order),
             imposed_vx_m_s: take(&self.imposed_vx_m_s, order),
+            vertical_held: take(&self.vertical_held, order),
             rotation_locked: take(&self.rotation_locked, order),
             fx_n: take(&self.fx_n, order),
             fy_n: take(&self.fy_n, order),
