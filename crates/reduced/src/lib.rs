@@ -86,7 +86,7 @@ mod params;
 mod rng;
 
 pub use fit::{ForceFit, ForceRow, ForceSample, fit_force_law, fit_force_rows};
-pub use model::{Model, PassObserver, PassRecord, RunSummary, WheelTrack, relax_periodic};
+pub use model::{Kernel, Model, PassObserver, PassRecord, RunSummary, WheelTrack, relax_periodic};
 pub use params::{ForceLaw, ReducedParams, WheelShape};
 
 /// What can go wrong.

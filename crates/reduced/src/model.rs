@@ -101,6 +101,27 @@ pub struct Model {
     track: WheelTrack,
     window: Vec<f64>,
     flux: Vec<f64>,
+    /// `window[k] - contour[k - 1]`, kept from the contact search for the
+    /// flux (the same difference, computed once).
+    overlap: Vec<f64>,
+    /// `2 dx`, the central difference's span.
+    two_dx: f64,
+    /// Which step runs (see [`Kernel`]).
+    kernel: Kernel,
+}
+
+/// Which implementation of a step runs. Both give bit-identical runs
+/// (test `fast_kernel_is_bit_identical_to_the_reference`); the reference
+/// is kept as the plain statement of the step that the fast one is checked
+/// and benchmarked against (`examples/reduced_speed.rs`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Kernel {
+    /// Loops split so that the compiler vectorises them, the two repose
+    /// sweeps interleaved and started at the first steep slope (default).
+    #[default]
+    Fast,
+    /// One loop per stage, as the equations read.
+    Reference,
 }
 
 impl Model {
@@ -160,6 +181,9 @@ impl Model {
             track: WheelTrack::default(),
             window: vec![0.0; 2 * half + 3],
             flux: vec![0.0; 2 * half + 3],
+            overlap: vec![0.0; 2 * half + 3],
+            two_dx: 2.0 * dx,
+            kernel: Kernel::Fast,
             p,
         };
         relax_periodic(&mut m.h, m.tan_repose * m.dx);
@@ -173,6 +197,12 @@ impl Model {
         m.y = reach - z0.min(r);
         m.reach_prev = reach;
         Ok(m)
+    }
+
+    /// Selects the step's implementation (default [`Kernel::Fast`]); the
+    /// run does not depend on it.
+    pub fn set_kernel(&mut self, kernel: Kernel) {
+        self.kernel = kernel;
     }
 
     pub fn params(&self) -> &ReducedParams {
@@ -254,7 +284,10 @@ impl Model {
         let mut impulse = 0.0;
         let mut contact_steps = 0usize;
         for s in 0..n {
-            let (force, z) = self.step(s);
+            let (force, z) = match self.kernel {
+                Kernel::Fast => self.step(s),
+                Kernel::Reference => self.step_reference(s),
+            };
             impulse += force;
             if z > 0.0 {
                 contact_steps += 1;
@@ -272,11 +305,74 @@ impl Model {
         (impulse / n as f64, contact_steps as f64 / n as f64, sweeps)
     }
 
+    /// [`Model::step_reference`], computing the same numbers in the same
+    /// order of operations (so runs are bit-identical) in less time:
+    /// - the overlap `h - contour` is computed once, for the contact
+    ///   search and for the flux;
+    /// - the flux is computed without branches over the contact span, so
+    ///   its three divisions run two at a time (`divpd`) instead of one
+    ///   at a time behind a branch (the wheel is in contact over most of
+    ///   its window: 120 of 135 cells on the paper scene);
+    /// - the two repose sweeps run interleaved ([`relax_open_twice`]).
+    fn step(&mut self, i: usize) -> (f64, f64) {
+        let n = self.h.len();
+        let w = 2 * self.half + 3;
+        let first = (i + n - self.half - 1) % n;
+        gather(&self.h, first, &mut self.window);
+        for ((o, hv), c) in self.overlap[1..w - 1]
+            .iter_mut()
+            .zip(&self.window[1..w - 1])
+            .zip(&self.contour)
+        {
+            *o = hv - c;
+        }
+        let reach = max4(&self.overlap[1..w - 1]);
+        let rise = (reach - self.reach_prev) / self.dt;
+        self.reach_prev = reach;
+        let force = self.vertical(reach, rise);
+        let y = self.y;
+        // Contact span: first and last cell with z = overlap - y > 0.
+        let Some(lo) = (1..w - 1).find(|&k| self.overlap[k] - y > 0.0) else {
+            return (force, reach - self.y);
+        };
+        let hi = (lo..w - 1)
+            .rev()
+            .find(|&k| self.overlap[k] - y > 0.0)
+            .unwrap_or(lo);
+        let c = self.p.flux_coefficient;
+        let (two_dx, tan, cap) = (self.two_dx, self.tan_repose, self.max_slope_factor);
+        let before = &self.window[lo - 1..hi];
+        let after = &self.window[lo + 1..hi + 2];
+        for (((q, o), b), a) in self.flux[lo..=hi]
+            .iter_mut()
+            .zip(&self.overlap[lo..=hi])
+            .zip(before)
+            .zip(after)
+        {
+            let z = o - y;
+            let slope = (a - b) / two_dx;
+            let d = 1.0 + slope / tan;
+            let f = if d * cap <= 1.0 { cap } else { 1.0 / d };
+            let flux = c * z * f;
+            *q = if z > 0.0 { flux } else { 0.0 };
+        }
+        self.flux[lo - 1] = 0.0;
+        self.flux[hi + 1] = 0.0;
+        for k in lo..=hi + 1 {
+            self.window[k] -= self.flux[k] - self.flux[k - 1];
+        }
+        let a = lo.saturating_sub(2);
+        let b = (hi + 3).min(w - 1);
+        relax_open_twice(&mut self.window[a..=b], self.tan_repose * self.dx);
+        scatter(&mut self.h, (first + a) % n, &self.window[a..=b]);
+        (force, reach - self.y)
+    }
+
     /// One step with the wheel's axle over cell `i`: vertical dynamics
     /// under the force law, then the flux `q = c z v` moves sand forward
     /// under the wheel, then local slopes relax. Returns the mean force
     /// over the step and the penetration depth at its end.
-    fn step(&mut self, i: usize) -> (f64, f64) {
+    fn step_reference(&mut self, i: usize) -> (f64, f64) {
         let n = self.h.len();
         let w = 2 * self.half + 3;
         // Window: cells i - half - 1 ..= i + half + 1; contour index k - 1.
@@ -437,6 +533,61 @@ fn relax_open(h: &mut [f64], max_drop: f64) {
     }
 }
 
+/// The pair `(left, right)` of one sweep of [`relax_open`]: the two
+/// heights after it. `copysign` gives the same number as the
+/// multiplication by `signum` (the half-excess is positive and finite)
+/// without a multiply on the sweep's serial chain.
+#[inline(always)]
+fn relax_pair(left: f64, right: f64, max_drop: f64) -> (f64, f64) {
+    let d = right - left;
+    let excess = d.abs() - max_drop;
+    if excess > 0.0 {
+        let e = (0.5 * excess).copysign(d);
+        (left + e, right - e)
+    } else {
+        (left, right)
+    }
+}
+
+/// `relax_open` twice, with the same result (the same operations on the
+/// same values), in less time:
+/// - pairs before the first steep one are left alone by the first sweep
+///   and, but for the pair just before it, by the second;
+/// - the second sweep's pair `(j - 1, j)` needs cell `j` only once the
+///   first sweep is done with it, after its pair `(j, j + 1)`: so the two
+///   sweeps run one pair apart in one loop, two serial chains the
+///   processor overlaps instead of one after the other (the sweeps were
+///   a quarter of a step);
+/// - the cell each chain carries to its next pair stays in a register
+///   (`c1`, `c2`) instead of going through memory, and each cell is
+///   stored once, when both sweeps are done with it.
+fn relax_open_twice(h: &mut [f64], max_drop: f64) {
+    let pairs = h.len().saturating_sub(1);
+    let Some(first) = h
+        .windows(2)
+        .position(|p| (p[1] - p[0]).abs() - max_drop > 0.0)
+    else {
+        return;
+    };
+    // c1: the left cell of the first sweep's next pair; c2: the second's.
+    let mut c1 = h[first];
+    let mut c2 = h[first.saturating_sub(1)];
+    for j in first..pairs {
+        let (done_by_first, next) = relax_pair(c1, h[j + 1], max_drop);
+        c1 = next;
+        if j == 0 {
+            c2 = done_by_first;
+        } else {
+            let (left, right) = relax_pair(c2, done_by_first, max_drop);
+            h[j - 1] = left;
+            c2 = right;
+        }
+    }
+    let (left, right) = relax_pair(c2, c1, max_drop);
+    h[pairs - 1] = left;
+    h[pairs] = right;
+}
+
 /// `max_k (h[k] - contour[k])`: the height the wheel's lowest point would
 /// have when just touching the bed. Four running maxima instead of one, so
 /// the comparisons do not wait on each other (the serial chain was a sixth
@@ -452,6 +603,21 @@ fn contact_reach(h: &[f64], contour: &[f64]) -> f64 {
     }
     for (hv, cv) in hs.remainder().iter().zip(cs.remainder()) {
         best[0] = best[0].max(hv - cv);
+    }
+    best[0].max(best[1]).max(best[2].max(best[3]))
+}
+
+/// `max_k v[k]` in four running maxima, as [`contact_reach`].
+fn max4(v: &[f64]) -> f64 {
+    let mut best = [f64::NEG_INFINITY; 4];
+    let mut chunks = v.chunks_exact(4);
+    for c in &mut chunks {
+        for lane in 0..4 {
+            best[lane] = best[lane].max(c[lane]);
+        }
+    }
+    for x in chunks.remainder() {
+        best[0] = best[0].max(*x);
     }
     best[0].max(best[1]).max(best[2].max(best[3]))
 }

@@ -174,3 +174,46 @@ fn bad_parameters_name_the_field() {
     .unwrap_err();
     assert!(e.to_string().contains("flux_coefficient"), "{e}");
 }
+
+/// Every pass (bed, wheel track, force, relaxation) of the fast step
+/// equals the reference step's to the bit, below onset, above it (deep
+/// contact, long avalanches) and with the flat-bottomed square wheel.
+#[test]
+fn fast_kernel_is_bit_identical_to_the_reference() {
+    for (speed, shape, passes) in [
+        (1.0, WheelShape::Disk, 5),
+        (3.5, WheelShape::Disk, 40),
+        (2.5, WheelShape::Square, 10),
+    ] {
+        let p = ReducedParams {
+            wheel_shape: shape,
+            initial_roughness_m: 1e-3,
+            ..small(speed)
+        };
+        let record = |kernel: Kernel| {
+            let mut m = Model::new(&p).unwrap();
+            m.set_kernel(kernel);
+            let mut out = Vec::new();
+            m.run(passes, &mut |r: &PassRecord<'_>| {
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                out.push((
+                    bits(r.height_m),
+                    bits(&r.wheel.z_m),
+                    bits(&r.wheel.force_n),
+                    r.mean_force_n.to_bits(),
+                    r.relax_moves,
+                ));
+                ControlFlow::Continue(())
+            });
+            out
+        };
+        let fast = record(Kernel::Fast);
+        let reference = record(Kernel::Reference);
+        assert_eq!(fast.len(), passes as usize);
+        for (k, (a, b)) in fast.iter().zip(&reference).enumerate() {
+            assert!(a == b, "{speed} m/s {shape:?}: pass {k} differs");
+        }
+        // The bed moved: the comparison is not of two frozen beds.
+        assert_ne!(fast[0].0, fast[passes as usize - 1].0);
+    }
+}
