@@ -3,7 +3,7 @@
 //! The model is linear in its coefficients, `F = delta rho v^2 z + mu rho
 //! g z^2` (PRL 2007, Eq. 1, for a penetrating wheel), so the fit is a 2x2
 //! least-squares problem. Residuals are relative, `(F_fit - F) / F`:
-//! measurements at different wheel masses span a decade of force and each
+//! measurements at different speeds and depths span a decade of force and each
 //! should count the same.
 
 use crate::ReducedError;

@@ -54,13 +54,13 @@
 //!
 //! `delta` and `mu` are dimensionless, so a fit on the DEM's bed (2D
 //! density of its disks) carries over to the rig's sand (3D density times
-//! wheel width). `washboard calibrate reduced` measures them on DEM rides
-//! and fits them ([`fit`]); with its default grid the fit comes out
-//! unphysical (negative `mu`, `docs/reduced_calibration.log`) because the
-//! DEM wheel rides on grain impacts with mean penetrations of hundredths
-//! of a millimetre, or digs in by several grains: the continuum depth `z`
-//! of the law is not resolved by 8 mm grains under a 100 mm wheel. The
-//! defaults of [`ForceLaw`] are therefore our choice, not a calibration;
+//! wheel width). `washboard calibrate reduced` measures the lift on the
+//! DEM wheel dragged at imposed depths and speeds and fits them ([`fit`]);
+//! with its default grid both come out positive but the fit is refused
+//! (rms relative residual 0.61, `docs/reduced_calibration.log`): the DEM
+//! lift grows with speed but barely with depth at depths of a quarter of
+//! a grain to two grains, which Eq. 1 does not describe. The defaults of
+//! [`ForceLaw`] are therefore our choice, not a calibration;
 //! `c`, the flux coefficient, is not calibrated either.
 //!
 //! # Use

@@ -27,15 +27,16 @@ pub enum WheelShape {
 /// `dz/dt = 0` the plastic term is a yield force, like Coulomb friction:
 /// any value up to `mu rho g z^2` that stops the penetration (the model
 /// resolves it so; see [`crate::Model`]). `delta` and `mu` are the paper's
-/// geometric factors. `washboard calibrate reduced` fits them to DEM rides
-/// ([`crate::fit`]), but its default run gives an unphysical fit (negative
-/// `mu`; `docs/reduced_calibration.log`): the DEM wheel is carried by grain
-/// impacts at penetrations far below a grain diameter. The defaults are
-/// therefore our choice, not a calibration.
+/// geometric factors. `washboard calibrate reduced` fits them to the lift
+/// on the DEM wheel dragged at imposed depths and speeds ([`crate::fit`]),
+/// but its fit is refused (`docs/reduced_calibration.log`): the DEM lift
+/// barely grows with the depth (a quarter of a grain to two grains), so
+/// the law's form leaves residuals of 60 %. The defaults are therefore
+/// our choice, not a calibration.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ForceLaw {
     /// `delta`, the dynamic coefficient (dimensionless). Default 0.40 (our
-    /// choice: the default calibration's fit is unphysical, see above).
+    /// choice: the calibration's fit is refused, see above).
     pub dynamic: f64,
     /// `mu`, the plastic coefficient (dimensionless). Default 25.0 (our
     /// choice, as `delta`).

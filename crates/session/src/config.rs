@@ -559,7 +559,7 @@ pub struct ReducedConfig {
     /// Calibration file of the force law (written by `washboard calibrate
     /// reduced`), relative to this file. Default: none, which uses the
     /// coefficients of `washboard_reduced::ForceLaw::default()` (our
-    /// choice: the default calibration's fit is unphysical, see the README).
+    /// choice: the calibration's fit is refused, see the README).
     #[serde(default)]
     pub calibration: Option<PathBuf>,
     /// `c` in the sand flux `q = c z v` pushed by the wheel; not
