@@ -44,8 +44,8 @@ enum What {
 /// errors and residuals, and writes them with the DEM parameters to OUTPUT
 /// (TOML), which a reduced scene names with `calibration = "..."`, when
 /// the fit is physical (both coefficients positive, rms relative residual
-/// at most --max-rms-residual). The default grid takes several minutes on
-/// two cores (a slow wheel needs many steps to travel its distance).
+/// at most --max-rms-residual). The default grid takes about 2 minutes on
+/// two cores, most of it the slow wheels (many steps for their distance).
 #[derive(Debug, clap::Args)]
 struct ReducedArgs {
     /// Calibration file to write.
