@@ -968,6 +968,22 @@ fn table_bytes(dir: &Path) -> Vec<(String, Vec<u8>)> {
     .collect()
 }
 
+/// Every wheel-track sample of a session: the height of the wheel's
+/// lowest point and whether it touches the bed.
+fn wheel_heights_and_contacts(session: &Session) -> Vec<(f64, bool)> {
+    session
+        .rotations
+        .iter()
+        .flat_map(|r| {
+            r.wheel
+                .z_m
+                .iter()
+                .copied()
+                .zip(r.wheel.in_contact.iter().copied())
+        })
+        .collect()
+}
+
 #[test]
 fn run_passes_writes_one_rotation_per_pass_with_the_wheel_track() {
     let tmp = tempfile::tempdir().unwrap();
@@ -1005,17 +1021,7 @@ fn run_passes_writes_one_rotation_per_pass_with_the_wheel_track() {
     }
     // The light wheel hops, but it rides on the bed: it touches it in
     // some samples and never sinks to the floor or flies off.
-    let all: Vec<(f64, bool)> = session
-        .rotations
-        .iter()
-        .flat_map(|r| {
-            r.wheel
-                .z_m
-                .iter()
-                .copied()
-                .zip(r.wheel.in_contact.iter().copied())
-        })
-        .collect();
+    let all = wheel_heights_and_contacts(&session);
     assert!(all.iter().any(|&(_, c)| c));
     assert!(
         all.iter().all(|&(z, _)| (0.005..0.08).contains(&z)),
@@ -1077,17 +1083,7 @@ fn the_square_wheel_runs_is_killed_resumes_bit_identically_and_is_analysed_and_d
     }
     // Its bottom face rides on the 3 d bed (24 mm): touching it in some
     // samples, never below half the bed nor far above it.
-    let z: Vec<(f64, bool)> = session
-        .rotations
-        .iter()
-        .flat_map(|r| {
-            r.wheel
-                .z_m
-                .iter()
-                .copied()
-                .zip(r.wheel.in_contact.iter().copied())
-        })
-        .collect();
+    let z = wheel_heights_and_contacts(&session);
     assert!(z.iter().any(|&(_, c)| c));
     assert!(z.iter().all(|&(z, _)| (0.012..0.06).contains(&z)), "{z:?}");
     // Killed after two passes and resumed: the same tables.
