@@ -190,8 +190,7 @@ impl Washboard {
         let mut grains = bed.to_grain_inits();
         // Highest grain top under the wheel's footprint |x| < R.
         let d = params.grain.diameter_m;
-        let n = ((l / (0.25 * d)).round() as usize).max(4);
-        let prof = bed.surface_profile_grid(n);
+        let prof = settled_surface(bed, params);
         let top = prof
             .x_m
             .iter()
@@ -364,6 +363,14 @@ impl Washboard {
             wall_s: wall.elapsed().as_secs_f64(),
         })
     }
+}
+
+/// The settled bed's surface on a grid of a quarter grain diameter: what
+/// a wheel is placed on (on its highest point under the footprint when
+/// free, below its mean when held at a depth).
+fn settled_surface(bed: &Simulation, params: &DemParams) -> Profile {
+    let n = ((params.sim.length_m / (0.25 * params.grain.diameter_m)).round() as usize).max(4);
+    bed.surface_profile_grid(n)
 }
 
 #[cfg(test)]

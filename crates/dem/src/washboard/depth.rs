@@ -3,7 +3,7 @@
 //!
 //! At an imposed depth the wheel's lowest point is kept `depth_m` below
 //! the settled bed's mean surface (the mean of the engine's surface
-//! profile, [`Profile`]): its vertical velocity is zero and no force moves
+//! profile, [`Profile`](crate::observe::Profile)): its vertical velocity is zero and no force moves
 //! it vertically ([`Simulation::set_vertical_held`]), its horizontal
 //! velocity is imposed as in a free run, and it stays free to rotate, like
 //! the free wheel (so the force measured is the force on that wheel,
@@ -14,9 +14,8 @@
 //! front of it the bed is undisturbed, and the first wheel diameter or so
 //! of travel is the transient of building the bow it pushes.
 
-use super::{Washboard, WheelParams};
+use super::{Washboard, WheelParams, settled_surface};
 use crate::error::DemError;
-use crate::observe::Profile;
 use crate::sim::{DemParams, Simulation};
 
 /// How the wheel moves vertically.
@@ -151,14 +150,6 @@ impl Washboard {
             samples: n,
         })
     }
-}
-
-/// The settled bed's surface on a grid of a quarter grain diameter (the
-/// grid [`Washboard::new`] places the wheel on).
-fn settled_surface(bed: &Simulation, params: &DemParams) -> Profile {
-    let l = params.sim.length_m;
-    let n = ((l / (0.25 * params.grain.diameter_m)).round() as usize).max(4);
-    bed.surface_profile_grid(n)
 }
 
 #[cfg(test)]
