@@ -22,7 +22,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use washboard_dem::{
     BedParams, DemParams, ForceWindow, Simulation, Washboard, WheelParams, WheelVertical, make_bed,
 };
-use washboard_reduced::{ForceFit, ForceRow, fit_force_rows};
+use washboard_reduced::{ForceFit, ForceSample, fit_force_law};
 use washboard_session::config::{ForceLawFit, ForceMeasurement, ReducedCalibration};
 
 /// Calibrate a model's coefficients from DEM measurements.
@@ -245,11 +245,17 @@ fn reduced(args: ReducedArgs) -> anyhow::Result<()> {
     }
     bar.finish_and_clear();
     let wall_s = started.elapsed().as_secs_f64();
-    let rows: Vec<ForceRow> = drags
+    let samples: Vec<ForceSample> = drags
         .iter()
-        .map(|r| force_row(r.speed_m_s, r.depth_m, r.window.fz_n, rho, g))
+        .map(|r| ForceSample {
+            z_m: r.depth_m,
+            speed_m_s: r.speed_m_s,
+            force_n: r.window.fz_n,
+            rho_kg_m2: rho,
+            gravity_m_s2: g,
+        })
         .collect();
-    let fit = fit_force_rows(&rows).context("fitting the force law")?;
+    let fit = fit_force_law(&samples).context("fitting the force law")?;
     print_table(&drags, &fit, d);
     println!(
         "fit: delta = {:.4} +- {:.4}, mu = {:.3} +- {:.3}, rms relative residual {:.3} ({} drags, {:.0} s of wall time)",
@@ -343,15 +349,6 @@ fn bed_density(bed: &Simulation, params: &DemParams, surface_m: f64) -> f64 {
         })
         .sum();
     mass / (params.sim.length_m * surface_m)
-}
-
-/// One equation of the fit: Eq. 1 with unit coefficients at `(v, z)`.
-fn force_row(v: f64, z: f64, lift_n: f64, rho: f64, g: f64) -> ForceRow {
-    ForceRow {
-        dynamic_n: rho * v * v * z,
-        plastic_n: rho * g * z * z,
-        force_n: lift_n,
-    }
 }
 
 /// Why a fit is not written, if it is not.
