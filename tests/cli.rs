@@ -1467,3 +1467,107 @@ fn calibrate_reduced_drags_the_wheel_and_writes_a_calibration_a_scene_reads() {
     ]);
     assert!(bad.contains("--depths: -1"), "{bad}");
 }
+
+/// `--wheel-grain-ratio` shrinks the grains under the same wheel: at 25
+/// the grains are 4 mm instead of 8, the time step (t_c/50 of the lightest
+/// pair, t_c growing as sqrt(m) and m as d^2) halves, the same bed in
+/// metres holds four times the grains, and depths given in mm or wheel
+/// radii are the same metres at both sizes. Tiny beds and windows, one
+/// speed; read from the printed bed line and table, which come before the
+/// fit's gate (a one-speed fit of such short windows may well be refused).
+#[test]
+fn calibrate_reduced_scales_the_grains_and_the_time_step_with_the_wheel_grain_ratio() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cal = tmp.path().join("cal.toml");
+    let run = |ratio: &str, unit: &str, depths: &str, length_d: &str, thickness_d: &str| {
+        let out = washboard(&[
+            "calibrate",
+            "reduced",
+            "-o",
+            s(&cal),
+            "--force",
+            "--wheel-grain-ratio",
+            ratio,
+            "--depth-unit",
+            unit,
+            "--depths",
+            depths,
+            "--speeds",
+            "3",
+            "--length-diameters",
+            length_d,
+            "--thickness-diameters",
+            thickness_d,
+            "--settle-wheel-diameters",
+            "0.3",
+            "--measure-wheel-diameters",
+            "0.5",
+        ]);
+        let stdout = String::from_utf8(out.stdout).unwrap();
+        let stderr = String::from_utf8(out.stderr).unwrap();
+        assert!(stdout.contains("fit: delta = "), "{stdout}\n{stderr}");
+        // "bed: N grains of D mm (...) ...; dt T us"
+        let bed = stderr.lines().find(|l| l.starts_with("bed: ")).unwrap();
+        let word_before = |what: &str| -> f64 {
+            let head = &bed[..bed.find(what).unwrap()];
+            head.split_whitespace().last().unwrap().parse().unwrap()
+        };
+        let grains = word_before(" grains of");
+        let d_mm = word_before(" mm (");
+        let dt_us = word_before(" us");
+        // Table rows: speed, z in d, z in mm, z/R, ...
+        let rows: Vec<Vec<f64>> = stdout
+            .lines()
+            .skip(1)
+            .take_while(|l| !l.starts_with("fit:"))
+            .map(|l| l.split_whitespace().map(|w| w.parse().unwrap()).collect())
+            .collect();
+        (grains, d_mm, dt_us, rows)
+    };
+    // The same 288 mm x 40 mm bed, in grain diameters at each size.
+    let (n12, d12, dt12, rows12) = run("12.5", "mm", "2,4,6", "36", "5");
+    let (n25, d25, dt25, rows25) = run("25", "wheel-radii", "0.04,0.08,0.12", "72", "10");
+    assert_eq!((d12, d25), (8.0, 4.0));
+    let grains = n25 / n12;
+    assert!(grains > 3.6 && grains < 4.4, "{n12} and {n25} grains");
+    // Exactly 1/2 for the same lightest grain relative to the mean; the
+    // two beds draw their lightest grain from +-20 % independently.
+    let dt = dt25 / dt12;
+    assert!(dt > 0.45 && dt < 0.55, "dt {dt12} and {dt25} us");
+    assert_eq!(rows12.len(), 3);
+    assert_eq!(rows25.len(), 3);
+    for ((a, b), z_mm) in rows12.iter().zip(&rows25).zip([2.0, 4.0, 6.0]) {
+        assert_eq!((a[2], b[2]), (z_mm, z_mm), "{a:?} {b:?}");
+        assert_eq!(a[1], z_mm / 8.0);
+        assert_eq!(b[1], z_mm / 4.0);
+        // The lift column: the wheel is in the bed.
+        assert!(a[5] > 0.0 && b[5] > 0.0, "{a:?} {b:?}");
+    }
+    // Bad values are named before any DEM work.
+    let bad = fails(&[
+        "calibrate",
+        "reduced",
+        "-o",
+        s(&cal),
+        "--force",
+        "--wheel-grain-ratio",
+        "2",
+    ]);
+    assert!(bad.contains("--wheel-grain-ratio: 2"), "{bad}");
+    // 32 mm under the default 80 mm bed is fine at 50 (the bed keeps its
+    // size in metres), 48 mm is more than half of it.
+    let deep = fails(&[
+        "calibrate",
+        "reduced",
+        "-o",
+        s(&cal),
+        "--force",
+        "--wheel-grain-ratio",
+        "50",
+        "--depth-unit",
+        "mm",
+        "--depths",
+        "8,48",
+    ]);
+    assert!(deep.contains("--depths: the deepest, 48.00 mm"), "{deep}");
+}

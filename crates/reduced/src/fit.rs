@@ -126,6 +126,119 @@ pub fn fit_force_rows(input: &[ForceRow]) -> Result<ForceFit, ReducedError> {
     })
 }
 
+/// A power law through measurements, `F = A v^a z^b`, fitted by least
+/// squares on `ln F` (so, like the force-law fit, every measurement counts
+/// the same whatever its size). It says how the force grows with depth
+/// without assuming Eq. 1's form: Eq. 1 wants `b` between 1 (the dynamic
+/// term) and 2 (the plastic term).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PowerLawFit {
+    /// `ln A`, with `F` in N, `v` in m/s and `z` in m.
+    pub log_prefactor: f64,
+    /// `a`: the exponent of the speed.
+    pub speed_exponent: f64,
+    /// `b`: the exponent of the depth.
+    pub depth_exponent: f64,
+    /// Standard errors of `a` and `b` (from the residual variance).
+    pub speed_exponent_stderr: f64,
+    pub depth_exponent_stderr: f64,
+    /// Root mean square of the residuals of `ln F`.
+    pub rms_log_residual: f64,
+}
+
+/// Fits `F = A v^a z^b` to the samples with positive force and depth;
+/// needs at least four, at two speeds and two depths or more, and speeds
+/// and depths that vary independently (a grid).
+pub fn fit_power_law(samples: &[ForceSample]) -> Result<PowerLawFit, ReducedError> {
+    let rows: Vec<([f64; 3], f64)> = samples
+        .iter()
+        .filter(|s| s.force_n > 0.0 && s.z_m > 0.0 && s.speed_m_s > 0.0 && s.force_n.is_finite())
+        .map(|s| ([1.0, s.speed_m_s.ln(), s.z_m.ln()], s.force_n.ln()))
+        .filter(|(x, y)| x.iter().all(|v| v.is_finite()) && y.is_finite())
+        .collect();
+    if rows.len() < 4 {
+        return Err(ReducedError::Fit(format!(
+            "{} samples with positive force and depth; a power law in speed and depth needs at least 4",
+            rows.len()
+        )));
+    }
+    // Normal equations (X^T X) c = X^T y, solved through the inverse,
+    // which also gives the standard errors.
+    let mut xtx = [[0.0; 3]; 3];
+    let mut xty = [0.0; 3];
+    for (x, y) in &rows {
+        for i in 0..3 {
+            xty[i] += x[i] * y;
+            for j in 0..3 {
+                xtx[i][j] += x[i] * x[j];
+            }
+        }
+    }
+    let Some(inv) = invert3(&xtx) else {
+        return Err(ReducedError::Fit(
+            "the samples cannot separate the speed and depth exponents (one speed, one depth, or both varying together)"
+                .into(),
+        ));
+    };
+    let c: Vec<f64> = (0..3)
+        .map(|i| (0..3).map(|j| inv[i][j] * xty[j]).sum())
+        .collect();
+    let ss: f64 = rows
+        .iter()
+        .map(|(x, y)| (c[0] * x[0] + c[1] * x[1] + c[2] * x[2] - y).powi(2))
+        .sum();
+    let sigma2 = ss / (rows.len() - 3) as f64;
+    Ok(PowerLawFit {
+        log_prefactor: c[0],
+        speed_exponent: c[1],
+        depth_exponent: c[2],
+        speed_exponent_stderr: (sigma2 * inv[1][1]).sqrt(),
+        depth_exponent_stderr: (sigma2 * inv[2][2]).sqrt(),
+        rms_log_residual: (ss / rows.len() as f64).sqrt(),
+    })
+}
+
+/// Least-squares slope of `ln y` against `ln x` over the points with both
+/// positive (`F ~ z^b` at one speed); `None` with fewer than two distinct
+/// `x`.
+pub fn log_log_slope(points: &[(f64, f64)]) -> Option<f64> {
+    let logs: Vec<(f64, f64)> = points
+        .iter()
+        .filter(|(x, y)| *x > 0.0 && *y > 0.0 && x.is_finite() && y.is_finite())
+        .map(|(x, y)| (x.ln(), y.ln()))
+        .collect();
+    let n = logs.len() as f64;
+    let mx = logs.iter().map(|p| p.0).sum::<f64>() / n;
+    let my = logs.iter().map(|p| p.1).sum::<f64>() / n;
+    let sxx: f64 = logs.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    let sxy: f64 = logs.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    (logs.len() >= 2 && sxx > 1e-12).then(|| sxy / sxx)
+}
+
+/// Inverse of a symmetric 3x3 matrix by cofactors; `None` when it is
+/// singular to rounding.
+fn invert3(m: &[[f64; 3]; 3]) -> Option<[[f64; 3]; 3]> {
+    let cof = |i: usize, j: usize| {
+        let (r0, r1) = ((i + 1) % 3, (i + 2) % 3);
+        let (c0, c1) = ((j + 1) % 3, (j + 2) % 3);
+        m[r0][c0] * m[r1][c1] - m[r0][c1] * m[r1][c0]
+    };
+    let det: f64 = (0..3).map(|j| m[0][j] * cof(0, j)).sum();
+    let scale: f64 = (0..3).map(|i| m[i][i]).product();
+    if det.is_nan() || det.abs() <= 1e-10 * scale.abs() {
+        return None;
+    }
+    let mut inv = [[0.0; 3]; 3];
+    for (i, row) in inv.iter_mut().enumerate() {
+        for (j, v) in row.iter_mut().enumerate() {
+            // Inverse = adjugate / det; the adjugate is the transposed
+            // cofactor matrix.
+            *v = cof(j, i) / det;
+        }
+    }
+    Some(inv)
+}
+
 #[cfg(test)]
 mod tests {
     #![allow(clippy::unwrap_used)]
@@ -192,5 +305,38 @@ mod tests {
             })
             .collect();
         assert!(fit_force_law(&same).is_err());
+    }
+
+    #[test]
+    fn the_power_law_recovers_known_exponents_and_refuses_one_speed() {
+        let samples: Vec<ForceSample> = [0.5, 1.0, 2.0, 3.0]
+            .iter()
+            .flat_map(|&v| {
+                [0.002, 0.004, 0.016].map(|z: f64| ForceSample {
+                    z_m: z,
+                    speed_m_s: v,
+                    force_n: 0.3 * v.powf(1.1) * z.powf(0.26),
+                    rho_kg_m2: 2.6,
+                    gravity_m_s2: 9.81,
+                })
+            })
+            .collect();
+        let p = fit_power_law(&samples).unwrap();
+        assert!((p.speed_exponent - 1.1).abs() < 1e-9, "{p:?}");
+        assert!((p.depth_exponent - 0.26).abs() < 1e-9, "{p:?}");
+        assert!((p.log_prefactor - 0.3_f64.ln()).abs() < 1e-9, "{p:?}");
+        assert!(p.rms_log_residual < 1e-9);
+        // Eq. 1 itself: between the two terms' exponents, 1 and 2.
+        let eq1 = fit_power_law(&synthetic(0.7, 12.0, 0.0)).unwrap();
+        assert!(
+            eq1.depth_exponent > 1.0 && eq1.depth_exponent < 2.0,
+            "{eq1:?}"
+        );
+        let one_speed: Vec<ForceSample> = samples[..3].to_vec();
+        assert!(fit_power_law(&one_speed).is_err());
+        let at_one_speed: Vec<(f64, f64)> = one_speed.iter().map(|s| (s.z_m, s.force_n)).collect();
+        let b = log_log_slope(&at_one_speed).unwrap();
+        assert!((b - 0.26).abs() < 1e-9, "{b}");
+        assert_eq!(log_log_slope(&at_one_speed[..1]), None);
     }
 }

@@ -85,7 +85,10 @@ mod model;
 mod params;
 mod rng;
 
-pub use fit::{ForceFit, ForceRow, ForceSample, fit_force_law, fit_force_rows};
+pub use fit::{
+    ForceFit, ForceRow, ForceSample, PowerLawFit, fit_force_law, fit_force_rows, fit_power_law,
+    log_log_slope,
+};
 pub use model::{Kernel, Model, PassObserver, PassRecord, RunSummary, WheelTrack, relax_periodic};
 pub use params::{ForceLaw, ReducedParams, WheelShape};
 

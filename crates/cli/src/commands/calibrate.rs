@@ -11,6 +11,10 @@
 //! front all the time, is `F_z = delta rho v^2 z + mu rho g z^2` (`rho`:
 //! the bed's 2D density), linear in `delta` and `mu`; the grid is fitted
 //! by least squares on relative residuals (`washboard_reduced::fit`).
+//! `--wheel-grain-ratio` keeps the wheel (100 mm, 5 g) and shrinks the
+//! grains under it, so the law can be measured with the bow made of many
+//! grains rather than a few; depths can be given in mm or wheel radii so
+//! that grain sizes are compared at the same depths.
 //! (This replaces riding the wheel freely: the light paper wheel hops on
 //! grain impacts and never resolves the continuum depth, so that fit gave
 //! a negative `mu`.)
@@ -22,7 +26,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use washboard_dem::{
     BedParams, DemParams, ForceWindow, Simulation, Washboard, WheelParams, WheelVertical, make_bed,
 };
-use washboard_reduced::{ForceFit, ForceSample, fit_force_law};
+use washboard_reduced::{ForceFit, ForceSample, fit_force_law, fit_power_law, log_log_slope};
 use washboard_session::config::{ForceLawFit, ForceMeasurement, ReducedCalibration};
 
 /// Calibrate a model's coefficients from DEM measurements.
@@ -46,6 +50,13 @@ enum What {
 /// the fit is physical (both coefficients positive, rms relative residual
 /// at most --max-rms-residual). The default grid takes about 2 minutes on
 /// two cores, most of it the slow wheels (many steps for their distance).
+///
+/// The wheel is always the paper's, 100 mm across and 5 g; the grains are
+/// --wheel-grain-ratio times smaller (8 mm by default) with the same 2D
+/// density, so a grain's mass goes as d^2, and the time step, t_c/50 of
+/// the lightest pair, as d. The cost of a drag goes about as the cube of
+/// the ratio (grains times steps): 25 costs 8 times the default, 50 64
+/// times.
 #[derive(Debug, clap::Args)]
 struct ReducedArgs {
     /// Calibration file to write.
@@ -55,15 +66,30 @@ struct ReducedArgs {
     #[arg(long, value_delimiter = ',', default_value = "0.5,1,2,3")]
     speeds: Vec<f64>,
     /// Depths of the wheel's lowest point below the settled bed's mean
-    /// surface, in mean grain diameters, comma-separated.
+    /// surface, comma-separated, in --depth-unit (grain diameters by
+    /// default).
     #[arg(long, value_delimiter = ',', default_value = "0.25,0.5,1,2")]
     depths: Vec<f64>,
-    /// Length of the periodic bed, in mean grain diameters.
-    #[arg(long, default_value_t = 64.0)]
-    length_diameters: f64,
-    /// Bed thickness, in mean grain diameters.
-    #[arg(long, default_value_t = 10.0)]
-    thickness_diameters: f64,
+    /// Unit of --depths: mean grain diameters, millimetres or wheel radii
+    /// (50 mm). Give mm or wheel-radii to compare grain sizes at the same
+    /// depths.
+    #[arg(long, value_enum, default_value_t = DepthUnit::GrainDiameters)]
+    depth_unit: DepthUnit,
+    /// Wheel diameter in mean grain diameters. The wheel stays 100 mm and
+    /// 5 g; the grain diameter is 100 mm divided by this (8 mm at 12.5,
+    /// the paper's).
+    #[arg(long, default_value_t = WHEEL_DIAMETER_RATIO)]
+    wheel_grain_ratio: f64,
+    /// Length of the periodic bed, in mean grain diameters. Default: 5.12
+    /// wheel diameters (512 mm; 64 grain diameters at the default ratio).
+    #[arg(long)]
+    length_diameters: Option<f64>,
+    /// Bed thickness, in mean grain diameters. Default: 0.8 wheel
+    /// diameters (80 mm; 10 grain diameters at the default ratio). It must
+    /// be at least twice the deepest depth and leave at least 3 grains
+    /// under the wheel.
+    #[arg(long)]
+    thickness_diameters: Option<f64>,
     /// Distance the wheel travels before measuring (transient), in wheel
     /// diameters.
     #[arg(long, default_value_t = 1.0)]
@@ -97,6 +123,40 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 /// grains' 2D density.
 const WHEEL_DIAMETER_RATIO: f64 = 12.5;
 const WHEEL_DENSITY_RATIO: f64 = 0.2;
+/// Default bed, in grain diameters at the paper's ratio (scaled with the
+/// ratio, so the bed keeps its size in metres: 512 mm by 80 mm).
+const PAPER_LENGTH_DIAMETERS: f64 = 64.0;
+const PAPER_THICKNESS_DIAMETERS: f64 = 10.0;
+/// Grains under the deepest point of the wheel, at least: fewer and the
+/// floor, not the bed, holds the wheel up.
+const MIN_GRAINS_UNDER_WHEEL: f64 = 3.0;
+/// A smaller wheel is not a big body of the engine (its radius must
+/// exceed twice the median grain radius) and no longer a wheel on a bed.
+const MIN_WHEEL_GRAIN_RATIO: f64 = 4.0;
+
+/// Unit of `--depths`.
+#[derive(Debug, Clone, Copy, PartialEq, clap::ValueEnum)]
+enum DepthUnit {
+    /// Mean grain diameters.
+    GrainDiameters,
+    /// Millimetres.
+    Mm,
+    /// Wheel radii (50 mm).
+    WheelRadii,
+}
+
+impl DepthUnit {
+    /// Metres per unit, for grains of mean diameter `d_m` under a wheel of
+    /// diameter `wheel_m`.
+    fn metres(self, d_m: f64, wheel_m: f64) -> f64 {
+        match self {
+            DepthUnit::GrainDiameters => d_m,
+            DepthUnit::Mm => 1e-3,
+            DepthUnit::WheelRadii => 0.5 * wheel_m,
+        }
+    }
+}
+
 /// Force samples per window: every 5 steps, i.e. 10 per collision time at
 /// the default `dt = t_c / 50`, so each grain impact is sampled.
 const SAMPLE_EVERY_STEPS: u64 = 5;
@@ -129,9 +189,22 @@ fn reduced(args: ReducedArgs) -> anyhow::Result<()> {
     }
     check_list("speeds", &args.speeds, |v| v > 0.0, "a positive speed")?;
     check_list("depths", &args.depths, |v| v > 0.0, "a positive depth")?;
+    let ratio = args.wheel_grain_ratio;
+    if !(ratio.is_finite() && ratio >= MIN_WHEEL_GRAIN_RATIO) {
+        bail!(
+            "--wheel-grain-ratio: {ratio} must be at least {MIN_WHEEL_GRAIN_RATIO} (the wheel must be several grains across)"
+        );
+    }
+    let scale = ratio / WHEEL_DIAMETER_RATIO;
+    let length_diameters = args
+        .length_diameters
+        .unwrap_or(PAPER_LENGTH_DIAMETERS * scale);
+    let thickness_diameters = args
+        .thickness_diameters
+        .unwrap_or(PAPER_THICKNESS_DIAMETERS * scale);
     for (name, v) in [
-        ("length-diameters", args.length_diameters),
-        ("thickness-diameters", args.thickness_diameters),
+        ("length-diameters", length_diameters),
+        ("thickness-diameters", thickness_diameters),
         ("measure-wheel-diameters", args.measure_wheel_diameters),
         ("max-rms-residual", args.max_rms_residual),
     ] {
@@ -145,18 +218,37 @@ fn reduced(args: ReducedArgs) -> anyhow::Result<()> {
             args.settle_wheel_diameters
         );
     }
-    let max_depth = args.depths.iter().fold(0.0_f64, |a, &b| a.max(b));
-    if max_depth > 0.5 * args.thickness_diameters {
-        bail!(
-            "--depths: {max_depth} diameters is more than half the {} diameter bed; thicken it with --thickness-diameters",
-            args.thickness_diameters
-        );
-    }
     let travel = args.settle_wheel_diameters + args.measure_wheel_diameters;
     let mut params = DemParams::default();
+    // The paper's wheel, sized on the paper's grains: 100 mm, 5 g.
+    let paper_wheel = WheelParams::relative(
+        params.grain.diameter_m,
+        params.grain.areal_density_kg_m2,
+        WHEEL_DIAMETER_RATIO,
+        WHEEL_DENSITY_RATIO,
+        1.0,
+    );
+    let wheel_d = paper_wheel.diameter_m;
+    // `scale` is exactly 1 at the default ratio, so the default run is the
+    // paper's grains to the bit.
+    params.grain.diameter_m /= scale;
     let d = params.grain.diameter_m;
-    let wheel_d = WHEEL_DIAMETER_RATIO * d;
-    params.sim.length_m = args.length_diameters * d;
+    let depths_m: Vec<f64> = args
+        .depths
+        .iter()
+        .map(|&z| z * args.depth_unit.metres(d, wheel_d))
+        .collect();
+    let max_depth_m = depths_m.iter().fold(0.0_f64, |a, &b| a.max(b));
+    let thickness_m = thickness_diameters * d;
+    if max_depth_m > 0.5 * thickness_m || max_depth_m > thickness_m - MIN_GRAINS_UNDER_WHEEL * d {
+        bail!(
+            "--depths: the deepest, {:.2} mm ({:.2} grain diameters), needs a bed at least twice as thick and {MIN_GRAINS_UNDER_WHEEL} grains thicker; the bed is {:.2} mm ({thickness_diameters} grain diameters): thicken it with --thickness-diameters",
+            max_depth_m * 1e3,
+            max_depth_m / d,
+            thickness_m * 1e3
+        );
+    }
+    params.sim.length_m = length_diameters * d;
     if travel * wheel_d > params.sim.length_m - 2.0 * wheel_d {
         bail!(
             "the wheel would travel {:.2} m, more than one pass of the {:.2} m box less two wheel diameters: lengthen --length-diameters or shorten the distances",
@@ -165,7 +257,7 @@ fn reduced(args: ReducedArgs) -> anyhow::Result<()> {
         );
     }
     let bed = BedParams {
-        thickness_diameters: args.thickness_diameters,
+        thickness_diameters,
         seed: args.seed,
         ..BedParams::default()
     };
@@ -181,28 +273,25 @@ fn reduced(args: ReducedArgs) -> anyhow::Result<()> {
     let surface_m = settled.surface_profile(d / 8.0).mean_m();
     let rho = bed_density(&settled, &params, surface_m);
     let g = -params.sim.gravity_m_s2[1];
-    let paper_wheel = WheelParams::relative(
-        d,
-        params.grain.areal_density_kg_m2,
-        WHEEL_DIAMETER_RATIO,
-        WHEEL_DENSITY_RATIO,
-        1.0,
-    );
+    let dt = settled.dt_s();
     if !args.quiet {
         eprintln!(
-            "bed: {} grains, surface at {:.1} mm, 2D density {rho:.3} kg/m^2; wheel {:.0} mm, {:.2} g",
+            "bed: {} grains of {:.2} mm ({:.0} mm x {:.0} mm), surface at {:.1} mm, 2D density {rho:.3} kg/m^2; wheel {:.0} mm ({ratio} grains), {:.2} g; dt {:.3} us",
             report.free_grains,
+            d * 1e3,
+            params.sim.length_m * 1e3,
+            thickness_m * 1e3,
             surface_m * 1e3,
             wheel_d * 1e3,
-            paper_wheel.mass_kg * 1e3
+            paper_wheel.mass_kg * 1e3,
+            dt * 1e6
         );
     }
     let grid: Vec<(f64, f64)> = args
         .speeds
         .iter()
-        .flat_map(|&v| args.depths.iter().map(move |&z| (v, z * d)))
+        .flat_map(|&v| depths_m.iter().map(move |&z| (v, z)))
         .collect();
-    let dt = settled.dt_s();
     let steps_of = |distance_m: f64, v: f64| (distance_m / v / dt).ceil() as u64;
     let total: u64 = grid
         .iter()
@@ -236,6 +325,21 @@ fn reduced(args: ReducedArgs) -> anyhow::Result<()> {
         let window = drag(&settled, &params, &wheel, z, settle, measure).with_context(|| {
             format!("the DEM drag at {v} m/s, {:.2} grain diameters deep", z / d)
         })?;
+        if !args.quiet {
+            // Each drag as it ends, so a long run's log holds what it has
+            // measured even if it is stopped.
+            bar.suspend(|| {
+                eprintln!(
+                    "drag {}/{}: v = {v} m/s, z = {:.2} mm: lift {:.2} mN, drag {:.2} mN ({:.0} s)",
+                    i + 1,
+                    grid.len(),
+                    z * 1e3,
+                    window.fz_n * 1e3,
+                    -window.fx_n * 1e3,
+                    started.elapsed().as_secs_f64()
+                )
+            });
+        }
         drags.push(Drag {
             speed_m_s: v,
             depth_m: z,
@@ -256,7 +360,7 @@ fn reduced(args: ReducedArgs) -> anyhow::Result<()> {
         })
         .collect();
     let fit = fit_force_law(&samples).context("fitting the force law")?;
-    print_table(&drags, &fit, d);
+    print_table(&drags, &fit, d, wheel_d);
     println!(
         "fit: delta = {:.4} +- {:.4}, mu = {:.3} +- {:.3}, rms relative residual {:.3} ({} drags, {:.0} s of wall time)",
         fit.dynamic,
@@ -267,6 +371,7 @@ fn reduced(args: ReducedArgs) -> anyhow::Result<()> {
         drags.len(),
         wall_s
     );
+    print_power_law(&samples, &args.speeds);
     if let Some(why) = unphysical(&fit, args.max_rms_residual) {
         bail!("the fit is not physical ({why}); not written");
     }
@@ -285,9 +390,11 @@ fn reduced(args: ReducedArgs) -> anyhow::Result<()> {
     put("friction", params.contact.friction);
     put("gravity_m_s2", g);
     put("wheel_diameter_m", wheel_d);
+    put("wheel_grain_ratio", ratio);
+    put("dt_s", dt);
     put("wheel_mass_kg", paper_wheel.mass_kg);
     put("bed_length_m", params.sim.length_m);
-    put("bed_thickness_diameters", args.thickness_diameters);
+    put("bed_thickness_diameters", thickness_diameters);
     put("bed_surface_m", surface_m);
     put("bed_density_kg_m2", rho);
     put("settle_wheel_diameters", args.settle_wheel_diameters);
@@ -368,18 +475,28 @@ fn unphysical(fit: &ForceFit, max_rms: f64) -> Option<String> {
     }
 }
 
-fn print_table(drags: &[Drag], fit: &ForceFit, d: f64) {
+fn print_table(drags: &[Drag], fit: &ForceFit, d: f64, wheel_d: f64) {
     println!(
-        "{:>6} {:>6} {:>7} {:>8} {:>8} {:>13} {:>8} {:>8} {:>9}",
-        "v m/s", "z d", "z mm", "contact", "lift mN", "halves mN", "drag mN", "fit mN", "residual"
+        "{:>6} {:>6} {:>7} {:>6} {:>8} {:>8} {:>13} {:>8} {:>8} {:>9}",
+        "v m/s",
+        "z d",
+        "z mm",
+        "z/R",
+        "contact",
+        "lift mN",
+        "halves mN",
+        "drag mN",
+        "fit mN",
+        "residual"
     );
     for (r, res) in drags.iter().zip(&fit.relative_residuals) {
         let w = &r.window;
         println!(
-            "{:>6.2} {:>6.2} {:>7.2} {:>8.2} {:>8.2} {:>6.2} {:>6.2} {:>8.2} {:>8.2} {:>+9.3}",
+            "{:>6.2} {:>6.2} {:>7.2} {:>6.3} {:>8.2} {:>8.2} {:>6.2} {:>6.2} {:>8.2} {:>8.2} {:>+9.3}",
             r.speed_m_s,
             r.depth_m / d,
             r.depth_m * 1e3,
+            r.depth_m / (0.5 * wheel_d),
             w.contact_fraction,
             w.fz_n * 1e3,
             w.fz_halves_n[0] * 1e3,
@@ -388,6 +505,42 @@ fn print_table(drags: &[Drag], fit: &ForceFit, d: f64) {
             w.fz_n * (1.0 + res) * 1e3,
             res
         );
+    }
+}
+
+/// How the lift grows with speed and depth, whatever the law: a power
+/// law through the grid, and the depth exponent at each speed (Eq. 1
+/// wants it between 1 and 2).
+fn print_power_law(samples: &[ForceSample], speeds: &[f64]) {
+    match fit_power_law(samples) {
+        Ok(p) => println!(
+            "power law: lift ~ v^{:.2} z^{:.2} (+- {:.2}, {:.2}; rms log residual {:.3})",
+            p.speed_exponent,
+            p.depth_exponent,
+            p.speed_exponent_stderr,
+            p.depth_exponent_stderr,
+            p.rms_log_residual
+        ),
+        Err(e) => println!("power law: not determined ({e})"),
+    }
+    let mut at_speed = Vec::new();
+    let mut seen: Vec<f64> = Vec::new();
+    for &v in speeds {
+        if seen.contains(&v) {
+            continue;
+        }
+        seen.push(v);
+        let points: Vec<(f64, f64)> = samples
+            .iter()
+            .filter(|s| s.speed_m_s == v)
+            .map(|s| (s.z_m, s.force_n))
+            .collect();
+        if let Some(b) = log_log_slope(&points) {
+            at_speed.push(format!("z^{b:.2} at {v} m/s"));
+        }
+    }
+    if !at_speed.is_empty() {
+        println!("depth exponent at each speed: {}", at_speed.join(", "));
     }
 }
 
