@@ -166,6 +166,7 @@ fn main() {
     let opts = PassOptions {
         samples_per_pass: 6000,
         profile_points: 12_000,
+        ..PassOptions::default()
     };
     let passes = if quick { 1 } else { 2 };
     let mut walls = Vec::new();

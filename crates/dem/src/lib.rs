@@ -99,7 +99,8 @@
 //!
 //! [`Washboard`] puts the wheel on a settled bed and runs it pass after
 //! pass ([`Washboard::run_pass`]: wheel track with the bed's force on the
-//! wheel, surface profile on the even grid at the end of the pass); pass
+//! wheel, surface profile on the even grid, by default each point half a box
+//! behind the wheel as the rig's laser reads it); pass
 //! boundaries are step numbers, so a run continued from a [`State`]
 //! written at a boundary is bit-identical. `examples/dem_washboard.rs`
 //! measures the active zone and projects the paper's and the table's
@@ -175,5 +176,6 @@ pub use params::{
 pub use sim::{ContactRecord, DemParams, GrainInit, RunSummary, Simulation};
 pub use state::State;
 pub use washboard::{
-    ForceWindow, Pass, PassOptions, Washboard, WheelParams, WheelSample, WheelShape, WheelVertical,
+    ForceWindow, Pass, PassOptions, ProfileTiming, Washboard, WheelParams, WheelSample, WheelShape,
+    WheelVertical,
 };

@@ -17,8 +17,9 @@
 //! Each pass yields the wheel track (samples at fixed step numbers within
 //! the pass: time since the pass began, wheel x, height of its lowest
 //! point, whether it touches a grain, and the force the bed exerts on it)
-//! and the surface profile at the end of the pass on the even grid
-//! `x_i = i L / n` (surface definition: [`Profile`]).
+//! and the surface profile on the even grid `x_i = i L / n` (surface
+//! definition: [`Profile`]), taken as [`ProfileTiming`] says: by default
+//! each point half a box behind the wheel, as the rig's laser sees the bed.
 
 use std::time::Instant;
 
@@ -94,6 +95,27 @@ impl WheelParams {
     }
 }
 
+/// When a pass's surface profile is taken.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ProfileTiming {
+    /// Each point `x` is taken when the wheel is half a box ahead of it
+    /// (at `x + L/2`), the bed that far from the wheel at rest again. This
+    /// is how the rig sees its bed: the laser is fixed in the lab frame at
+    /// a fixed angle from the wheel's arm, so it reads every point of the
+    /// track the same time after the wheel went over it. The profile is
+    /// assembled from [`PassOptions::profile_strips`] strips, each from the
+    /// surface at the middle of its own stretch of the pass; the wheel has
+    /// gone over the points in `[0, L/2)` once more than those in
+    /// `[L/2, L)`, as the points a rig's laser reads late in a rotation
+    /// have been passed once more than those it read early. Default.
+    #[default]
+    BehindWheel,
+    /// The whole profile at the end of the pass, the wheel at `x = 0`:
+    /// its footprint, the heap a square pushes and the grains in flight
+    /// around it (left out of the surface, so a hole) are in the profile.
+    PassEnd,
+}
+
 /// What each pass records.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PassOptions {
@@ -103,6 +125,13 @@ pub struct PassOptions {
     /// Points of the surface profile on the grid `x_i = i L / n`.
     /// Default 1024.
     pub profile_points: usize,
+    /// When the profile is taken. Default [`ProfileTiming::BehindWheel`].
+    pub profile_timing: ProfileTiming,
+    /// Strips the behind-the-wheel profile is assembled from (each costs
+    /// one surface computation, O(grains)). Default 64: each strip is
+    /// then taken within `L/128` of wheel travel of its nominal time, a
+    /// small fraction of a pass.
+    pub profile_strips: usize,
 }
 
 impl Default for PassOptions {
@@ -110,6 +139,8 @@ impl Default for PassOptions {
         PassOptions {
             samples_per_pass: 1000,
             profile_points: 1024,
+            profile_timing: ProfileTiming::default(),
+            profile_strips: 64,
         }
     }
 }
@@ -142,7 +173,7 @@ pub struct Pass {
     pub duration_s: f64,
     /// Wheel speed (m/s).
     pub speed_m_s: f64,
-    /// Surface profile at the end of the pass.
+    /// Surface profile of the pass (when taken: [`PassOptions::profile_timing`]).
     pub profile: Profile,
     /// The wheel along the pass.
     pub track: Vec<WheelSample>,
@@ -325,6 +356,24 @@ impl Washboard {
         })
     }
 
+    /// Takes, from the surface now, the profile points half a box behind
+    /// the wheel, within half a strip (`L / (2 strips)`) of it.
+    fn take_strip(&self, heights: &mut [Option<f64>], strips: u64) -> Result<(), DemError> {
+        let l = self.sim.params().sim.length_m;
+        let behind_m = self.sim.grain(self.wheel)?.x_m - 0.5 * l;
+        let half_strip_m = 0.5 * l / strips as f64;
+        let now = self.sim.surface_profile_grid(heights.len());
+        for ((h, &x), &z) in heights.iter_mut().zip(&now.x_m).zip(&now.height_m) {
+            // Distance from the point to half a box behind the wheel, on
+            // the ring; the first strip to reach a point keeps it.
+            let d = (x - behind_m).rem_euclid(l);
+            if h.is_none() && d.min(l - d) <= half_strip_m {
+                *h = Some(z);
+            }
+        }
+        Ok(())
+    }
+
     /// Runs the current pass to its end; `progress` gets the fraction of
     /// the pass done after every sample.
     pub fn run_pass(
@@ -339,26 +388,59 @@ impl Washboard {
         let t0 = self.sim.time_s() - (self.sim.steps() - b0) as f64 * dt;
         let span = b1 - b0;
         let samples = opts.samples_per_pass.max(1) as u64;
+        let strips = match opts.profile_timing {
+            ProfileTiming::BehindWheel => opts.profile_strips.max(1) as u64,
+            ProfileTiming::PassEnd => 0,
+        };
         let mut track = Vec::with_capacity(samples as usize);
-        for i in 0..samples {
-            let target = b0 + i * span / samples;
+        let mut strip_heights: Vec<Option<f64>> = vec![None; opts.profile_points.max(1)];
+        let (mut next_sample, mut next_strip) = (0u64, 0u64);
+        loop {
+            // Track samples at `i span / samples`, strips at their middles,
+            // `(j + 1/2) span / strips`, in step order.
+            let sample_at = (next_sample < samples).then(|| b0 + next_sample * span / samples);
+            let strip_at =
+                (next_strip < strips).then(|| b0 + (2 * next_strip + 1) * span / (2 * strips));
+            let Some(target) = [sample_at, strip_at].into_iter().flatten().min() else {
+                break;
+            };
             let now = self.sim.steps();
-            if target < now {
-                continue;
+            // A run resumed inside a pass skips what came before its step.
+            let reached = target >= now;
+            if reached {
+                self.sim.run_steps(target - now)?;
             }
-            self.sim.run_steps(target - now)?;
-            track.push(self.sample(t0)?);
-            progress((target - b0) as f64 / span as f64);
+            if sample_at == Some(target) {
+                if reached {
+                    track.push(self.sample(t0)?);
+                    progress((target - b0) as f64 / span as f64);
+                }
+                next_sample += 1;
+            }
+            if strip_at == Some(target) {
+                if reached {
+                    self.take_strip(&mut strip_heights, strips)?;
+                }
+                next_strip += 1;
+            }
         }
         let now = self.sim.steps();
         self.sim.run_steps(b1 - now)?;
         progress(1.0);
+        // Points no strip covered (a pass resumed in its middle) are taken
+        // now, at the end of the pass.
+        let mut profile = self.sim.surface_profile_grid(opts.profile_points);
+        for (h, s) in profile.height_m.iter_mut().zip(&strip_heights) {
+            if let Some(s) = s {
+                *h = *s;
+            }
+        }
         Ok(Pass {
             index: k,
             start_t_s: t0,
             duration_s: span as f64 * dt,
             speed_m_s: self.speed,
-            profile: self.sim.surface_profile_grid(opts.profile_points),
+            profile,
             track,
             wall_s: wall.elapsed().as_secs_f64(),
         })
@@ -408,6 +490,7 @@ mod tests {
         let opts = PassOptions {
             samples_per_pass: 50,
             profile_points: 64,
+            ..PassOptions::default()
         };
         let mut last = 0.0;
         let pass = wb.run_pass(&opts, &mut |f| last = f).unwrap();
@@ -466,6 +549,7 @@ mod tests {
         let opts = PassOptions {
             samples_per_pass: 10,
             profile_points: 32,
+            ..PassOptions::default()
         };
         let mut a = Washboard::new(&bed, &p, &wheel(&p)).unwrap();
         a.run_pass(&opts, &mut |_| {}).unwrap();
@@ -484,6 +568,55 @@ mod tests {
         assert_eq!(pa.track, pb.track);
         assert_eq!(a.sim().state(), b.sim().state());
         assert!(a.sim().frozen_count() > 0, "the active zone froze nothing");
+    }
+
+    #[test]
+    fn behind_wheel_profile_is_taken_half_a_box_behind_and_leaves_the_run_unchanged() {
+        let (bed, p) = small_bed(40.0);
+        let at = |timing| PassOptions {
+            samples_per_pass: 20,
+            profile_points: 80,
+            profile_timing: timing,
+            profile_strips: 17,
+        };
+        let mut a = Washboard::new(&bed, &p, &wheel(&p)).unwrap();
+        let mut b = Washboard::new(&bed, &p, &wheel(&p)).unwrap();
+        let pa = a
+            .run_pass(&at(ProfileTiming::BehindWheel), &mut |_| {})
+            .unwrap();
+        let pb = b
+            .run_pass(&at(ProfileTiming::PassEnd), &mut |_| {})
+            .unwrap();
+        // Taking the strips splits the steps differently; the run must not
+        // notice.
+        assert_eq!(pa.track, pb.track);
+        assert_eq!(a.sim().state(), b.sim().state());
+        assert_eq!(pa.profile.x_m, pb.profile.x_m);
+        // Each point is the surface when the wheel was nearest half a box
+        // ahead of it, at the middle of one of the strips: rebuilt here by
+        // stepping a third run to every strip's middle.
+        let mut c = Washboard::new(&bed, &p, &wheel(&p)).unwrap();
+        let (span, strips) = (c.pass_start_step(1), 17u64);
+        let l = p.sim.length_m;
+        let mut seen = Vec::new();
+        for j in 0..strips {
+            c.advance((2 * j + 1) * span / (2 * strips) - c.sim().steps())
+                .unwrap();
+            let x = c.sim().grain(c.wheel_id()).unwrap().x_m;
+            seen.push((x, c.sim().surface_profile_grid(80).height_m));
+        }
+        let ring = |d: f64| {
+            let d = d.rem_euclid(l);
+            d.min(l - d)
+        };
+        for (i, &x) in pa.profile.x_m.iter().enumerate() {
+            let (_, nearest) = seen
+                .iter()
+                .min_by(|u, v| ring(x + 0.5 * l - u.0).total_cmp(&ring(x + 0.5 * l - v.0)))
+                .unwrap();
+            assert_eq!(pa.profile.height_m[i], nearest[i], "point {i} at x = {x}");
+        }
+        assert_ne!(pa.profile.height_m, pb.profile.height_m);
     }
 
     #[test]

@@ -340,6 +340,7 @@ fn the_square_wheel_rides_the_bed_without_rotating_and_resumes_bit_identically()
     let opts = PassOptions {
         samples_per_pass: 40,
         profile_points: 64,
+        ..PassOptions::default()
     };
     let id = a.wheel_id();
     let side = a.sim().square_side_m(id).unwrap().unwrap();

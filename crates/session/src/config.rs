@@ -98,6 +98,17 @@ impl TableConfig {
     }
 }
 
+/// When a DEM pass's bed profile is taken (`[dem] profile`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ProfileTiming {
+    /// Each point half a box behind the wheel (default).
+    #[default]
+    BehindWheel,
+    /// The whole bed at the end of the pass.
+    PassEnd,
+}
+
 /// Shape of the wheel. The paper also ran a non-rotating square.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -466,6 +477,14 @@ pub struct DemConfig {
     /// per half mean grain diameter of wheel travel (at least 100).
     #[serde(default)]
     pub samples_per_pass: Option<u32>,
+    /// Runs counted in passes: when each pass's bed profile is taken.
+    /// `behind_wheel`: every point when the wheel is half a box ahead of
+    /// it, as the rig's laser (fixed at an angle from the wheel's arm)
+    /// reads its bed; `pass_end`: the whole bed at the end of the pass,
+    /// the wheel's footprint and the grains in flight around it included.
+    /// Default: `behind_wheel`.
+    #[serde(default)]
+    pub profile: ProfileTiming,
     /// Level 2 of the model hierarchy: integrate only the grains within a
     /// window around the wheel or still moving (see the DEM crate's
     /// `ActiveZoneParams`). Default: false (the full DEM).

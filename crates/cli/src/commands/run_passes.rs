@@ -2,7 +2,8 @@
 //! the periodic bed, one session rotation per pass, a checkpoint after
 //! every pass so a killed run resumes (`--resume`) into the same session.
 //!
-//! Per pass the session gets: the bed profile at the end of the pass on the
+//! Per pass the session gets: the bed profile of the pass (`[dem] profile`:
+//! each point half a box behind the wheel, or all at the pass end) on the
 //! even grid `x_i = i L / n` (n = L / (d/4), d the mean grain diameter;
 //! the surface is the top of the highest resting grain over each point, see
 //! `washboard_dem::Profile`), the wheel track (time since the pass began,
@@ -26,9 +27,12 @@ use std::time::Instant;
 use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use washboard_dem::{
-    ActiveZoneParams, DemParams, Pass, PassOptions, State, Washboard, WheelParams, WheelShape,
+    ActiveZoneParams, DemParams, Pass, PassOptions, ProfileTiming, State, Washboard, WheelParams,
+    WheelShape,
 };
-use washboard_session::config::{DemConfig, WheelShape as ConfigShape};
+use washboard_session::config::{
+    DemConfig, ProfileTiming as ConfigTiming, WheelShape as ConfigShape,
+};
 use washboard_session::{
     BedProfile, Event, EventKind, RigConfig, Rotation, RunParameters, Session, SessionWriter,
     Status, WheelTrack,
@@ -82,6 +86,11 @@ fn pass_options(dem: &DemConfig) -> PassOptions {
             .map(|s| s as usize)
             .unwrap_or_else(|| ((l / (0.5 * d)).round() as usize).max(100)),
         profile_points: ((l / (0.25 * d)).round() as usize).max(16),
+        profile_timing: match dem.profile {
+            ConfigTiming::BehindWheel => ProfileTiming::BehindWheel,
+            ConfigTiming::PassEnd => ProfileTiming::PassEnd,
+        },
+        ..PassOptions::default()
     }
 }
 
