@@ -175,11 +175,15 @@ fn finish(
         let y = g.pos[i][1];
         let [vx, vy, om] = g.vp[i];
         let wx = &mut c.wall_xi[k];
-        // A body more than a radius away from a wall cannot have touched it
-        // on the previous step, so its spring there is already zero: skip
-        // reading it (saves memory traffic for the bulk of the bed).
+        // Read for every body (a stream the prefetcher follows), though
+        // only the few near a wall use it: read only for those, the sparse
+        // loads miss the cache in a bed larger than it. A body more than a
+        // radius away from a wall cannot have touched it on the previous
+        // step, so its spring there is already zero and the test on the
+        // spring first changes nothing but the memory access.
+        let w = *wx;
         if let Some(yf) = g.floor_y
-            && y - yf < 2.0 * ri
+            && (w[0] != 0.0 || y - yf < 2.0 * ri)
         {
             let delta = ri - (y - yf);
             if delta > 0.0 {
@@ -194,7 +198,7 @@ fn finish(
             }
         }
         if let Some(yc) = g.ceiling_y
-            && yc - y < 2.0 * ri
+            && (w[1] != 0.0 || yc - y < 2.0 * ri)
         {
             let delta = ri - (yc - y);
             if delta > 0.0 {

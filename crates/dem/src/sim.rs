@@ -136,7 +136,12 @@ pub struct Simulation {
     y_held: Vec<bool>,
     rot_locked: Vec<bool>,
     wall_xi: Vec<[f64; 2]>,
-    ncontact: Vec<u32>,
+    /// Contacts per body (grains and walls) at the last step, counted when
+    /// first asked for after a step (see `contact_counts`): counting costs
+    /// about a force pass, which runs of a few steps between looks (a big
+    /// bed in a benchmark, a wheel advanced a few steps at a time) would
+    /// otherwise pay on every `run_steps` call.
+    ncontact: std::sync::OnceLock<Vec<u32>>,
     acc: Vec<[f64; 3]>,
     partial: Vec<[f64; 3]>,
     n_small: usize,
@@ -468,7 +473,7 @@ impl Simulation {
         permute(&mut self.y_held, &order);
         permute(&mut self.rot_locked, &order);
         permute(&mut self.wall_xi, &order);
-        permute(&mut self.ncontact, &order);
+        self.ncontact = std::sync::OnceLock::new();
         for (k, &id) in self.id.iter().enumerate() {
             self.index_of[id as usize] = k as u32;
         }
@@ -639,7 +644,7 @@ impl Simulation {
             },
             rot_locked: st.rotation_locked.clone(),
             wall_xi: vec![[0.0; 2]; n],
-            ncontact: vec![0; n],
+            ncontact: std::sync::OnceLock::new(),
             acc: vec![[0.0; 3]; n],
             partial: vec![[0.0; 3]; n],
             n_small,
@@ -1027,14 +1032,27 @@ impl Simulation {
         Some(([-f_n * nx - f_t * ny, -f_n * ny + f_t * nx, f_t], rs - d))
     }
 
-    /// Recounts contacts per body (grains and walls) from the last force
-    /// evaluation; done at the end of every `step`/`run_steps` call.
+    /// Forgets the contact counts (done at the end of every
+    /// `step`/`run_steps` call and at construction): they are recounted
+    /// from the state when next asked for. The count depends only on the
+    /// positions, the radii and the listed pairs, which nothing changes
+    /// between steps, so counting late gives what counting at the end of
+    /// the step would.
     fn refresh_contacts(&mut self) {
-        self.ncontact.iter_mut().for_each(|c| *c = 0);
+        self.ncontact = std::sync::OnceLock::new();
+    }
+
+    /// Contacts per body (grains and walls) at the last step.
+    fn contact_counts(&self) -> &[u32] {
+        self.ncontact.get_or_init(|| self.count_contacts())
+    }
+
+    fn count_contacts(&self) -> Vec<u32> {
+        let mut ncontact = vec![0u32; self.id.len()];
         for k in 0..self.nl.pj.len() {
             if self.slot_force(k).is_some() {
-                self.ncontact[self.nl.pi[k] as usize] += 1;
-                self.ncontact[self.nl.pj[k] as usize] += 1;
+                ncontact[self.nl.pi[k] as usize] += 1;
+                ncontact[self.nl.pj[k] as usize] += 1;
             }
         }
         let floor = match self.params.sim.floor {
@@ -1044,12 +1062,13 @@ impl Simulation {
         for k in 0..self.id.len() {
             let (r, y) = (self.wall_radius(k), self.pos[k][1]);
             if floor.is_some_and(|f| y - f < r) {
-                self.ncontact[k] += 1;
+                ncontact[k] += 1;
             }
             if self.params.sim.ceiling_y_m.is_some_and(|c| c - y < r) {
-                self.ncontact[k] += 1;
+                ncontact[k] += 1;
             }
         }
+        ncontact
     }
 
     fn step_inner(&mut self) -> Result<(), DemError> {
@@ -1296,7 +1315,7 @@ impl Simulation {
             fixed: &self.fixed,
             frozen: &self.frozen,
             force: &self.force,
-            contacts: &self.ncontact,
+            contacts: self.contact_counts(),
         }
     }
 
