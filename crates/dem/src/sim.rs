@@ -1059,13 +1059,13 @@ impl Simulation {
             Floor::Flat { y_m } => Some(y_m),
             Floor::None => None,
         };
-        for k in 0..self.id.len() {
+        for (k, count) in ncontact.iter_mut().enumerate() {
             let (r, y) = (self.wall_radius(k), self.pos[k][1]);
             if floor.is_some_and(|f| y - f < r) {
-                ncontact[k] += 1;
+                *count += 1;
             }
             if self.params.sim.ceiling_y_m.is_some_and(|c| c - y < r) {
-                ncontact[k] += 1;
+                *count += 1;
             }
         }
         ncontact
