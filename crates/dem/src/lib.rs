@@ -129,7 +129,9 @@
 //! ns per particle-step at 2,000 disks (a 0.8 MB working set, inside the
 //! 2 MB L2 cache), 38 at 10,000, 42 at 25,000 and 49 at 200,000 (streamed
 //! from memory): a spread of 1.40 against the 1.25 target (1.28 from
-//! 10,000 up). Settled beds keep their cell order; a bed stored in random
+//! 10,000 up); 1.31-1.40 (load average 5-6) once the wall springs were
+//! read as a stream and the contact counts made only when asked for, 37
+//! and 49 CPU ns at 2,000 and 200,000 disks. Settled beds keep their cell order; a bed stored in random
 //! order costs 1.6x (25,000) to 2.8x (200,000) more until the periodic
 //! re-sort ([`SimParams::resort_interval_steps`]) restores it. Two threads
 //! on the 25,000-disk bed: 1.95x one thread when the machine was otherwise
