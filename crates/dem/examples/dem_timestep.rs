@@ -1,6 +1,7 @@
 //! Speed against accuracy of the time step: for dt/t_c from 1/200 up to
 //! blow-up, the restitution error of a head-on collision (e = 0.5, mass
-//! ratios 1 and 5), the energy drift of an elastic frictionless gas, the
+//! ratios 1 and 5; also its worst case over where between two steps the
+//! contact begins, with a fixed partner too), the energy drift of an elastic frictionless gas, the
 //! stability of a settled bed, and the speed (steps per second and simulated
 //! seconds per wall second on the bed). Prints a table and writes a CSV.
 //!
@@ -17,7 +18,11 @@ use std::time::Instant;
 
 use washboard_dem::*;
 
-fn head_on(ratio_dt: f64, mass_ratio: f64) -> f64 {
+/// Relative restitution error of a head-on collision at `dt = ratio_dt
+/// t_c`; the contact begins `phase` (in `[0, 1)`) of a step later than
+/// at phase 0, so a sweep of phases finds the worst case a bed's random
+/// contact times meet.
+fn head_on(ratio_dt: f64, mass_ratio: f64, phase: f64) -> f64 {
     let mut p = DemParams::default();
     p.sim.length_m = 1.0;
     p.sim.gravity_m_s2 = [0.0, 0.0];
@@ -26,7 +31,11 @@ fn head_on(ratio_dt: f64, mass_ratio: f64) -> f64 {
     let r = 4.0e-3;
     let m = p.grain.mass_of_diameter(2.0 * r);
     let m_eff = m * mass_ratio * m / (m + mass_ratio * m);
-    p.sim.dt_s = Some(ratio_dt * p.contact.collision_time_s(m_eff));
+    let dt_s = ratio_dt * p.contact.collision_time_s(m_eff);
+    p.sim.dt_s = Some(dt_s);
+    // Closing at 0.8 m/s: a gap wider by 0.8 phase dt touches phase of a
+    // step later.
+    let later_m = 0.8 * phase * dt_s;
     let g = [
         GrainInit {
             x_m: 0.5 - r - 1e-4,
@@ -36,7 +45,7 @@ fn head_on(ratio_dt: f64, mass_ratio: f64) -> f64 {
             ..GrainInit::default()
         },
         GrainInit {
-            x_m: 0.5 + r + 1e-4,
+            x_m: 0.5 + r + 1e-4 + later_m,
             y_m: 0.5,
             radius_m: r,
             vx_m_s: -0.3,
@@ -48,12 +57,52 @@ fn head_on(ratio_dt: f64, mass_ratio: f64) -> f64 {
         return f64::NAN;
     };
     // Run until well past the contact.
-    let steps = ((4e-4 + 2.0 * 2e-4 / 0.8) / sim.dt_s()).ceil() as u64;
+    let steps = ((4e-4 + 2.0 * 2e-4 / 0.8) / sim.dt_s()).ceil() as u64 + 2;
     if sim.run_steps(steps).is_err() {
         return f64::NAN;
     }
     let (a, b) = (sim.grain(0).unwrap(), sim.grain(1).unwrap());
     let e = (b.vx_m_s - a.vx_m_s) / 0.8;
+    (e - 0.5).abs() / 0.5
+}
+
+/// Relative restitution error of a grain hitting a fixed one head-on at
+/// `dt = ratio_dt t_c` (`t_c` of the free grain's mass, the pair's
+/// reduced mass), the contact beginning `phase` of a step late.
+fn against_fixed(ratio_dt: f64, phase: f64) -> f64 {
+    let mut p = DemParams::default();
+    p.sim.length_m = 1.0;
+    p.sim.gravity_m_s2 = [0.0, 0.0];
+    p.sim.floor = Floor::None;
+    p.sim.force_dt = true;
+    let r = 4.0e-3;
+    let m = p.grain.mass_of_diameter(2.0 * r);
+    let dt_s = ratio_dt * p.contact.collision_time_s(m);
+    p.sim.dt_s = Some(dt_s);
+    let g = [
+        GrainInit {
+            x_m: 0.5 - r - 1e-4 - 0.5 * phase * dt_s,
+            y_m: 0.5,
+            radius_m: r,
+            vx_m_s: 0.5,
+            ..GrainInit::default()
+        },
+        GrainInit {
+            x_m: 0.5 + r,
+            y_m: 0.5,
+            radius_m: r,
+            fixed: true,
+            ..GrainInit::default()
+        },
+    ];
+    let Ok(mut sim) = Simulation::new(&g, &p) else {
+        return f64::NAN;
+    };
+    let steps = ((2e-4 + 2.0 * 2e-4 / 0.5) / sim.dt_s()).ceil() as u64 + 2;
+    if sim.run_steps(steps).is_err() {
+        return f64::NAN;
+    }
+    let e = -sim.grain(0).unwrap().vx_m_s / 0.5;
     (e - 0.5).abs() / 0.5
 }
 
@@ -176,18 +225,35 @@ fn main() -> Result<(), DemError> {
         1.0,
     ];
     let mut csv = String::from(
-        "dt_over_tc,restitution_rel_error_m1,restitution_rel_error_m5,gas_energy_rel_drift,gas_stable,bed_stable,steps_per_s,sim_s_per_wall_s\n",
+        "dt_over_tc,restitution_rel_error_m1,restitution_rel_error_m5,restitution_rel_error_worst_phase,gas_energy_rel_drift,gas_stable,bed_stable,steps_per_s,sim_s_per_wall_s\n",
     );
     println!(
-        "| dt/t_c | e error (m1) | e error (m5) | gas energy drift | gas stable | bed stable | steps/s (400 disks) | simulated s per wall s |"
+        "| dt/t_c | e error (m1) | e error (m5) | e error, worst of 16 phases (m1, m5, fixed) | gas energy drift | gas stable | bed stable | steps/s (400 disks) | simulated s per wall s |"
     );
-    println!("| ---: | ---: | ---: | ---: | :---: | :---: | ---: | ---: |");
+    println!("| ---: | ---: | ---: | ---: | ---: | :---: | :---: | ---: | ---: |");
     let mut limit = 0.0;
     let mut all_stable_so_far = true;
     let mut base_speed = None;
     for &r in ratios {
-        let e1 = head_on(r, 1.0);
-        let e5 = head_on(r, 5.0);
+        let e1 = head_on(r, 1.0, 0.0);
+        let e5 = head_on(r, 5.0, 0.0);
+        // Worst of 16 contact phases, mass ratios 1 and 5 and a fixed partner.
+        let worst = (0..16)
+            .flat_map(|k| {
+                let phase = k as f64 / 16.0;
+                [
+                    head_on(r, 1.0, phase),
+                    head_on(r, 5.0, phase),
+                    against_fixed(r, phase),
+                ]
+            })
+            .fold(0.0f64, |a, e| {
+                if a.is_nan() || e.is_nan() {
+                    f64::NAN
+                } else {
+                    a.max(e)
+                }
+            });
         let (drift, gas_ok) = gas_drift(r, gas_time);
         let (bed_ok, sps, simsps) = bed_run(&bed, &p, r, 0.05);
         let b = *base_speed.get_or_insert(simsps);
@@ -197,7 +263,7 @@ fn main() -> Result<(), DemError> {
             all_stable_so_far = false;
         }
         println!(
-            "| 1/{:.1} | {e1:.2e} | {e5:.2e} | {drift:.2e} | {} | {} | {sps:.3e} | {simsps:.3e} ({:.1}x) |",
+            "| 1/{:.1} | {e1:.2e} | {e5:.2e} | {worst:.2e} | {drift:.2e} | {} | {} | {sps:.3e} | {simsps:.3e} ({:.1}x) |",
             1.0 / r,
             if gas_ok { "yes" } else { "no" },
             if bed_ok { "yes" } else { "no" },
@@ -205,7 +271,7 @@ fn main() -> Result<(), DemError> {
         );
         writeln!(
             csv,
-            "{r:.6},{e1:.6e},{e5:.6e},{drift:.6e},{},{},{sps:.6e},{simsps:.6e}",
+            "{r:.6},{e1:.6e},{e5:.6e},{worst:.6e},{drift:.6e},{},{},{sps:.6e},{simsps:.6e}",
             gas_ok as u8, bed_ok as u8
         )
         .unwrap();

@@ -230,10 +230,11 @@ fn restitution_off_a_face_is_e_within_one_percent() {
         ("top", [0.0, -1.0], [0.3 + 0.2 * h, 0.5 + h + R]),
         ("left", [1.0, 0.0], [0.3 - h - R, 0.5 - 0.4 * h]),
     ];
-    // The contact's start and end fall between steps, which costs up to
-    // about dt / t_c in e (1.3 % at the default t_c / 50 for some gaps,
-    // the same for a disk on a fixed disk: it is the engine's, not the
-    // square's); at t_c / 200 every start phase is within 1 %.
+    // The contact's start and end fall between steps, which here costs up
+    // to about dt / t_c in e (1.3 % at the default t_c / 50 for some
+    // gaps; a disk on a free or fixed disk stays at 1.6e-3 whatever the
+    // phase, see the dem_timestep example); at t_c / 200 every start
+    // phase is within 1 %.
     for (name, dir, at) in faces {
         for gap in [1.0e-4, 1.37e-4, 2.0e-4, 2.71e-4] {
             let m = bounce(dir, at, gap, 200.0);

@@ -149,12 +149,19 @@ pub(crate) fn dem_timestep(csv: &Csv) -> anyhow::Result<XyChart> {
             Marker::Square,
         ),
         (
+            "restitution_rel_error_worst_phase",
+            "restitution error, worst contact phase",
+            Marker::Cross,
+        ),
+        (
             "gas_energy_rel_drift",
             "energy drift, elastic gas",
             Marker::Triangle,
         ),
     ]
     .into_iter()
+    // Files written before the phase sweep have no worst-phase column.
+    .filter(|(name, _, _)| csv.header.iter().any(|h| h == name))
     .enumerate()
     {
         c.series.push(
