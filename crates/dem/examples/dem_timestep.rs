@@ -19,10 +19,12 @@ use std::time::Instant;
 use washboard_dem::*;
 
 /// Relative restitution error of a head-on collision at `dt = ratio_dt
-/// t_c`; the contact begins `phase` (in `[0, 1)`) of a step later than
-/// at phase 0, so a sweep of phases finds the worst case a bed's random
-/// contact times meet.
-fn head_on(ratio_dt: f64, mass_ratio: f64, phase: f64) -> f64 {
+/// t_c` (`t_c` of the pair's reduced mass) of a grain at 0.5 m/s with a
+/// partner `mass_ratio` times as heavy coming at 0.3 m/s, or with a fixed
+/// one (`None`). The contact begins `phase` (in `[0, 1)`) of a step later
+/// than at phase 0, so a sweep of phases finds the worst case a bed's
+/// random contact times meet.
+fn head_on(ratio_dt: f64, mass_ratio: Option<f64>, phase: f64) -> f64 {
     let mut p = DemParams::default();
     p.sim.length_m = 1.0;
     p.sim.gravity_m_s2 = [0.0, 0.0];
@@ -30,12 +32,15 @@ fn head_on(ratio_dt: f64, mass_ratio: f64, phase: f64) -> f64 {
     p.sim.force_dt = true;
     let r = 4.0e-3;
     let m = p.grain.mass_of_diameter(2.0 * r);
-    let m_eff = m * mass_ratio * m / (m + mass_ratio * m);
+    let (m_eff, partner_v) = match mass_ratio {
+        Some(q) => (m * q * m / (m + q * m), -0.3),
+        None => (m, 0.0),
+    };
+    let closing = 0.5 - partner_v;
     let dt_s = ratio_dt * p.contact.collision_time_s(m_eff);
     p.sim.dt_s = Some(dt_s);
-    // Closing at 0.8 m/s: a gap wider by 0.8 phase dt touches phase of a
-    // step later.
-    let later_m = 0.8 * phase * dt_s;
+    // A gap wider by `closing phase dt` touches `phase` of a step later.
+    let later_m = closing * phase * dt_s;
     let g = [
         GrainInit {
             x_m: 0.5 - r - 1e-4,
@@ -48,8 +53,9 @@ fn head_on(ratio_dt: f64, mass_ratio: f64, phase: f64) -> f64 {
             x_m: 0.5 + r + 1e-4 + later_m,
             y_m: 0.5,
             radius_m: r,
-            vx_m_s: -0.3,
-            mass_kg: Some(mass_ratio * m),
+            vx_m_s: partner_v,
+            mass_kg: mass_ratio.map(|q| q * m),
+            fixed: mass_ratio.is_none(),
             ..GrainInit::default()
         },
     ];
@@ -57,52 +63,12 @@ fn head_on(ratio_dt: f64, mass_ratio: f64, phase: f64) -> f64 {
         return f64::NAN;
     };
     // Run until well past the contact.
-    let steps = ((4e-4 + 2.0 * 2e-4 / 0.8) / sim.dt_s()).ceil() as u64 + 2;
+    let steps = ((4e-4 + 2.0 * 2e-4 / closing) / sim.dt_s()).ceil() as u64 + 2;
     if sim.run_steps(steps).is_err() {
         return f64::NAN;
     }
     let (a, b) = (sim.grain(0).unwrap(), sim.grain(1).unwrap());
-    let e = (b.vx_m_s - a.vx_m_s) / 0.8;
-    (e - 0.5).abs() / 0.5
-}
-
-/// Relative restitution error of a grain hitting a fixed one head-on at
-/// `dt = ratio_dt t_c` (`t_c` of the free grain's mass, the pair's
-/// reduced mass), the contact beginning `phase` of a step late.
-fn against_fixed(ratio_dt: f64, phase: f64) -> f64 {
-    let mut p = DemParams::default();
-    p.sim.length_m = 1.0;
-    p.sim.gravity_m_s2 = [0.0, 0.0];
-    p.sim.floor = Floor::None;
-    p.sim.force_dt = true;
-    let r = 4.0e-3;
-    let m = p.grain.mass_of_diameter(2.0 * r);
-    let dt_s = ratio_dt * p.contact.collision_time_s(m);
-    p.sim.dt_s = Some(dt_s);
-    let g = [
-        GrainInit {
-            x_m: 0.5 - r - 1e-4 - 0.5 * phase * dt_s,
-            y_m: 0.5,
-            radius_m: r,
-            vx_m_s: 0.5,
-            ..GrainInit::default()
-        },
-        GrainInit {
-            x_m: 0.5 + r,
-            y_m: 0.5,
-            radius_m: r,
-            fixed: true,
-            ..GrainInit::default()
-        },
-    ];
-    let Ok(mut sim) = Simulation::new(&g, &p) else {
-        return f64::NAN;
-    };
-    let steps = ((2e-4 + 2.0 * 2e-4 / 0.5) / sim.dt_s()).ceil() as u64 + 2;
-    if sim.run_steps(steps).is_err() {
-        return f64::NAN;
-    }
-    let e = -sim.grain(0).unwrap().vx_m_s / 0.5;
+    let e = (b.vx_m_s - a.vx_m_s) / closing;
     (e - 0.5).abs() / 0.5
 }
 
@@ -235,17 +201,13 @@ fn main() -> Result<(), DemError> {
     let mut all_stable_so_far = true;
     let mut base_speed = None;
     for &r in ratios {
-        let e1 = head_on(r, 1.0, 0.0);
-        let e5 = head_on(r, 5.0, 0.0);
+        let e1 = head_on(r, Some(1.0), 0.0);
+        let e5 = head_on(r, Some(5.0), 0.0);
         // Worst of 16 contact phases, mass ratios 1 and 5 and a fixed partner.
         let worst = (0..16)
             .flat_map(|k| {
                 let phase = k as f64 / 16.0;
-                [
-                    head_on(r, 1.0, phase),
-                    head_on(r, 5.0, phase),
-                    against_fixed(r, phase),
-                ]
+                [Some(1.0), Some(5.0), None].map(|q| head_on(r, q, phase))
             })
             .fold(0.0f64, |a, e| {
                 if a.is_nan() || e.is_nan() {
