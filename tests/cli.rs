@@ -1479,30 +1479,32 @@ fn calibrate_reduced_drags_the_wheel_and_writes_a_calibration_a_scene_reads() {
 fn calibrate_reduced_scales_the_grains_and_the_time_step_with_the_wheel_grain_ratio() {
     let tmp = tempfile::tempdir().unwrap();
     let cal = tmp.path().join("cal.toml");
+    let calibrate = ["calibrate", "reduced", "-o", s(&cal), "--force"];
     let run = |ratio: &str, unit: &str, depths: &str, length_d: &str, thickness_d: &str| {
-        let out = washboard(&[
-            "calibrate",
-            "reduced",
-            "-o",
-            s(&cal),
-            "--force",
-            "--wheel-grain-ratio",
-            ratio,
-            "--depth-unit",
-            unit,
-            "--depths",
-            depths,
-            "--speeds",
-            "3",
-            "--length-diameters",
-            length_d,
-            "--thickness-diameters",
-            thickness_d,
-            "--settle-wheel-diameters",
-            "0.3",
-            "--measure-wheel-diameters",
-            "0.5",
-        ]);
+        let out = washboard(
+            &[
+                &calibrate[..],
+                &[
+                    "--wheel-grain-ratio",
+                    ratio,
+                    "--depth-unit",
+                    unit,
+                    "--depths",
+                    depths,
+                    "--speeds",
+                    "3",
+                    "--length-diameters",
+                    length_d,
+                    "--thickness-diameters",
+                    thickness_d,
+                    "--settle-wheel-diameters",
+                    "0.3",
+                    "--measure-wheel-diameters",
+                    "0.5",
+                ],
+            ]
+            .concat(),
+        );
         let stdout = String::from_utf8(out.stdout).unwrap();
         let stderr = String::from_utf8(out.stderr).unwrap();
         assert!(stdout.contains("fit: delta = "), "{stdout}\n{stderr}");
@@ -1544,30 +1546,23 @@ fn calibrate_reduced_scales_the_grains_and_the_time_step_with_the_wheel_grain_ra
         assert!(a[5] > 0.0 && b[5] > 0.0, "{a:?} {b:?}");
     }
     // Bad values are named before any DEM work.
-    let bad = fails(&[
-        "calibrate",
-        "reduced",
-        "-o",
-        s(&cal),
-        "--force",
-        "--wheel-grain-ratio",
-        "2",
-    ]);
+    let bad = fails(&[&calibrate[..], &["--wheel-grain-ratio", "2"]].concat());
     assert!(bad.contains("--wheel-grain-ratio: 2"), "{bad}");
     // 32 mm under the default 80 mm bed is fine at 50 (the bed keeps its
     // size in metres), 48 mm is more than half of it.
-    let deep = fails(&[
-        "calibrate",
-        "reduced",
-        "-o",
-        s(&cal),
-        "--force",
-        "--wheel-grain-ratio",
-        "50",
-        "--depth-unit",
-        "mm",
-        "--depths",
-        "8,48",
-    ]);
+    let deep = fails(
+        &[
+            &calibrate[..],
+            &[
+                "--wheel-grain-ratio",
+                "50",
+                "--depth-unit",
+                "mm",
+                "--depths",
+                "8,48",
+            ],
+        ]
+        .concat(),
+    );
     assert!(deep.contains("--depths: the deepest, 48.00 mm"), "{deep}");
 }

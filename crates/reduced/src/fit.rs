@@ -157,7 +157,7 @@ pub fn fit_power_law(samples: &[ForceSample]) -> Result<PowerLawFit, ReducedErro
         .filter(|(x, y)| x.iter().all(|v| v.is_finite()) && y.is_finite())
         .collect();
     if rows.len() < 4 {
-        return Err(ReducedError::Fit(format!(
+        return Err(ReducedError::PowerLaw(format!(
             "{} samples with positive force and depth; a power law in speed and depth needs at least 4",
             rows.len()
         )));
@@ -175,7 +175,7 @@ pub fn fit_power_law(samples: &[ForceSample]) -> Result<PowerLawFit, ReducedErro
         }
     }
     let Some(inv) = invert3(&xtx) else {
-        return Err(ReducedError::Fit(
+        return Err(ReducedError::PowerLaw(
             "the samples cannot separate the speed and depth exponents (one speed, one depth, or both varying together)"
                 .into(),
         ));

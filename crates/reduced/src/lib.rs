@@ -105,6 +105,9 @@ pub enum ReducedError {
     /// The force-law fit could not be made.
     #[error("force-law fit: {0}")]
     Fit(String),
+    /// The power law through the measurements could not be fitted.
+    #[error("power-law fit: {0}")]
+    PowerLaw(String),
 }
 
 impl ReducedError {
