@@ -1082,10 +1082,12 @@ fn the_square_wheel_runs_is_killed_resumes_bit_identically_and_is_analysed_and_d
         }
     }
     // Its bottom face rides on the 3 d bed (24 mm): touching it in some
-    // samples, never below half the bed nor far above it.
+    // samples, never below half the bed nor far above it (its hops reach
+    // 42 mm above the bed top in this run, under 36 mm before the dashpot's
+    // contact-window weighting changed the trajectory).
     let z = wheel_heights_and_contacts(&session);
     assert!(z.iter().any(|&(_, c)| c));
-    assert!(z.iter().all(|&(z, _)| (0.012..0.06).contains(&z)), "{z:?}");
+    assert!(z.iter().all(|&(z, _)| (0.012..0.08).contains(&z)), "{z:?}");
     // Killed after two passes and resumed: the same tables.
     let cut = tmp.path().join("cut");
     let mut child = spawn_run(&scene, &cut);

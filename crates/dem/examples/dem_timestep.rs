@@ -1,7 +1,8 @@
 //! Speed against accuracy of the time step: for dt/t_c from 1/200 up to
 //! blow-up, the restitution error of a head-on collision (e = 0.5, mass
-//! ratios 1 and 5; also its worst case over where between two steps the
-//! contact begins, with a fixed partner too), the energy drift of an elastic frictionless gas, the
+//! ratios 1 and 5; also its worst case over fractional parts of t_c/dt
+//! and where between two steps the contact begins, with a fixed partner
+//! too), the energy drift of an elastic frictionless gas, the
 //! stability of a settled bed, and the speed (steps per second and simulated
 //! seconds per wall second on the bed). Prints a table and writes a CSV.
 //!
@@ -191,10 +192,10 @@ fn main() -> Result<(), DemError> {
         1.0,
     ];
     let mut csv = String::from(
-        "dt_over_tc,restitution_rel_error_m1,restitution_rel_error_m5,restitution_rel_error_worst_phase,gas_energy_rel_drift,gas_stable,bed_stable,steps_per_s,sim_s_per_wall_s\n",
+        "dt_over_tc,restitution_rel_error_m1,restitution_rel_error_m5,restitution_rel_error_worst,gas_energy_rel_drift,gas_stable,bed_stable,steps_per_s,sim_s_per_wall_s\n",
     );
     println!(
-        "| dt/t_c | e error (m1) | e error (m5) | e error, worst of 16 phases (m1, m5, fixed) | gas energy drift | gas stable | bed stable | steps/s (400 disks) | simulated s per wall s |"
+        "| dt/t_c | e error (m1) | e error (m5) | e error, worst of t_c/dt + 0..7/8 and 4 phases (m1, m5, fixed) | gas energy drift | gas stable | bed stable | steps/s (400 disks) | simulated s per wall s |"
     );
     println!("| ---: | ---: | ---: | ---: | ---: | :---: | :---: | ---: | ---: |");
     let mut limit = 0.0;
@@ -203,11 +204,17 @@ fn main() -> Result<(), DemError> {
     for &r in ratios {
         let e1 = head_on(r, Some(1.0), 0.0);
         let e5 = head_on(r, Some(5.0), 0.0);
-        // Worst of 16 contact phases, mass ratios 1 and 5 and a fixed partner.
-        let worst = (0..16)
-            .flat_map(|k| {
-                let phase = k as f64 / 16.0;
-                [Some(1.0), Some(5.0), None].map(|q| head_on(r, q, phase))
+        // Worst case a polydisperse bed meets: t_c / dt is not a whole
+        // number for most pairs (each pair has its own reduced mass), and
+        // contacts start anywhere between two steps. Eight fractional
+        // parts of t_c / dt times four start phases, for mass ratios 1 and
+        // 5 and a fixed partner.
+        let worst = (0..8)
+            .flat_map(|u| (0..4).map(move |k| (u, k)))
+            .flat_map(|(u, k)| {
+                let ratio = 1.0 / (1.0 / r + u as f64 / 8.0);
+                let phase = k as f64 / 4.0;
+                [Some(1.0), Some(5.0), None].map(|q| head_on(ratio, q, phase))
             })
             .fold(0.0f64, |a, e| {
                 if a.is_nan() || e.is_nan() {

@@ -137,7 +137,13 @@ fn wall(
     dt: f64,
 ) -> (f64, f64, f64) {
     let c = law.damp * (m * law.k_n).sqrt();
-    let f_n = law.k_n * delta + c * approach;
+    let f_d = c * approach * dashpot_window(delta, approach, dt);
+    if delta <= 0.0 {
+        // The step just before or after a contact: its share of the
+        // dashpot, no spring.
+        return (f_d, 0.0, 0.0);
+    }
+    let f_n = law.k_n * delta + f_d;
     let mut x = xi + slip * dt;
     let mut f_t = -law.k_t * x;
     let cap = law.mu * f_n.abs();
@@ -146,6 +152,34 @@ fn wall(
         x = -f_t / law.k_t;
     }
     (f_n, f_t, x)
+}
+
+/// Share of a step's impulse window `[t - dt/2, t + dt/2]` that a pair
+/// spends in contact, from its overlap `delta` now and its approach speed
+/// `v_n` (the overlap's rate): 1 well inside a contact, 0 well outside,
+/// and in between for the steps around the contact's start and end, which
+/// are at `delta = 0`, `delta / |v_n|` from now.
+///
+/// Why: the kick applies each step's force for a whole step, which is the
+/// midpoint rule for the impulse. The spring force is zero at both ends of
+/// a contact, but the dashpot's `c v_n` jumps there (to `c v_in` at the
+/// start, from `c v_out` at the end), and the midpoint rule misses or
+/// adds up to half a step of it at each end: a first-order error in the
+/// restitution, about `1.3 dt / t_c`, that depends on where between steps
+/// the contact starts and ends (it cancels only when `t_c / dt` is a whole
+/// number). Weighting the dashpot by this share, also on the step just
+/// outside the contact, brings the error back to second order.
+#[inline(always)]
+pub(crate) fn dashpot_window(delta: f64, v_n: f64, dt: f64) -> f64 {
+    // Overlap gained or lost in half a step.
+    let reach = 0.5 * v_n.abs() * dt;
+    if delta >= reach {
+        1.0
+    } else if delta <= -reach {
+        0.0
+    } else {
+        0.5 + 0.5 * delta / reach
+    }
 }
 
 /// Finishes body `i` (local index `k` in the chunk) from its summed pair
@@ -186,7 +220,7 @@ fn finish(
             && (w[0] != 0.0 || y - yf < 2.0 * ri)
         {
             let delta = ri - (y - yf);
-            if delta > 0.0 {
+            if delta > -0.5 * vy.abs() * dt {
                 let (f_n, f_t, xi) = wall(&g.law, delta, -vy, vx + om * ri, wx[0], m, dt);
                 wx[0] = xi;
                 fy += f_n;
@@ -201,7 +235,7 @@ fn finish(
             && (w[1] != 0.0 || yc - y < 2.0 * ri)
         {
             let delta = ri - (yc - y);
-            if delta > 0.0 {
+            if delta > -0.5 * vy.abs() * dt {
                 let (f_n, f_t, xi) = wall(&g.law, delta, vy, vx - om * ri, wx[1], m, dt);
                 wx[1] = xi;
                 fy -= f_n;
@@ -282,11 +316,16 @@ pub(crate) fn force_chunk(g: &ForceInput<'_>, mut c: ChunkMut<'_>) -> MaxOverlap
             let (dvx, dvy) = (vxi - vxj, vyi - vyj);
             let vn = dvx * nx + dvy * ny;
             let vt = dvy * nx - dvx * ny + (rio + rj * oj);
-            let f_n = if touching {
+            let mut f_n = if touching {
                 k_n * delta + c.damping[s] * vn
             } else {
                 0.0
             };
+            // The steps around a contact's start and end take their share
+            // of the dashpot (`dashpot_window`); rare, so a branch.
+            if delta.abs() < 0.5 * vn.abs() * dt {
+                f_n += c.damping[s] * vn * (dashpot_window(delta, vn, dt) - f64::from(touching));
+            }
             // Coulomb cap, written as selects so sliding contacts cost no
             // branch mispredictions.
             let xi_trial = if touching { c.hist[s] + vt * dt } else { 0.0 };

@@ -118,11 +118,14 @@
 //! # Measured limits (this 2-core machine, shared; commands in the examples)
 //!
 //! `cargo run --release -p washboard-dem --example dem_timestep`:
-//! restitution error 1.6e-3 at the default `dt = t_c/50`, 9.8e-3 at
-//! `t_c/20`, 4 % at `t_c/10` (second order); elastic-gas energy drift
-//! 1.5e-4 at `t_c/50`, 2e-5 at `t_c/100`; a settled bed and the gas are
-//! stable up to `dt = t_c/3` and blow up at `t_c/2.5` (bed) and `t_c/1.5`
-//! (gas): the refusal limit is 0.3 `t_c`.
+//! restitution error 1.5e-3 at the default `dt = t_c/50` (1.9e-3 at worst
+//! over fractional parts of `t_c/dt` and start phases, thanks to the
+//! dashpot's contact-window weighting in `contact`; 2.5e-2 without it),
+//! 9.2e-3 at `t_c/20`, 3.5 % at `t_c/10` (second order); elastic-gas
+//! energy drift 1.5e-4 at `t_c/50`, 2e-5 at `t_c/100`; a settled bed is
+//! stable (comes to rest) up to `dt = t_c/3.5` and not at `t_c/3` (before
+//! the weighting: up to `t_c/3`), the gas up to `t_c/2`: the refusal limit
+//! is 0.28 `t_c`.
 //!
 //! `cargo run --release -p washboard-dem --example dem_scaling` (all
 //! sizes in one process, interleaved rounds, minima): one thread, 34.7 CPU

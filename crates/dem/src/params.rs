@@ -6,7 +6,7 @@ use crate::error::DemError;
 /// Measured stability limit on `dt / t_c` (see the `dem_timestep` example
 /// and the crate docs): a time step above `MAX_STABLE_DT_OVER_TC * t_c` is
 /// refused unless [`SimParams::force_dt`] is set.
-pub const MAX_STABLE_DT_OVER_TC: f64 = 0.3;
+pub const MAX_STABLE_DT_OVER_TC: f64 = 0.28;
 
 /// Grain population.
 #[derive(Debug, Clone, PartialEq)]

@@ -7,7 +7,9 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
-use crate::contact::{CHUNK, ChunkMut, ForceInput, Law, MaxOverlap, deferred_chunk, force_chunk};
+use crate::contact::{
+    CHUNK, ChunkMut, ForceInput, Law, MaxOverlap, dashpot_window, deferred_chunk, force_chunk,
+};
 use crate::error::{BlowUpKind, DemError};
 use crate::integrate::kick_drift;
 use crate::neighbour::{BuildInput, NeighbourList, min_image};
@@ -1027,7 +1029,8 @@ impl Simulation {
         let (nx, ny) = (dx / d, dy / d);
         let (vi, vj) = (self.vp[i], self.vp[j]);
         let vn = (vi[0] - vj[0]) * nx + (vi[1] - vj[1]) * ny;
-        let f_n = self.law.k_n * (rs - d) + self.nl.damping[k] * vn;
+        let f_n =
+            self.law.k_n * (rs - d) + self.nl.damping[k] * vn * dashpot_window(rs - d, vn, self.dt);
         let f_t = -self.law.k_t * self.nl.hist[k];
         Some(([-f_n * nx - f_t * ny, -f_n * ny + f_t * nx, f_t], rs - d))
     }
@@ -1650,7 +1653,8 @@ impl Simulation {
             let d = self.wall_radius(k) - (self.pos[k][1] - y_m);
             if d > 0.0 {
                 let c = self.law.damp * (self.mass[k] * self.law.k_n).sqrt();
-                f += self.law.k_n * d - c * self.v_full(k)[1];
+                let vy = self.v_full(k)[1];
+                f += self.law.k_n * d - c * vy * dashpot_window(d, -vy, self.dt);
             }
         }
         f

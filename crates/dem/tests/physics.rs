@@ -29,8 +29,20 @@ fn overlap(sim: &Simulation, a: u32, b: u32) -> f64 {
 
 /// Head-on collision; returns (measured e, measured contact time, expected t_c).
 fn head_on(e: f64, mass_ratio: f64) -> (f64, f64, f64) {
+    head_on_at(e, mass_ratio, 50.0, 0.0)
+}
+
+/// Head-on collision at `dt = t_c / steps_per_collision` (`t_c` of the
+/// lightest pair), the second grain `extra_gap_m` further away.
+fn head_on_at(
+    e: f64,
+    mass_ratio: f64,
+    steps_per_collision: f64,
+    extra_gap_m: f64,
+) -> (f64, f64, f64) {
     let mut p = no_gravity(1.0);
     p.contact.restitution = e;
+    p.sim.steps_per_collision = steps_per_collision;
     let r = 4.0e-3;
     let m = p.grain.mass_of_diameter(2.0 * r);
     let grains = [
@@ -42,7 +54,7 @@ fn head_on(e: f64, mass_ratio: f64) -> (f64, f64, f64) {
             ..GrainInit::default()
         },
         GrainInit {
-            x_m: 0.5 + r + 1e-4,
+            x_m: 0.5 + r + 1e-4 + extra_gap_m,
             y_m: 0.5,
             radius_m: r,
             vx_m_s: -0.3,
@@ -95,6 +107,45 @@ fn binary_collision_restitution_and_duration() {
             );
         }
     }
+}
+
+/// In a bed every pair has its own reduced mass, so `t_c / dt` is not a
+/// whole number and contacts start anywhere between two steps. The
+/// dashpot's force jumps at a contact's start and end, and without the
+/// contact-window weighting of the force pass this cost up to 2.5 % in `e`
+/// at `t_c / 50` (it cancels at whole numbers, where the test above runs).
+#[test]
+fn restitution_is_within_tolerance_whatever_the_step_and_the_start_phase() {
+    // The weighting makes the error second order, but the most damped
+    // case, e = 0.1, keeps up to 1.2 % (its separation is slow, so the
+    // linear estimate of where the contact ends is coarse): 1.5 % there,
+    // 1 % for e = 0.5 and 0.9 (measured up to 0.5 %). Without the
+    // weighting: up to 2.5 %.
+    let tolerance = |e: f64| if e < 0.2 { 0.015 } else { 0.01 };
+    let mut worst: f64 = 0.0;
+    for e in [0.1, 0.5, 0.9] {
+        for ratio in [1.0, 5.0] {
+            for steps in [50.25, 50.5, 50.75] {
+                for phase in [0.0, 0.25, 0.5, 0.75] {
+                    // Closing at 0.8 m/s, `0.8 phase dt` of extra gap starts the
+                    // contact about `phase` of a step later (dt of the
+                    // equal-mass pair).
+                    let dt = no_gravity(1.0)
+                        .contact
+                        .collision_time_s(0.5 * no_gravity(1.0).grain.mass_of_diameter(8.0e-3))
+                        / steps;
+                    let (e_meas, _, _) = head_on_at(e, ratio, steps, 0.8 * phase * dt);
+                    let err = (e_meas - e).abs() / e;
+                    worst = worst.max(err);
+                    assert!(
+                        err < tolerance(e),
+                        "e = {e}, mass ratio {ratio}, t_c/dt = {steps}, phase {phase}: measured {e_meas}"
+                    );
+                }
+            }
+        }
+    }
+    println!("worst relative restitution error {worst:.2e}");
 }
 
 /// A dense gas, elastic and frictionless, between a floor and a ceiling.

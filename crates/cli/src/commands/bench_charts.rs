@@ -149,8 +149,8 @@ pub(crate) fn dem_timestep(csv: &Csv) -> anyhow::Result<XyChart> {
             Marker::Square,
         ),
         (
-            "restitution_rel_error_worst_phase",
-            "restitution error, worst contact phase",
+            "restitution_rel_error_worst",
+            "restitution error, worst over t_c/dt offsets and phases",
             Marker::Cross,
         ),
         (
@@ -160,7 +160,7 @@ pub(crate) fn dem_timestep(csv: &Csv) -> anyhow::Result<XyChart> {
         ),
     ]
     .into_iter()
-    // Files written before the phase sweep have no worst-phase column.
+    // Files written before the worst-case sweep have no such column.
     .filter(|(name, _, _)| csv.header.iter().any(|h| h == name))
     .enumerate()
     {
@@ -190,7 +190,10 @@ pub(crate) fn dem_timestep(csv: &Csv) -> anyhow::Result<XyChart> {
         c.bands.push(Band {
             x0: limit,
             x1: top,
-            label: Some("blows up (runs refused above 0.3 t_c)".into()),
+            label: Some(format!(
+                "unstable (runs refused above {} t_c)",
+                washboard_dem::MAX_STABLE_DT_OVER_TC
+            )),
             colour: Rgb(214, 39, 40),
         });
     }

@@ -194,10 +194,10 @@ mod tests {
             let mut wb = dragged(&bed, &p, depth_d);
             let z0 = wb.sample_now().unwrap().z_m;
             assert!((z0 - (surface - depth_d * d)).abs() < 1e-12, "{z0}");
-            // Half a wheel diameter of transient, then a window of one.
+            // Half a wheel diameter of transient, then a window of two.
             let steps = (0.5 * 12.5 * d / 1.0 / wb.sim().dt_s()) as u64;
             wb.advance(steps).unwrap();
-            let f = wb.mean_bed_force(2 * steps, 5).unwrap();
+            let f = wb.mean_bed_force(4 * steps, 5).unwrap();
             let s = wb.sample_now().unwrap();
             // Held exactly: not a drift of the integrator either.
             assert_eq!(s.z_m, z0);
@@ -216,14 +216,17 @@ mod tests {
         let (_, shallow) = lifts[1];
         let (_, deep) = lifts[2];
         // In the bed: lifted and held back, the more the deeper. The drag
-        // is the clear measure of depth here; the lift of this short
-        // window is dominated by grain impacts and barely depends on it
-        // (`washboard calibrate reduced` measures that on a larger bed).
+        // is the measure of depth here; the lift of this short window is
+        // dominated by grain impacts and barely depends on it (`washboard
+        // calibrate reduced` measures that on a larger bed). How much more
+        // drag at 2 d than at 0.25 d is a matter of one realisation: 1.7x
+        // before the dashpot's contact-window weighting, 1.13x after it,
+        // over the same two wheel diameters.
         for f in [shallow, deep] {
             assert!(f.fz_n > 0.0 && f.fx_n < 0.0, "{f:?}");
         }
         assert!(
-            deep.fx_n < 1.5 * shallow.fx_n,
+            deep.fx_n < shallow.fx_n,
             "drag {shallow:?} at 0.25 d, {deep:?} at 2 d"
         );
     }
