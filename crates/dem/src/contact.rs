@@ -29,8 +29,12 @@
 //! `F_t = mu |F_n| sign(F_t)`, `xi = -F_t / k_t`. Force on `i`:
 //! `-F_n n + F_t t`; on `j` the opposite; torques `r_i F_t` and `r_j F_t`.
 //! The normal force is not clipped at zero (as in LAMMPS), so the measured
-//! restitution is exactly the oscillator's `e`; contact ends when the
-//! overlap does. A pair with a square body (the square "wheel") uses the
+//! restitution is the oscillator's `e`; contact ends when the overlap
+//! does. Unlike LAMMPS, the dashpot term `c v_n` of the steps around a
+//! contact's start and end (and of the step just outside it) is weighted
+//! by the share of the step spent in contact ([`dashpot_window`]), which
+//! keeps the restitution error second order in `dt` whatever `t_c / dt`
+//! and the contact's start phase. A pair with a square body (the square "wheel") uses the
 //! offset to the square's stand-in disk (`square`), and then exactly this
 //! law.
 
