@@ -186,6 +186,15 @@ pub(crate) fn dashpot_window(delta: f64, v_n: f64, dt: f64) -> f64 {
     }
 }
 
+/// What the pair loop adds to a pair's normal force on a step around its
+/// contact's start or end: the dashpot's share (`dashpot_window`) less what
+/// the loop already gave it (all of it in contact, none out of it).
+#[cold]
+#[inline(never)]
+fn dashpot_correction(delta: f64, v_n: f64, dt: f64, damping: f64, touching: bool) -> f64 {
+    damping * v_n * (dashpot_window(delta, v_n, dt) - f64::from(touching))
+}
+
 /// Finishes body `i` (local index `k` in the chunk) from its summed pair
 /// force `[fx, fy, sum of tangential forces]`: walls, drag, gravity, store.
 #[inline(always)]
@@ -271,6 +280,7 @@ pub(crate) fn force_chunk(g: &ForceInput<'_>, mut c: ChunkMut<'_>) -> MaxOverlap
     // Below this no pair can exceed the limit (the smallest radius times it).
     let limit_abs = limit * g.min_radius;
     let dt = g.dt_s;
+    let half_dt = 0.5 * dt;
     let mut worst = MaxOverlap::default();
     let (a, b) = (c.a, c.b);
     let base = g.start[a] as usize;
@@ -326,9 +336,10 @@ pub(crate) fn force_chunk(g: &ForceInput<'_>, mut c: ChunkMut<'_>) -> MaxOverlap
                 0.0
             };
             // The steps around a contact's start and end take their share
-            // of the dashpot (`dashpot_window`); rare, so a branch.
-            if delta.abs() < 0.5 * vn.abs() * dt {
-                f_n += c.damping[s] * vn * (dashpot_window(delta, vn, dt) - f64::from(touching));
+            // of the dashpot (`dashpot_window`); rare, so a branch to code
+            // kept out of the loop.
+            if delta.abs() < vn.abs() * half_dt {
+                f_n += dashpot_correction(delta, vn, dt, c.damping[s], touching);
             }
             // Coulomb cap, written as selects so sliding contacts cost no
             // branch mispredictions.
