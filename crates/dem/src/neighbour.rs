@@ -13,8 +13,26 @@
 //! bodies, a handful of flops each), and big bodies test each other.
 //! Pairs of two fixed grains are never listed.
 //!
+//! The list is kept at two levels. The cell search (the costly part)
+//! makes the *wide* list, with the skin above. The force pass runs over a
+//! *contact* list taken from it: the pairs closer than
+//! `r_i + r_j + contact_skin`, with a smaller skin. The contact list is
+//! refreshed from the wide list (one distance per listed pair) when some
+//! body may have moved more than `contact_skin / 2`, and the cell search
+//! is redone only at such a refresh, when some body may have moved more
+//! than `(skin - contact_skin) / 2` since it last ran: every pair closer
+//! than `r_i + r_j + contact_skin` at a refresh is then still in the wide
+//! list. Why: with the skin a Verlet list needs to rebuild rarely (a
+//! quarter of a diameter), about 40 % of a settled bed's listed pairs do
+//! not touch, and the force pass paid the square root, the division and
+//! the force law for every one of them. The contact list holds the same
+//! touching pairs in the same order, so the forces (sums of the same
+//! terms in the same order, skipped pairs adding exact zeros) do not
+//! depend on the contact skin or on when either list was rebuilt. With
+//! `contact_skin = skin` there is one level, as before.
+//!
 //! Tangential-spring history is keyed by the pair and carried across
-//! rebuilds by merging the old and new sorted rows.
+//! rebuilds of the contact list by merging the old and new sorted rows.
 //!
 //! For the chunked force pass (see `contact`) the list also records the
 //! *deferred* bodies: those that are the second member of a pair whose first
@@ -49,12 +67,21 @@ pub(crate) struct NeighbourList {
     pub def_start: Vec<u32>,
     /// Cross-chunk slots, grouped by deferred body, increasing within.
     pub def_slots: Vec<u32>,
-    /// Upper bound on any body's displacement since the last build (m): the
-    /// sum over steps of the largest drift speed times dt. Cheaper than
-    /// comparing positions with a copy, and conservative.
+    /// Upper bound on any body's displacement since the contact list was
+    /// last refreshed (m): the sum over steps of the largest drift speed
+    /// times dt. Cheaper than comparing positions with a copy, and
+    /// conservative.
     pub moved_bound_m: f64,
-    /// Number of builds so far.
+    /// Row starts of the wide list (the cell search's, `n + 1` entries).
+    pub wide_start: Vec<u32>,
+    /// Second members of the wide list's pairs.
+    pub wide_pj: Vec<u32>,
+    /// The same bound since the last cell search (m).
+    pub wide_moved_bound_m: f64,
+    /// Number of cell searches so far.
     pub builds: u64,
+    /// Number of contact-list refreshes so far (each search is one too).
+    pub refreshes: u64,
     /// Whether the list matches the current bodies (false forces a build).
     pub valid: bool,
 }
@@ -73,7 +100,10 @@ pub(crate) struct BuildInput<'a> {
     /// Bodies `[0, n_small)` are grains in the grid, `[n_small, n)` big bodies.
     pub n_small: usize,
     pub length_m: f64,
+    /// Skin of the wide list (the cell search).
     pub skin_m: f64,
+    /// Skin of the contact list, at most `skin_m`.
+    pub contact_skin_m: f64,
     pub parallel: bool,
 }
 
@@ -190,12 +220,65 @@ struct RowChunk {
     hist: Vec<f64>,
 }
 
+/// Rows per job of the parallel list builds.
+const BUILD_CHUNK: usize = 2048;
+
+/// Runs `make` on every block of [`BUILD_CHUNK`] rows, in parallel or not.
+fn by_chunks<T: Send>(n: usize, parallel: bool, make: impl Fn(usize, usize) -> T + Sync) -> Vec<T> {
+    let nchunks = n.div_ceil(BUILD_CHUNK);
+    let job = |c: usize| make(c * BUILD_CHUNK, ((c + 1) * BUILD_CHUNK).min(n));
+    if parallel {
+        (0..nchunks).into_par_iter().map(job).collect()
+    } else {
+        (0..nchunks).map(job).collect()
+    }
+}
+
 impl NeighbourList {
-    /// Rebuilds the list for the current positions, keeping the tangential
-    /// history of pairs that are still listed.
+    /// Brings the list up to date for the current positions: refreshes the
+    /// contact list from the wide list, after a new cell search if the list
+    /// is not valid or some body may have moved more than
+    /// `(skin - contact_skin) / 2` since the last one (see the module
+    /// docs). Keeps the tangential history of pairs that stay listed.
     pub fn build(&mut self, inp: &BuildInput<'_>) -> Result<(), DemError> {
         let n = inp.pos.len();
+        let stale = !self.valid
+            || self.wide_start.len() != n + 1
+            || self.wide_moved_bound_m > 0.5 * (inp.skin_m - inp.contact_skin_m);
+        if stale {
+            self.search(inp)?;
+        }
+        self.refresh(inp);
+        Ok(())
+    }
+
+    /// The cell search: the wide list.
+    fn search(&mut self, inp: &BuildInput<'_>) -> Result<(), DemError> {
+        let n = inp.pos.len();
         let grid = Grid::new(inp)?;
+        let rows = by_chunks(n, inp.parallel, |a, b| search_rows(inp, &grid, a, b));
+        let total: usize = rows.iter().map(|(_, js)| js.len()).sum();
+        let mut start = Vec::with_capacity(n + 1);
+        let mut pj = Vec::with_capacity(total);
+        start.push(0u32);
+        for (counts, js) in &rows {
+            for &cnt in counts {
+                let s = *start.last().unwrap_or(&0);
+                start.push(s + cnt);
+            }
+            pj.extend_from_slice(js);
+        }
+        self.wide_start = start;
+        self.wide_pj = pj;
+        self.wide_moved_bound_m = 0.0;
+        self.builds += 1;
+        Ok(())
+    }
+
+    /// The contact list from the wide list, with the history carried over
+    /// from the previous contact list, and the chunked pass's bookkeeping.
+    fn refresh(&mut self, inp: &BuildInput<'_>) {
+        let n = inp.pos.len();
         let old_ok = self.valid_shape(n);
         let old_start = std::mem::take(&mut self.start);
         let old_pj = std::mem::take(&mut self.pj);
@@ -205,15 +288,8 @@ impl NeighbourList {
         } else {
             None
         };
-
-        let chunk = 2048usize;
-        let nchunks = n.div_ceil(chunk);
-        let make = |c: usize| build_rows(inp, &grid, old, c * chunk, ((c + 1) * chunk).min(n));
-        let chunks: Vec<RowChunk> = if inp.parallel {
-            (0..nchunks).into_par_iter().map(make).collect()
-        } else {
-            (0..nchunks).map(make).collect()
-        };
+        let wide = (&self.wide_start[..], &self.wide_pj[..]);
+        let chunks = by_chunks(n, inp.parallel, |a, b| contact_rows(inp, wide, old, a, b));
 
         let total: usize = chunks.iter().map(|c| c.js.len()).sum();
         let mut start = Vec::with_capacity(n + 1);
@@ -277,9 +353,8 @@ impl NeighbourList {
         self.def_start = def_start;
         self.def_slots = def_slots;
         self.moved_bound_m = 0.0;
-        self.builds += 1;
+        self.refreshes += 1;
         self.valid = true;
-        Ok(())
     }
 
     fn valid_shape(&self, n: usize) -> bool {
@@ -293,23 +368,16 @@ impl NeighbourList {
     }
 }
 
-fn build_rows(
-    inp: &BuildInput<'_>,
-    grid: &Grid,
-    old: Option<(&[u32], &[u32], &[f64])>,
-    a: usize,
-    b: usize,
-) -> RowChunk {
+/// Cell search for rows `[a, b)`: per row, the count and the sorted
+/// partners `j > i` closer than `r_i + r_j + skin`.
+fn search_rows(inp: &BuildInput<'_>, grid: &Grid, a: usize, b: usize) -> (Vec<u32>, Vec<u32>) {
     let n = inp.pos.len();
     let ns = inp.n_small;
     let l = inp.length_m;
     let half = 0.5 * l;
     let skin = inp.skin_m;
-    let mut out = RowChunk {
-        counts: Vec::with_capacity(b - a),
-        js: Vec::with_capacity((b - a) * 4),
-        hist: Vec::with_capacity((b - a) * 4),
-    };
+    let mut counts = Vec::with_capacity(b - a);
+    let mut js = Vec::with_capacity((b - a) * 4);
     let mut row: Vec<u32> = Vec::with_capacity(32);
     for i in a..b {
         row.clear();
@@ -364,6 +432,45 @@ fn build_rows(
             }
         }
         row.sort_unstable();
+        counts.push(row.len() as u32);
+        js.extend_from_slice(&row);
+    }
+    (counts, js)
+}
+
+/// Contact-list rows `[a, b)`: the wide list's pairs closer than
+/// `r_i + r_j + contact_skin`, each with its spring from the old contact
+/// list (zero for a new pair).
+fn contact_rows(
+    inp: &BuildInput<'_>,
+    (wide_start, wide_pj): (&[u32], &[u32]),
+    old: Option<(&[u32], &[u32], &[f64])>,
+    a: usize,
+    b: usize,
+) -> RowChunk {
+    let l = inp.length_m;
+    let half = 0.5 * l;
+    let skin = inp.contact_skin_m;
+    let mut out = RowChunk {
+        counts: Vec::with_capacity(b - a),
+        js: Vec::with_capacity((b - a) * 3),
+        hist: Vec::with_capacity((b - a) * 3),
+    };
+    let mut row: Vec<u32> = Vec::with_capacity(32);
+    for i in a..b {
+        row.clear();
+        let [xi, yi] = inp.pos[i];
+        let ri = inp.radius[i];
+        for &j in &wide_pj[wide_start[i] as usize..wide_start[i + 1] as usize] {
+            let [xj, yj] = inp.pos[j as usize];
+            let dx = min_image(xj - xi, l, half);
+            let dy = yj - yi;
+            let cut = ri + inp.radius[j as usize] + skin;
+            if dx * dx + dy * dy < cut * cut {
+                row.push(j);
+            }
+        }
+        // Already sorted: a filtered sorted row.
         out.counts.push(row.len() as u32);
         out.js.extend_from_slice(&row);
         match old {

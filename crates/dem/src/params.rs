@@ -188,6 +188,14 @@ pub struct SimParams {
     /// Verlet skin; the neighbour list is rebuilt when some body moved more
     /// than half of it. Default `None` = 0.25 mean grain diameter.
     pub skin_m: Option<f64>,
+    /// Skin of the contact list that the force pass runs over, taken from
+    /// the Verlet list (see `neighbour`): it is refreshed when some body
+    /// moved more than half of it. At most `skin_m`; equal to it, the two
+    /// levels are one. The forces do not depend on it, only the cost does.
+    /// Default `None` = a fifth of the skin (0.05 mean grain diameter),
+    /// the cheapest of 1/10, 1/5, 1/2 and 1 of it on a settled bed and on a
+    /// wheel pass (`dem_lammps`, `dem_washboard` examples).
+    pub contact_skin_m: Option<f64>,
     /// Bodies larger than this times the median radius (a wheel) are kept out
     /// of the cell grid and tested against grains directly. Default 2.
     pub big_body_radius_factor: f64,
@@ -289,6 +297,7 @@ impl Default for SimParams {
             dt_s: None,
             force_dt: false,
             skin_m: None,
+            contact_skin_m: None,
             big_body_radius_factor: 2.0,
             background_damping_1_s: 0.0,
             threads: 0,

@@ -150,6 +150,8 @@ pub struct Simulation {
     min_radius: f64,
     nl: NeighbourList,
     skin: f64,
+    /// Skin of the contact list (`SimParams::contact_skin_m`).
+    contact_skin: f64,
     dt: f64,
     t_c: f64,
     t: f64,
@@ -481,6 +483,7 @@ impl Simulation {
         }
         self.nl = NeighbourList {
             builds: self.nl.builds,
+            refreshes: self.nl.refreshes,
             ..NeighbourList::default()
         };
         self.rebuild()?;
@@ -520,6 +523,16 @@ impl Simulation {
                 value: sp.length_m,
                 reason: "periodic length must exceed twice the largest contact cutoff \
                          (largest radius + largest grain radius + skin)",
+            });
+        }
+        let contact_skin = sp
+            .contact_skin_m
+            .unwrap_or(DEFAULT_CONTACT_SKIN_OF_SKIN * skin);
+        if contact_skin > skin {
+            return Err(DemError::InvalidParameter {
+                name: "contact_skin_m",
+                value: contact_skin,
+                reason: "must not exceed the skin (skin_m, default 0.25 mean grain diameter)",
             });
         }
         let mut index_of = vec![u32::MAX; n];
@@ -653,6 +666,7 @@ impl Simulation {
             min_radius: st.radius_m.iter().copied().fold(f64::INFINITY, f64::min),
             nl: NeighbourList::default(),
             skin,
+            contact_skin,
             dt,
             t_c,
             t: 0.0,
@@ -790,6 +804,7 @@ impl Simulation {
             n_small: self.n_small,
             length_m: self.params.sim.length_m,
             skin_m: self.skin,
+            contact_skin_m: self.contact_skin,
             parallel,
         };
         self.nl.build(&inp)?;
@@ -1107,7 +1122,9 @@ impl Simulation {
                 .map(|(_, ((((p, v), w), f), m))| kick_drift(p, v, w, f, m, dt, kick, l))
                 .fold(0.0, f64::max)
         };
-        self.nl.moved_bound_m += max_v2.sqrt() * dt;
+        let moved = max_v2.sqrt() * dt;
+        self.nl.moved_bound_m += moved;
+        self.nl.wide_moved_bound_m += moved;
         // The active-zone stage runs at fixed step numbers (not at rebuilds,
         // whose timing a resumed run does not reproduce), so a resumed run
         // freezes and releases the same grains at the same steps.
@@ -1119,7 +1136,7 @@ impl Simulation {
         }
         let every = self.params.sim.resort_interval_steps;
         let resorted = every > 0 && self.step.is_multiple_of(every) && self.resort()?;
-        if !resorted && (!self.nl.valid || self.nl.moved_bound_m > 0.5 * self.skin) {
+        if !resorted && (!self.nl.valid || self.nl.moved_bound_m > 0.5 * self.contact_skin) {
             self.rebuild()?;
         }
         let worst = self.compute_forces(dt);
@@ -1395,18 +1412,27 @@ impl Simulation {
     pub fn collision_time_s(&self) -> f64 {
         self.t_c
     }
-    /// Neighbour-list builds so far.
+    /// Neighbour-list builds (cell searches) so far.
     pub fn neighbour_builds(&self) -> u64 {
         self.nl.builds
+    }
+    /// Contact-list refreshes from the neighbour list so far (each build is
+    /// one too).
+    pub fn contact_list_refreshes(&self) -> u64 {
+        self.nl.refreshes
     }
     /// Re-sorts into cell order so far that changed the body order (see
     /// [`SimParams::resort_interval_steps`]).
     pub fn resorts(&self) -> u64 {
         self.resorts
     }
-    /// Listed pairs (within the skin).
+    /// Pairs in the contact list (within the contact skin).
     pub fn listed_pairs(&self) -> usize {
         self.nl.pj.len()
+    }
+    /// Pairs in the neighbour list (within the skin).
+    pub fn neighbour_pairs(&self) -> usize {
+        self.nl.wide_pj.len()
     }
     /// Number of big bodies (wheels).
     pub fn big_bodies(&self) -> usize {
@@ -1820,6 +1846,11 @@ fn validate_sim(sp: &SimParams) -> Result<(), DemError> {
     {
         return bad("skin_m", s, "must be positive");
     }
+    if let Some(s) = sp.contact_skin_m
+        && !(positive(s) && s.is_finite())
+    {
+        return bad("contact_skin_m", s, "must be positive");
+    }
     if !at_least(sp.big_body_radius_factor, 1.0) {
         return bad(
             "big_body_radius_factor",
@@ -1838,6 +1869,10 @@ fn validate_sim(sp: &SimParams) -> Result<(), DemError> {
 }
 
 /// `x > 0` (false for NaN).
+/// Default contact skin as a share of the skin (see
+/// `SimParams::contact_skin_m`).
+const DEFAULT_CONTACT_SKIN_OF_SKIN: f64 = 0.2;
+
 fn positive(x: f64) -> bool {
     x > 0.0
 }

@@ -66,7 +66,18 @@ fn checkpoint_resume_is_bit_identical() {
 /// 3 d thick: dense, sheared flow that takes grains out of cell order
 /// within a few hundred steps. Re-sorted every `resort` steps.
 fn ploughed_scene(threads: usize, parallel_threshold: usize, resort: u64) -> Simulation {
+    ploughed_scene_with(threads, parallel_threshold, resort, None)
+}
+
+/// [`ploughed_scene`] with a contact skin (`None`: the default).
+fn ploughed_scene_with(
+    threads: usize,
+    parallel_threshold: usize,
+    resort: u64,
+    contact_skin_m: Option<f64>,
+) -> Simulation {
     let mut p = DemParams::default();
+    p.sim.contact_skin_m = contact_skin_m;
     let d = p.grain.diameter_m;
     p.sim.length_m = 30.0 * d;
     p.sim.threads = threads;
@@ -126,6 +137,46 @@ fn resorting_is_thread_independent_and_resumes_bit_identically() {
     resumed.run_steps(600).unwrap();
     assert!(resumed.resorts() > 0, "re-sorted after the resume");
     assert_eq!(resumed.state(), straight.state());
+}
+
+#[test]
+fn the_contact_list_changes_the_cost_not_the_forces() {
+    // One level (the contact skin is the whole skin, 0.25 d by default)
+    // against the default two levels, on the plough (fast bodies, contacts
+    // opening and closing, re-sorts): the same state bit for bit.
+    let d = GrainParams::default().diameter_m;
+    let mut one = ploughed_scene_with(1, usize::MAX, 50, Some(0.25 * d));
+    let mut two = ploughed_scene_with(1, usize::MAX, 50, None);
+    let mut two_threads = ploughed_scene_with(2, 0, 50, None);
+    for sim in [&mut one, &mut two, &mut two_threads] {
+        sim.run_steps(1200).unwrap();
+    }
+    assert_eq!(one.contact_list_refreshes(), one.neighbour_builds());
+    assert_eq!(one.listed_pairs(), one.neighbour_pairs());
+    // The default refreshes the contact list between cell searches, and it
+    // holds fewer pairs than the neighbour list.
+    assert!(two.contact_list_refreshes() > two.neighbour_builds());
+    assert!(
+        (two.listed_pairs() as f64) < 0.95 * two.neighbour_pairs() as f64,
+        "{} contact pairs of {} neighbours",
+        two.listed_pairs(),
+        two.neighbour_pairs()
+    );
+    assert_eq!(two.state(), one.state());
+    assert_eq!(two_threads.state(), one.state());
+
+    // A contact skin wider than the skin is refused, by name.
+    let mut p = DemParams::default();
+    p.sim.length_m = 30.0 * d;
+    p.sim.contact_skin_m = Some(0.3 * d);
+    let g = [GrainInit {
+        x_m: 0.1,
+        y_m: d,
+        radius_m: 0.5 * d,
+        ..GrainInit::default()
+    }];
+    let err = Simulation::new(&g, &p).unwrap_err().to_string();
+    assert!(err.contains("contact_skin_m"), "{err}");
 }
 
 /// `st` with its small grains stored in reverse order (the big bodies stay
