@@ -82,6 +82,13 @@ fn head_on_at(
         }
         prev = now;
     }
+    // The step just after the contact still takes part of the dashpot
+    // (the window around the contact's end), and a step's force reaches
+    // the reported velocity only half by the end of that step: measured
+    // once the pair is out of reach, two steps later. (Measured right at
+    // the crossing, e = 0.1 read up to 1.2 % high or low, depending on
+    // where between steps the contact ended.)
+    sim.run_steps(2).unwrap();
     let (a, b) = (sim.grain(0).unwrap(), sim.grain(1).unwrap());
     let e_meas = (b.vx_m_s - a.vx_m_s) / v_rel0;
     (e_meas, t_out.unwrap() - t_in.unwrap(), t_c)
@@ -116,14 +123,12 @@ fn binary_collision_restitution_and_duration() {
 /// at `t_c / 50` (it cancels at whole numbers, where the test above runs).
 #[test]
 fn restitution_is_within_tolerance_whatever_the_step_and_the_start_phase() {
-    // The weighting makes the error second order, but the most damped
-    // case, e = 0.1, keeps up to 1.2 % (its separation is slow, so the
-    // linear estimate of where the contact ends is coarse): 1.5 % there,
-    // 1 % for e = 0.5 and 0.9 (measured up to 0.5 %). Without the
-    // weighting: up to 2.5 %.
-    let tolerance = |e: f64| if e < 0.2 { 0.015 } else { 0.01 };
+    // The 1 % for every e. Without the dashpot's weighting at a
+    // contact's start and end: up to 2.5 %.
+    let tolerance = |_e: f64| 0.01;
     let mut worst: f64 = 0.0;
     for e in [0.1, 0.5, 0.9] {
+        let mut worst_e: f64 = 0.0;
         for ratio in [1.0, 5.0] {
             for steps in [50.25, 50.5, 50.75] {
                 for phase in [0.0, 0.25, 0.5, 0.75] {
@@ -137,6 +142,7 @@ fn restitution_is_within_tolerance_whatever_the_step_and_the_start_phase() {
                     let (e_meas, _, _) = head_on_at(e, ratio, steps, 0.8 * phase * dt);
                     let err = (e_meas - e).abs() / e;
                     worst = worst.max(err);
+                    worst_e = worst_e.max(err);
                     assert!(
                         err < tolerance(e),
                         "e = {e}, mass ratio {ratio}, t_c/dt = {steps}, phase {phase}: measured {e_meas}"
@@ -144,6 +150,7 @@ fn restitution_is_within_tolerance_whatever_the_step_and_the_start_phase() {
                 }
             }
         }
+        println!("e = {e}: worst relative restitution error {worst_e:.2e}");
     }
     println!("worst relative restitution error {worst:.2e}");
 }
