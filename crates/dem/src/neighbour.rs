@@ -220,6 +220,43 @@ struct RowChunk {
     hist: Vec<f64>,
 }
 
+/// The previous contact list's row starts, partners and springs.
+type OldRows<'a> = (&'a [u32], &'a [u32], &'a [f64]);
+
+/// Appends to `hist` the spring of each pair of row `i` (`row`, sorted)
+/// from the old list, zero for a pair that was not in it.
+fn carry_history(row: &[u32], i: usize, old: Option<OldRows<'_>>, hist: &mut Vec<f64>) {
+    let Some((os, opj, oh)) = old else {
+        hist.extend(std::iter::repeat_n(0.0, row.len()));
+        return;
+    };
+    let (s, e) = (os[i] as usize, os[i + 1] as usize);
+    let (mut k, orow) = (0usize, &opj[s..e]);
+    for &j in row {
+        while k < orow.len() && orow[k] < j {
+            k += 1;
+        }
+        if k < orow.len() && orow[k] == j {
+            hist.push(oh[s + k]);
+        } else {
+            hist.push(0.0);
+        }
+    }
+}
+
+/// Rows `[a, a + counts.len())` given as counts and partners, with their
+/// history.
+fn with_history(counts: Vec<u32>, js: Vec<u32>, old: Option<OldRows<'_>>, a: usize) -> RowChunk {
+    let mut hist = Vec::with_capacity(js.len());
+    let mut off = 0usize;
+    for (r, &cnt) in counts.iter().enumerate() {
+        let row = &js[off..off + cnt as usize];
+        carry_history(row, a + r, old, &mut hist);
+        off += cnt as usize;
+    }
+    RowChunk { counts, js, hist }
+}
+
 /// Rows per job of the parallel list builds.
 const BUILD_CHUNK: usize = 2048;
 
@@ -242,13 +279,33 @@ impl NeighbourList {
     /// docs). Keeps the tangential history of pairs that stay listed.
     pub fn build(&mut self, inp: &BuildInput<'_>) -> Result<(), DemError> {
         let n = inp.pos.len();
+        if inp.contact_skin_m >= inp.skin_m {
+            // One level (the default with the active zone): the cell
+            // search's rows are the contact list, made in the same pass as
+            // their history, and no wide list is kept.
+            let grid = Grid::new(inp)?;
+            self.wide_start = Vec::new();
+            self.wide_pj = Vec::new();
+            self.builds += 1;
+            self.refresh_with(inp, |old, a, b| {
+                let (counts, js) = search_rows(inp, &grid, a, b);
+                with_history(counts, js, old, a)
+            });
+            return Ok(());
+        }
         let stale = !self.valid
             || self.wide_start.len() != n + 1
             || self.wide_moved_bound_m > 0.5 * (inp.skin_m - inp.contact_skin_m);
         if stale {
             self.search(inp)?;
         }
-        self.refresh(inp);
+        let (wide_start, wide_pj) = (
+            std::mem::take(&mut self.wide_start),
+            std::mem::take(&mut self.wide_pj),
+        );
+        let wide = (&wide_start[..], &wide_pj[..]);
+        self.refresh_with(inp, |old, a, b| contact_rows(inp, wide, old, a, b));
+        (self.wide_start, self.wide_pj) = (wide_start, wide_pj);
         Ok(())
     }
 
@@ -275,9 +332,14 @@ impl NeighbourList {
         Ok(())
     }
 
-    /// The contact list from the wide list, with the history carried over
-    /// from the previous contact list, and the chunked pass's bookkeeping.
-    fn refresh(&mut self, inp: &BuildInput<'_>) {
+    /// The contact list from rows that `make` gives for each block of rows
+    /// (with the history carried over from the previous contact list, which
+    /// it is given), and the chunked pass's bookkeeping.
+    fn refresh_with(
+        &mut self,
+        inp: &BuildInput<'_>,
+        make: impl Fn(Option<OldRows<'_>>, usize, usize) -> RowChunk + Sync,
+    ) {
         let n = inp.pos.len();
         let old_ok = self.valid_shape(n);
         let old_start = std::mem::take(&mut self.start);
@@ -288,8 +350,7 @@ impl NeighbourList {
         } else {
             None
         };
-        let wide = (&self.wide_start[..], &self.wide_pj[..]);
-        let chunks = by_chunks(n, inp.parallel, |a, b| contact_rows(inp, wide, old, a, b));
+        let chunks = by_chunks(n, inp.parallel, |a, b| make(old, a, b));
 
         let total: usize = chunks.iter().map(|c| c.js.len()).sum();
         let mut start = Vec::with_capacity(n + 1);
@@ -444,7 +505,7 @@ fn search_rows(inp: &BuildInput<'_>, grid: &Grid, a: usize, b: usize) -> (Vec<u3
 fn contact_rows(
     inp: &BuildInput<'_>,
     (wide_start, wide_pj): (&[u32], &[u32]),
-    old: Option<(&[u32], &[u32], &[f64])>,
+    old: Option<OldRows<'_>>,
     a: usize,
     b: usize,
 ) -> RowChunk {
@@ -458,10 +519,15 @@ fn contact_rows(
     };
     let mut row: Vec<u32> = Vec::with_capacity(32);
     for i in a..b {
+        let wide_row = &wide_pj[wide_start[i] as usize..wide_start[i + 1] as usize];
+        if wide_row.is_empty() {
+            out.counts.push(0);
+            continue;
+        }
         row.clear();
         let [xi, yi] = inp.pos[i];
         let ri = inp.radius[i];
-        for &j in &wide_pj[wide_start[i] as usize..wide_start[i + 1] as usize] {
+        for &j in wide_row {
             let [xj, yj] = inp.pos[j as usize];
             let dx = min_image(xj - xi, l, half);
             let dy = yj - yi;
@@ -473,23 +539,7 @@ fn contact_rows(
         // Already sorted: a filtered sorted row.
         out.counts.push(row.len() as u32);
         out.js.extend_from_slice(&row);
-        match old {
-            Some((os, opj, oh)) => {
-                let (s, e) = (os[i] as usize, os[i + 1] as usize);
-                let (mut k, orow) = (0usize, &opj[s..e]);
-                for &j in &row {
-                    while k < orow.len() && orow[k] < j {
-                        k += 1;
-                    }
-                    if k < orow.len() && orow[k] == j {
-                        out.hist.push(oh[s + k]);
-                    } else {
-                        out.hist.push(0.0);
-                    }
-                }
-            }
-            None => out.hist.extend(std::iter::repeat_n(0.0, row.len())),
-        }
+        carry_history(&row, i, old, &mut out.hist);
     }
     out
 }

@@ -192,9 +192,12 @@ pub struct SimParams {
     /// the Verlet list (see `neighbour`): it is refreshed when some body
     /// moved more than half of it. At most `skin_m`; equal to it, the two
     /// levels are one. The forces do not depend on it, only the cost does.
-    /// Default `None` = a fifth of the skin (0.05 mean grain diameter),
-    /// the cheapest of 1/10, 1/5, 1/2 and 1 of it on a settled bed and on a
-    /// wheel pass (`dem_lammps`, `dem_washboard` examples).
+    /// Default `None` = a fifth of the skin (0.05 mean grain diameter), the
+    /// cheapest of 1/20, 1/10, 1/5 and 1 of it on a settled bed and a wheel
+    /// pass together (the `dem_lammps` example, a wheel at 3 m/s); with the
+    /// active zone, the whole skin (one level): a refresh costs O(all
+    /// bodies), most of them frozen, and at 1/5 the active zone's cost per
+    /// step grew 1.30x from 300 to 1500 d (`dem_washboard`) against 1.19x.
     pub contact_skin_m: Option<f64>,
     /// Bodies larger than this times the median radius (a wheel) are kept out
     /// of the cell grid and tested against grains directly. Default 2.

@@ -525,9 +525,14 @@ impl Simulation {
                          (largest radius + largest grain radius + skin)",
             });
         }
-        let contact_skin = sp
-            .contact_skin_m
-            .unwrap_or(DEFAULT_CONTACT_SKIN_OF_SKIN * skin);
+        // With the active zone most bodies are frozen, and a refresh costs
+        // O(all bodies) where the force pass costs O(active ones): one level.
+        let share = if sp.active_zone.is_some() {
+            1.0
+        } else {
+            DEFAULT_CONTACT_SKIN_OF_SKIN
+        };
+        let contact_skin = sp.contact_skin_m.unwrap_or(share * skin);
         if contact_skin > skin {
             return Err(DemError::InvalidParameter {
                 name: "contact_skin_m",
