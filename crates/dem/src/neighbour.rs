@@ -180,11 +180,11 @@ impl Grid {
         };
         // Counting sort of the small grains into column-major cells.
         let mut cell_of = Vec::with_capacity(ns);
-        for p in &inp.pos[..ns] {
+        for (k, p) in inp.pos[..ns].iter().enumerate() {
             let (cx, cy) = g.coords(p[0], p[1]);
             let c = cx * ncy + cy;
             cell_of.push(c as u32);
-            if !inp.fixed[cell_of.len() - 1] {
+            if !inp.fixed[k] {
                 g.col_mobile[cx] = true;
             }
             g.cell_start[c + 1] += 1;
@@ -462,8 +462,10 @@ fn search_rows(inp: &BuildInput<'_>, grid: &Grid, a: usize, b: usize) -> (Vec<u3
             let ncx = grid.ncx;
             let mut cols = [cx, usize::MAX, usize::MAX];
             if ncx >= 3 {
-                cols[1] = (cx + ncx - 1) % ncx;
-                cols[2] = (cx + 1) % ncx;
+                // Periodic neighbours by comparison, not `%`: an integer
+                // division per row was a sixth of the search's time.
+                cols[1] = if cx == 0 { ncx - 1 } else { cx - 1 };
+                cols[2] = if cx + 1 == ncx { 0 } else { cx + 1 };
             } else if ncx == 2 {
                 cols[1] = 1 - cx;
             }
