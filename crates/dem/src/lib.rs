@@ -38,9 +38,16 @@
 //! - time step: `dt = t_c / 50`, `t_c = pi / sqrt(k_n/m - c^2/(4 m^2))` of
 //!   the lightest pair ([`SimParams::steps_per_collision`]);
 //! - neighbour search: cell grid over the grains plus a Verlet skin of
-//!   0.25 d, rebuilt when a bound on the largest displacement exceeds half
-//!   the skin; big bodies stay out of the grid and are tested against every
-//!   grain at each rebuild, so the wheel does not inflate the cells.
+//!   0.25 d; big bodies stay out of the grid and are tested against every
+//!   grain at each rebuild, so the wheel does not inflate the cells. The
+//!   force pass runs over a contact list taken from the Verlet list with a
+//!   fifth of the skin ([`SimParams::contact_skin_m`]), refreshed when a
+//!   bound on the largest displacement exceeds half of it; the cell search
+//!   is redone at a refresh when the bound since the last search exceeds
+//!   half the difference of the skins. A settled bed lists 2.47 pairs a
+//!   disk in the Verlet list, 2.04 in the contact list, 1.46 touching; the
+//!   forces do not depend on either list's timing (module docs of
+//!   `neighbour`). With the active zone, one level by default.
 //!
 //! # Pipeline and determinism
 //!
@@ -50,7 +57,7 @@
 //! rest, release those the window reaches; [`ActiveZoneParams`]),
 //! the periodic re-sort into cell order (every `resort_interval_steps`,
 //! at fixed step numbers; [`SimParams::resort_interval_steps`]),
-//! `neighbour` rebuild when needed, then the fused `contact` pass (pairs, walls, drag, gravity) in
+//! `neighbour` rebuild or contact-list refresh when needed, then the fused `contact` pass (pairs, walls, drag, gravity) in
 //! fixed chunks of 2,048 rows run in parallel with rayon. The summation order
 //! of every force depends only on the neighbour list, never on the threads:
 //! results are bit-identical for any thread count, and a run resumed from a
