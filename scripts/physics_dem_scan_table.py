@@ -104,7 +104,10 @@ def main(argv):
         ax_a.set_ylabel("amplitude, analyze (mm)")
         ax_l.set_ylabel("wavelength, analyze (mm)")
         ax_l.set_xlabel("pass")
-        ax_r.legend(fontsize=8)
+        # Room above the lines so that the legend hides none of them.
+        low, high = ax_r.get_ylim()
+        ax_r.set_ylim(low, high + 0.6 * (high - low))
+        ax_r.legend(fontsize=7, ncol=2, loc="upper left")
         ax_r.set_title("DEM, 16 mm grains, 3 m box: bed rms each pass; analyze's\n"
                        "amplitude and wavelength on passes where it finds a pattern")
         for ax in (ax_r, ax_a, ax_l):
