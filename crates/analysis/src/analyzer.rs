@@ -242,6 +242,12 @@ impl RotationAnalyzer {
         // neighbour's keeps the estimate within 0.9-1.0 A at any offset.
         let neighbour = st.bins[kpk - 1].norm_sqr().max(st.bins[kpk + 1].norm_sqr());
         let line_amplitude_m = 2.0 * (pmax + neighbour).sqrt() / nf * scale;
+        if line_amplitude_m < params.min_pattern_amplitude_m {
+            // Below the amplitude floor the line is texture, not evidence
+            // of a pattern: for the onset detector too, whose null law
+            // (white noise) such a bed does not follow.
+            m.detection_score = 0.0;
+        }
         m.pattern = m.detection_score > -params.pattern_false_alarm.clamp(1e-300, 1.0).ln()
             && line_amplitude_m >= params.min_pattern_amplitude_m;
         if !m.pattern {

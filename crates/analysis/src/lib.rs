@@ -238,7 +238,9 @@ pub struct RotationMetrics {
     /// A ripple pattern stands above the noise floor (false-alarm
     /// probability `pattern_false_alarm` per rotation).
     pub pattern: bool,
-    /// Detection score `-ln P0(max band bin >= observed)`, Exp(1) under noise; 0 if unusable.
+    /// Detection score `-ln P0(max band bin >= observed)`, Exp(1) under noise; 0 if unusable
+    /// or when the strongest band line is below `min_pattern_amplitude_m`
+    /// (so the onset detector, which sums these scores, ignores texture too).
     pub detection_score: f64,
     /// Largest band-bin power over the noise power per bin.
     pub peak_power_ratio: f64,

@@ -35,6 +35,39 @@ fn run(
     (rots.clone(), a)
 }
 
+/// A line far above the noise but below the amplitude floor (as a DEM
+/// bed's grain texture is) is neither a pattern nor evidence of an onset.
+/// The onset detector sums per-rotation scores against a white-noise null;
+/// before the floor reached those scores, a textured bed with no patterned
+/// rotation still got an onset at rotation 0.
+#[test]
+fn texture_below_the_amplitude_floor_has_no_onset() {
+    let cfg = SessionConfig {
+        ripple: RippleConfig {
+            amplitude_m: 0.002,
+            ..RippleConfig::default()
+        },
+        rotations: 20,
+        drift_m_per_rotation: 0.0,
+        growth: None,
+        merges: vec![],
+        period_s: f64::NAN,
+        seed: 3,
+    };
+    // Without the floor: a pattern from the first rotation, and an onset.
+    let (_, seen) = run(&cfg, &AnalysisParams::default());
+    assert!(seen.rotations.iter().all(|r| r.metrics.pattern));
+    assert!(seen.onset.is_some());
+    // With a floor above the ripples' amplitude: neither.
+    let params = AnalysisParams {
+        min_pattern_amplitude_m: 0.01,
+        ..AnalysisParams::default()
+    };
+    let (_, floored) = run(&cfg, &params);
+    assert!(floored.rotations.iter().all(|r| !r.metrics.pattern));
+    assert!(floored.onset.is_none(), "{:?}", floored.onset);
+}
+
 /// 14 washboard ripples drifting 1.5 mm per rotation; two of them vanish
 /// at rotations 10 and 20 (each ramps down over 2 rotations). Expected:
 /// exactly two Merge events at rotation 10 +- 1 and 20 +- 1, counts 14 -> 13
