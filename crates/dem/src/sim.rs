@@ -1435,9 +1435,14 @@ impl Simulation {
     pub fn listed_pairs(&self) -> usize {
         self.nl.pj.len()
     }
-    /// Pairs in the neighbour list (within the skin).
+    /// Pairs in the neighbour list (within the skin); with one level (no
+    /// separate neighbour list kept) the contact list's.
     pub fn neighbour_pairs(&self) -> usize {
-        self.nl.wide_pj.len()
+        if self.contact_skin >= self.skin {
+            self.nl.pj.len()
+        } else {
+            self.nl.wide_pj.len()
+        }
     }
     /// Number of big bodies (wheels).
     pub fn big_bodies(&self) -> usize {
@@ -1873,11 +1878,11 @@ fn validate_sim(sp: &SimParams) -> Result<(), DemError> {
     Ok(())
 }
 
-/// `x > 0` (false for NaN).
 /// Default contact skin as a share of the skin (see
 /// `SimParams::contact_skin_m`).
 const DEFAULT_CONTACT_SKIN_OF_SKIN: f64 = 0.2;
 
+/// `x > 0` (false for NaN).
 fn positive(x: f64) -> bool {
     x > 0.0
 }

@@ -69,15 +69,19 @@ fn ploughed_scene(threads: usize, parallel_threshold: usize, resort: u64) -> Sim
     ploughed_scene_with(threads, parallel_threshold, resort, None)
 }
 
-/// [`ploughed_scene`] with a contact skin (`None`: the default).
+/// [`ploughed_scene`] with the skin and the contact skin set (`None`: the
+/// defaults).
 fn ploughed_scene_with(
     threads: usize,
     parallel_threshold: usize,
     resort: u64,
-    contact_skin_m: Option<f64>,
+    skins_m: Option<(f64, f64)>,
 ) -> Simulation {
     let mut p = DemParams::default();
-    p.sim.contact_skin_m = contact_skin_m;
+    if let Some((skin, contact)) = skins_m {
+        p.sim.skin_m = Some(skin);
+        p.sim.contact_skin_m = Some(contact);
+    }
     let d = p.grain.diameter_m;
     p.sim.length_m = 30.0 * d;
     p.sim.threads = threads;
@@ -141,18 +145,23 @@ fn resorting_is_thread_independent_and_resumes_bit_identically() {
 
 #[test]
 fn the_contact_list_changes_the_cost_not_the_forces() {
-    // One level (the contact skin is the whole skin, 0.25 d by default)
-    // against the default two levels, on the plough (fast bodies, contacts
-    // opening and closing, re-sorts): the same state bit for bit.
+    // One level (the contact skin is the whole skin) against two levels
+    // (a fifth of it, the default share), on the plough (fast bodies,
+    // contacts opening and closing, re-sorts): the same state bit for bit.
+    // The skin itself is the same in all three: it also sizes the re-sort's
+    // cells, so another skin gives another storage order and other
+    // rounding.
     let d = GrainParams::default().diameter_m;
-    let mut one = ploughed_scene_with(1, usize::MAX, 50, Some(0.25 * d));
-    let mut two = ploughed_scene_with(1, usize::MAX, 50, None);
-    let mut two_threads = ploughed_scene_with(2, 0, 50, None);
+    let skin = 0.25 * d;
+    let mut one = ploughed_scene_with(1, usize::MAX, 50, Some((skin, skin)));
+    let mut two = ploughed_scene_with(1, usize::MAX, 50, Some((skin, 0.2 * skin)));
+    let mut two_threads = ploughed_scene_with(2, 0, 50, Some((skin, 0.2 * skin)));
     for sim in [&mut one, &mut two, &mut two_threads] {
         sim.run_steps(1200).unwrap();
     }
     assert_eq!(one.contact_list_refreshes(), one.neighbour_builds());
     assert_eq!(one.listed_pairs(), one.neighbour_pairs());
+    assert!(one.listed_pairs() > 0);
     // The default refreshes the contact list between cell searches, and it
     // holds fewer pairs than the neighbour list.
     assert!(two.contact_list_refreshes() > two.neighbour_builds());
