@@ -1060,6 +1060,57 @@ fn a_killed_pass_run_resumes_into_the_same_session() {
     assert!(e.contains("not recording") || e.contains("differs"), "{e}");
 }
 
+/// The x86-64-v3 copies of the hot loops (`washboard_cpu`) give the
+/// portable code's sessions bit for bit: a DEM wheel scene and a reduced
+/// scene, each run with and without `WASHBOARD_PORTABLE`. (On a processor
+/// without x86-64-v3 both runs take the portable code.)
+#[test]
+fn the_v3_code_gives_the_portable_codes_sessions_bit_for_bit() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dem = mini_wheel_scene(tmp.path(), "");
+    let reduced = reduced_scene(tmp.path(), 0.6, "");
+    for (scene, passes) in [(&dem, "3"), (&reduced, "60")] {
+        let run = |portable: &str| {
+            let out = tmp.path().join(format!(
+                "{}-portable{portable}",
+                scene.file_stem().unwrap().to_string_lossy()
+            ));
+            let o = Command::new(env!("CARGO_BIN_EXE_washboard"))
+                .args([
+                    "run",
+                    s(scene),
+                    "-o",
+                    s(&out),
+                    "--passes",
+                    passes,
+                    "--quiet",
+                ])
+                .env("WASHBOARD_PORTABLE", portable)
+                .current_dir(root())
+                .output()
+                .unwrap();
+            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+            [
+                "rotations.parquet",
+                "profiles.parquet",
+                "wheel.parquet",
+                "grains.parquet",
+            ]
+            .iter()
+            .filter_map(|f| Some((f.to_string(), std::fs::read(out.join(f)).ok()?)))
+            .collect::<Vec<_>>()
+        };
+        let (v3, portable) = (run("0"), run("1"));
+        assert!(v3.len() >= 3, "{}: tables missing", scene.display());
+        assert_eq!(
+            v3,
+            portable,
+            "{}: the two code paths differ",
+            scene.display()
+        );
+    }
+}
+
 #[test]
 fn the_square_wheel_runs_is_killed_resumes_bit_identically_and_is_analysed_and_drawn() {
     let tmp = tempfile::tempdir().unwrap();

@@ -260,8 +260,9 @@ fn run(dir: &Path, args: &[String]) -> Result<(), DemError> {
         source,
     })?;
     println!(
-        "washboard-dem: {} disks, {steps} steps in {wall:.2} s wall, {cpu:.2} s CPU (main thread), {threads} thread(s): {rate:.3e} particle-steps/s wall, {cpu_rate:.3e} per CPU-s ({} neighbour builds, {} contact-list refreshes; per disk at the end: {:.2} pairs in the neighbour list, {:.2} in the contact list, {:.2} touching)",
+        "washboard-dem: {} disks, {steps} steps in {wall:.2} s wall, {cpu:.2} s CPU (main thread), {threads} thread(s): {rate:.3e} particle-steps/s wall, {cpu_rate:.3e} per CPU-s, {} ({} neighbour builds, {} contact-list refreshes; per disk at the end: {:.2} pairs in the neighbour list, {:.2} in the contact list, {:.2} touching)",
         sim.len(),
+        washboard_cpu::code_path(),
         sim.neighbour_builds(),
         sim.contact_list_refreshes(),
         sim.neighbour_pairs() as f64 / sim.len() as f64,

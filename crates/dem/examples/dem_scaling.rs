@@ -174,6 +174,7 @@ fn main() -> Result<(), DemError> {
             .run_steps((2.0e5 / c.sim.len() as f64).ceil() as u64)?;
     }
     let load0 = bench_util::load_average().unwrap_or(f64::NAN);
+    println!("code path: {}", washboard_cpu::code_path());
     let t0 = Instant::now();
     for _ in 0..rounds {
         for c in &mut cases {

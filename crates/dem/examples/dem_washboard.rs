@@ -71,6 +71,7 @@ fn main() {
     let steps: u64 = if quick { 4_000 } else { 15_000 };
     let warm: u64 = if quick { 4_000 } else { 15_000 };
     let d = GrainParams::default().diameter_m;
+    println!("code path: {}", washboard_cpu::code_path());
     println!(
         "load average at start: {:.2}",
         bench_util::load_average().unwrap_or(f64::NAN)

@@ -270,8 +270,30 @@ fn finish(
     c.force[k] = [fx, fy, tq];
 }
 
-/// The fused pass over one chunk (see the module docs).
-pub(crate) fn force_chunk(g: &ForceInput<'_>, mut c: ChunkMut<'_>) -> MaxOverlap {
+/// The fused pass over one chunk (see the module docs); on a processor
+/// with x86-64-v3, a copy compiled for it (`washboard_cpu`: the same
+/// numbers, fewer instructions).
+pub(crate) fn force_chunk(g: &ForceInput<'_>, c: ChunkMut<'_>) -> MaxOverlap {
+    #[cfg(target_arch = "x86_64")]
+    if washboard_cpu::x86_64_v3() {
+        // SAFETY: `x86_64_v3()` checked that this processor has every
+        // feature `force_chunk_v3` is compiled with.
+        #[allow(unsafe_code)]
+        return unsafe { force_chunk_v3(g, c) };
+    }
+    force_chunk_body(g, c)
+}
+
+/// [`force_chunk_body`] compiled for x86-64-v3 (the features are
+/// `washboard_cpu::V3_FEATURES`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx,avx2,fma,bmi1,bmi2,lzcnt,movbe,f16c")]
+fn force_chunk_v3(g: &ForceInput<'_>, c: ChunkMut<'_>) -> MaxOverlap {
+    force_chunk_body(g, c)
+}
+
+#[inline(always)]
+fn force_chunk_body(g: &ForceInput<'_>, mut c: ChunkMut<'_>) -> MaxOverlap {
     let l = g.length_m;
     let half = 0.5 * l;
     let Law { k_n, k_t, mu, .. } = g.law;

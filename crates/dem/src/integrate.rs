@@ -22,9 +22,50 @@
 
 /// Stage 1 on a chunk of bodies, with kick `kick` (`dt`, or `dt/2` for the
 /// first step); returns the largest squared drift speed (so
-/// `sqrt(max) * dt` bounds every body's displacement in this step).
+/// `sqrt(max) * dt` bounds every body's displacement in this step). On a
+/// processor with x86-64-v3, a copy compiled for it (`washboard_cpu`).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn kick_drift(
+    pos: &mut [[f64; 2]],
+    vel: &mut [[f64; 3]],
+    vp: &mut [[f64; 3]],
+    force: &[[f64; 3]],
+    inv: &[[f64; 3]],
+    dt: f64,
+    kick: f64,
+    length: f64,
+) -> f64 {
+    #[cfg(target_arch = "x86_64")]
+    if washboard_cpu::x86_64_v3() {
+        // SAFETY: `x86_64_v3()` checked that this processor has every
+        // feature `kick_drift_v3` is compiled with.
+        #[allow(unsafe_code)]
+        return unsafe { kick_drift_v3(pos, vel, vp, force, inv, dt, kick, length) };
+    }
+    kick_drift_body(pos, vel, vp, force, inv, dt, kick, length)
+}
+
+/// [`kick_drift_body`] compiled for x86-64-v3 (the features are
+/// `washboard_cpu::V3_FEATURES`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx,avx2,fma,bmi1,bmi2,lzcnt,movbe,f16c")]
+#[allow(clippy::too_many_arguments)]
+fn kick_drift_v3(
+    pos: &mut [[f64; 2]],
+    vel: &mut [[f64; 3]],
+    vp: &mut [[f64; 3]],
+    force: &[[f64; 3]],
+    inv: &[[f64; 3]],
+    dt: f64,
+    kick: f64,
+    length: f64,
+) -> f64 {
+    kick_drift_body(pos, vel, vp, force, inv, dt, kick, length)
+}
+
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn kick_drift_body(
     pos: &mut [[f64; 2]],
     vel: &mut [[f64; 3]],
     vp: &mut [[f64; 3]],

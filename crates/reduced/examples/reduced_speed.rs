@@ -88,6 +88,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         params.speed_m_s = v.parse()?;
     }
     println!("load average before: {}", load());
+    println!("code path: {}", washboard_cpu::code_path());
     let never = Times {
         wall_s: f64::INFINITY,
         cpu_s: f64::INFINITY,

@@ -313,8 +313,32 @@ impl Model {
     ///   its three divisions run two at a time (`divpd`) instead of one
     ///   at a time behind a branch (the wheel is in contact over most of
     ///   its window: 120 of 135 cells on the paper scene);
-    /// - the two repose sweeps run interleaved ([`relax_open_twice`]).
+    /// - the two repose sweeps run interleaved ([`relax_open_twice`]);
+    /// - on a processor with x86-64-v3 a copy compiled for it runs
+    ///   (`washboard_cpu`: the divisions four to an instruction; the same
+    ///   numbers).
     fn step(&mut self, i: usize) -> (f64, f64) {
+        #[cfg(target_arch = "x86_64")]
+        if washboard_cpu::x86_64_v3() {
+            // SAFETY: `x86_64_v3()` checked that this processor has every
+            // feature `step_v3` is compiled with.
+            #[allow(unsafe_code)]
+            return unsafe { self.step_v3(i) };
+        }
+        self.step_body(i)
+    }
+
+    /// [`Model::step_body`] compiled for x86-64-v3 (the features are
+    /// `washboard_cpu::V3_FEATURES`).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx,avx2,fma,bmi1,bmi2,lzcnt,movbe,f16c")]
+    fn step_v3(&mut self, i: usize) -> (f64, f64) {
+        self.step_body(i)
+    }
+
+    /// The fast step's operations (see [`Model::step`]).
+    #[inline(always)]
+    fn step_body(&mut self, i: usize) -> (f64, f64) {
         let n = self.h.len();
         let w = 2 * self.half + 3;
         let first = (i + n - self.half - 1) % n;
@@ -436,6 +460,7 @@ impl Model {
     /// (semi-implicit Euler). The plastic term acts while the wheel
     /// penetrates and, at rest in the bed, as a yield force up to its
     /// maximum: it stops the penetration if it can. Returns the mean force.
+    #[inline(always)]
     fn vertical(&mut self, reach: f64, rise_m_s: f64) -> f64 {
         let p = &self.p;
         let h = self.dt / self.substeps as f64;
@@ -505,6 +530,7 @@ pub fn relax_periodic(h: &mut [f64], max_drop: f64) -> usize {
 }
 
 /// `out[k] = h[(first + k) % n]`, in at most two copies.
+#[inline(always)]
 fn gather(h: &[f64], first: usize, out: &mut [f64]) {
     let tail = (h.len() - first).min(out.len());
     out[..tail].copy_from_slice(&h[first..first + tail]);
@@ -513,6 +539,7 @@ fn gather(h: &[f64], first: usize, out: &mut [f64]) {
 }
 
 /// `h[(first + k) % n] = values[k]`, in at most two copies.
+#[inline(always)]
 fn scatter(h: &mut [f64], first: usize, values: &[f64]) {
     let tail = (h.len() - first).min(values.len());
     h[first..first + tail].copy_from_slice(&values[..tail]);
@@ -561,6 +588,7 @@ fn relax_pair(left: f64, right: f64, max_drop: f64) -> (f64, f64) {
 /// - the cell each chain carries to its next pair stays in a register
 ///   (`c1`, `c2`) instead of going through memory, and each cell is
 ///   stored once, when both sweeps are done with it.
+#[inline(always)]
 fn relax_open_twice(h: &mut [f64], max_drop: f64) {
     let pairs = h.len().saturating_sub(1);
     let Some(first) = h
@@ -608,6 +636,7 @@ fn contact_reach(h: &[f64], contour: &[f64]) -> f64 {
 }
 
 /// `max_k v[k]` in four running maxima, as [`contact_reach`].
+#[inline(always)]
 fn max4(v: &[f64]) -> f64 {
     let mut best = [f64::NEG_INFINITY; 4];
     let mut chunks = v.chunks_exact(4);
