@@ -1061,15 +1061,23 @@ fn a_killed_pass_run_resumes_into_the_same_session() {
 }
 
 /// The x86-64-v3 copies of the hot loops (`washboard_cpu`) give the
-/// portable code's sessions bit for bit: a DEM wheel scene and a reduced
-/// scene, each run with and without `WASHBOARD_PORTABLE`. (On a processor
+/// portable code's sessions bit for bit: DEM scenes with the disk and the
+/// square wheel and a reduced scene, each run with and without
+/// `WASHBOARD_PORTABLE`. (On a processor
 /// without x86-64-v3 both runs take the portable code.)
 #[test]
 fn the_v3_code_gives_the_portable_codes_sessions_bit_for_bit() {
     let tmp = tempfile::tempdir().unwrap();
+    // `mini_wheel_scene` always writes mini.toml: the square one first.
+    let square = tmp.path().join("square.toml");
+    std::fs::copy(
+        mini_wheel_scene(tmp.path(), "wheel_shape = \"square\"\n"),
+        &square,
+    )
+    .unwrap();
     let dem = mini_wheel_scene(tmp.path(), "");
     let reduced = reduced_scene(tmp.path(), 0.6, "");
-    for (scene, passes) in [(&dem, "3"), (&reduced, "60")] {
+    for (scene, passes) in [(&dem, "3"), (&square, "2"), (&reduced, "60")] {
         let run = |portable: &str| {
             let out = tmp.path().join(format!(
                 "{}-portable{portable}",

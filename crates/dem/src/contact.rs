@@ -1,7 +1,11 @@
 //! Contact forces: grain-grain pairs from the neighbour list, walls,
 //! drag and gravity, in one fused pass.
 //!
-//! Each listed pair is evaluated once (half list). Bodies are processed in
+//! Each listed pair is evaluated once (half list). On a processor with
+//! x86-64-v3 (`washboard_cpu`) the pairs of a chunk are evaluated in
+//! batches of consecutive slots ahead of the accumulation, four to a
+//! vector instruction ([`PairBatch`]); elsewhere one at a time inside it.
+//! Either way the operations and their order are the same. Bodies are processed in
 //! fixed chunks of [`CHUNK`] consecutive rows (independent of the thread
 //! count). Within a chunk, a pair's reaction on its second member `j` is
 //! accumulated directly into `j`'s slot of a chunk-local accumulator when
@@ -270,9 +274,9 @@ fn finish(
     c.force[k] = [fx, fy, tq];
 }
 
-/// The fused pass over one chunk (see the module docs); on a processor
-/// with x86-64-v3, a copy compiled for it (`washboard_cpu`: the same
-/// numbers, fewer instructions).
+/// The pass over one chunk (see the module docs): on a processor with
+/// x86-64-v3 the batched pass compiled for it ([`force_chunk_batched`]),
+/// else the fused one ([`force_chunk_fused`]); the same numbers.
 pub(crate) fn force_chunk(g: &ForceInput<'_>, c: ChunkMut<'_>) -> MaxOverlap {
     #[cfg(target_arch = "x86_64")]
     if washboard_cpu::x86_64_v3() {
@@ -281,19 +285,341 @@ pub(crate) fn force_chunk(g: &ForceInput<'_>, c: ChunkMut<'_>) -> MaxOverlap {
         #[allow(unsafe_code)]
         return unsafe { force_chunk_v3(g, c) };
     }
-    force_chunk_body(g, c)
+    force_chunk_fused(g, c)
 }
 
-/// [`force_chunk_body`] compiled for x86-64-v3 (the features are
+/// [`force_chunk_batched`] compiled for x86-64-v3 (the features are
 /// `washboard_cpu::V3_FEATURES`).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx,avx2,fma,bmi1,bmi2,lzcnt,movbe,f16c")]
 fn force_chunk_v3(g: &ForceInput<'_>, c: ChunkMut<'_>) -> MaxOverlap {
-    force_chunk_body(g, c)
+    force_chunk_batched(g, c)
 }
 
+/// Listed pairs evaluated in one batch, ahead of the accumulation (a
+/// power of two; see [`PairBatch`]).
+const PAIR_BATCH: usize = 128;
+
+/// Constants of the pair law in the pass.
+#[derive(Clone, Copy)]
+struct Kernel {
+    k_n: f64,
+    k_t: f64,
+    inv_kt: f64,
+    mu: f64,
+    dt: f64,
+    half_dt: f64,
+    /// Overlap (m) below which no pair can exceed the blow-up limit.
+    limit_abs: f64,
+}
+
+/// A pair's inputs to [`pair_law`], gathered from its two bodies: the
+/// offset `(dx, dy)` from `i` to `j` (minimum image; a square's stand-in
+/// disk), the contact distance `rs`, the relative velocity `(dvx, dvy)`
+/// of `i` against `j` and `w = r_i w_i + r_j w_j`.
+#[derive(Clone, Copy)]
+struct PairInput {
+    dx: f64,
+    dy: f64,
+    rs: f64,
+    dvx: f64,
+    dvy: f64,
+    w: f64,
+}
+
+/// What a row's pairs need of its body `i`.
+#[derive(Clone, Copy)]
+struct Row {
+    i: usize,
+    x: f64,
+    y: f64,
+    r: f64,
+    vx: f64,
+    vy: f64,
+    /// `r_i w_i`.
+    rw: f64,
+}
+
+impl Row {
+    #[inline(always)]
+    fn of(g: &ForceInput<'_>, i: usize) -> Row {
+        let [x, y] = g.pos[i];
+        let r = g.prop[i][0];
+        let [vx, vy, w] = g.vp[i];
+        Row {
+            i,
+            x,
+            y,
+            r,
+            vx,
+            vy,
+            rw: r * w,
+        }
+    }
+
+    /// The inputs of the pair `(i, j)`.
+    #[inline(always)]
+    fn pair(&self, g: &ForceInput<'_>, j: usize, l: f64, half: f64) -> PairInput {
+        let [xj, yj] = g.pos[j];
+        let (mut dx, mut dy) = (min_image(xj - self.x, l, half), yj - self.y);
+        let rj = g.prop[j][0];
+        if j >= g.first_square {
+            (dx, dy) = pair_offset(dx, dy, g.half_side[self.i], g.half_side[j], self.r, rj);
+        }
+        let [vxj, vyj, oj] = g.vp[j];
+        PairInput {
+            dx,
+            dy,
+            rs: self.r + rj,
+            dvx: self.vx - vxj,
+            dvy: self.vy - vyj,
+            w: self.rw + rj * oj,
+        }
+    }
+}
+
+/// The blow-up watch on pair `(i, j)`: notes its overlap fraction when
+/// beyond the limit. A division only for a pair beyond `limit_abs` (d = 0
+/// gives an infinite fraction).
 #[inline(always)]
-fn force_chunk_body(g: &ForceInput<'_>, mut c: ChunkMut<'_>) -> MaxOverlap {
+fn watch(
+    g: &ForceInput<'_>,
+    k: &Kernel,
+    p: &PairInput,
+    i: usize,
+    j: usize,
+    worst: &mut MaxOverlap,
+) {
+    let d2 = p.dx * p.dx + p.dy * p.dy;
+    let d = d2.sqrt();
+    let delta = p.rs - d;
+    if delta > k.limit_abs && d2 < p.rs * p.rs {
+        let frac = if d > 0.0 {
+            delta / g.prop[i][0].min(g.prop[j][0])
+        } else {
+            f64::INFINITY
+        };
+        if frac > g.overlap_limit {
+            worst.note(frac, i);
+        }
+    }
+}
+
+/// One pair's force from its gathered inputs: the offset `(dx, dy)` from
+/// `i` to `j`, the contact distance `rs`, the relative velocity
+/// `(dvx, dvy)` of `i` against `j`, `w = r_i w_i + r_j w_j`, the pair's
+/// damping and its tangential spring. Returns `[fx, fy, f_t, new spring]`
+/// (the force on `i`) and whether the pair is *rare*: around a contact's
+/// start or end (the dashpot's share, `dashpot_window`), or beyond the
+/// blow-up watch's overlap. With `window = false` a rare pair's result is
+/// not final; the caller evaluates it again with `window = true`.
+///
+/// Branch-free but for the window: a pair that does not touch gets zero
+/// force and a reset spring through selects (the touching test is a coin
+/// flip for the branch predictor in a dense bed), and so does the Coulomb
+/// cap (sliding is one too).
+#[inline(always)]
+fn pair_law(
+    k: &Kernel,
+    p: &PairInput,
+    damping: f64,
+    spring: f64,
+    window: bool,
+) -> ([f64; 4], bool) {
+    let PairInput {
+        dx,
+        dy,
+        rs,
+        dvx,
+        dvy,
+        w,
+    } = *p;
+    let d2 = dx * dx + dy * dy;
+    let touching = d2 < rs * rs;
+    let d = d2.sqrt();
+    let delta = rs - d;
+    let inv_d = 1.0 / d;
+    let (nx, ny) = (dx * inv_d, dy * inv_d);
+    let vn = dvx * nx + dvy * ny;
+    let vt = dvy * nx - dvx * ny + w;
+    let mut f_n = if touching {
+        k.k_n * delta + damping * vn
+    } else {
+        0.0
+    };
+    let in_window = delta.abs() < vn.abs() * k.half_dt;
+    if window && in_window {
+        f_n += dashpot_correction(delta, vn, k.dt, damping, touching);
+    }
+    let xi_trial = if touching { spring + vt * k.dt } else { 0.0 };
+    let f_trial = -k.k_t * xi_trial;
+    let cap = k.mu * f_n.abs();
+    let sliding = f_trial.abs() > cap;
+    let f_t = if sliding {
+        cap.copysign(f_trial)
+    } else {
+        f_trial
+    };
+    let spring = if sliding { -f_t * k.inv_kt } else { xi_trial };
+    let (fx, fy) = (-f_n * nx - f_t * ny, -f_n * ny + f_t * nx);
+    let rare = in_window | ((delta > k.limit_abs) & touching);
+    ([fx, fy, f_t, spring], rare)
+}
+
+/// A batch of consecutive slots of a chunk, evaluated ahead of the
+/// accumulation: first their inputs are gathered (loads from the pair's
+/// two bodies, scattered in memory), then the pair law runs over the
+/// batch, several pairs to a vector instruction.
+struct PairBatch {
+    /// Chunk-relative slots `[first, end)` are held.
+    first: usize,
+    end: usize,
+    dx: [f64; PAIR_BATCH],
+    dy: [f64; PAIR_BATCH],
+    rs: [f64; PAIR_BATCH],
+    dvx: [f64; PAIR_BATCH],
+    dvy: [f64; PAIR_BATCH],
+    w: [f64; PAIR_BATCH],
+    damping: [f64; PAIR_BATCH],
+    spring: [f64; PAIR_BATCH],
+    fx: [f64; PAIR_BATCH],
+    fy: [f64; PAIR_BATCH],
+    ft: [f64; PAIR_BATCH],
+    spring_new: [f64; PAIR_BATCH],
+    rare: [u8; PAIR_BATCH],
+}
+
+impl PairBatch {
+    fn new() -> PairBatch {
+        PairBatch {
+            first: 0,
+            end: 0,
+            dx: [0.0; PAIR_BATCH],
+            dy: [0.0; PAIR_BATCH],
+            rs: [0.0; PAIR_BATCH],
+            dvx: [0.0; PAIR_BATCH],
+            dvy: [0.0; PAIR_BATCH],
+            w: [0.0; PAIR_BATCH],
+            damping: [0.0; PAIR_BATCH],
+            spring: [0.0; PAIR_BATCH],
+            fx: [0.0; PAIR_BATCH],
+            fy: [0.0; PAIR_BATCH],
+            ft: [0.0; PAIR_BATCH],
+            spring_new: [0.0; PAIR_BATCH],
+            rare: [0; PAIR_BATCH],
+        }
+    }
+
+    /// Evaluates the batch from chunk-relative slot `s` on, which is in
+    /// row `i` of the chunk `[c.a, c.b)`.
+    #[inline(always)]
+    fn fill(&mut self, g: &ForceInput<'_>, k: &Kernel, c: &ChunkMut<'_>, mut i: usize, s: usize) {
+        let (l, half) = (g.length_m, 0.5 * g.length_m);
+        let base = g.start[c.a] as usize;
+        let end = (g.start[c.b] as usize - base).min(s + PAIR_BATCH);
+        let mut q = 0;
+        let mut s0 = s;
+        while s0 < end {
+            while g.start[i + 1] as usize - base <= s0 {
+                i += 1;
+            }
+            let s1 = (g.start[i + 1] as usize - base).min(end);
+            let row = Row::of(g, i);
+            for (&j, (&damping, &spring)) in c.pj[s0..s1]
+                .iter()
+                .zip(c.damping[s0..s1].iter().zip(&c.hist[s0..s1]))
+            {
+                let p = row.pair(g, j as usize, l, half);
+                let k = q & (PAIR_BATCH - 1);
+                self.dx[k] = p.dx;
+                self.dy[k] = p.dy;
+                self.rs[k] = p.rs;
+                self.dvx[k] = p.dvx;
+                self.dvy[k] = p.dvy;
+                self.w[k] = p.w;
+                self.damping[k] = damping;
+                self.spring[k] = spring;
+                q += 1;
+            }
+            s0 = s1;
+        }
+        let n = q.min(PAIR_BATCH);
+        let (dx, dy, rs) = (&self.dx[..n], &self.dy[..n], &self.rs[..n]);
+        let (dvx, dvy, w) = (&self.dvx[..n], &self.dvy[..n], &self.w[..n]);
+        let (damping, spring) = (&self.damping[..n], &self.spring[..n]);
+        let (fx, fy, ft) = (&mut self.fx[..n], &mut self.fy[..n], &mut self.ft[..n]);
+        let (spring_new, rare) = (&mut self.spring_new[..n], &mut self.rare[..n]);
+        for q in 0..n {
+            let p = PairInput {
+                dx: dx[q],
+                dy: dy[q],
+                rs: rs[q],
+                dvx: dvx[q],
+                dvy: dvy[q],
+                w: w[q],
+            };
+            let (f, r) = pair_law(k, &p, damping[q], spring[q], false);
+            fx[q] = f[0];
+            fy[q] = f[1];
+            ft[q] = f[2];
+            spring_new[q] = f[3];
+            rare[q] = u8::from(r);
+        }
+        self.first = s;
+        self.end = end;
+    }
+
+    /// The final `[fx, fy, f_t, new spring]` of batch entry `q`, the pair
+    /// of bodies `i` and `j`: a rare pair is evaluated again with the
+    /// dashpot's window, and the blow-up watch notes its overlap.
+    #[inline(always)]
+    fn result(
+        &self,
+        g: &ForceInput<'_>,
+        k: &Kernel,
+        q: usize,
+        i: usize,
+        j: usize,
+        worst: &mut MaxOverlap,
+    ) -> [f64; 4] {
+        if self.rare[q] == 0 {
+            return [self.fx[q], self.fy[q], self.ft[q], self.spring_new[q]];
+        }
+        self.rare_result(g, k, q, i, j, worst)
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn rare_result(
+        &self,
+        g: &ForceInput<'_>,
+        k: &Kernel,
+        q: usize,
+        i: usize,
+        j: usize,
+        worst: &mut MaxOverlap,
+    ) -> [f64; 4] {
+        let p = PairInput {
+            dx: self.dx[q],
+            dy: self.dy[q],
+            rs: self.rs[q],
+            dvx: self.dvx[q],
+            dvy: self.dvy[q],
+            w: self.w[q],
+        };
+        watch(g, k, &p, i, j, worst);
+        pair_law(k, &p, self.damping[q], self.spring[q], true).0
+    }
+}
+
+/// The pass over one chunk with each pair evaluated in the accumulation
+/// loop (the baseline code; [`force_chunk_batched`] is the v3 one). The
+/// law is written out here as in [`pair_law`], in the same order of
+/// operations; test
+/// `the_v3_code_gives_the_portable_codes_sessions_bit_for_bit` keeps the
+/// two equal. (Calling `pair_law` here instead cost the baseline 15 %.)
+#[inline(always)]
+fn force_chunk_fused(g: &ForceInput<'_>, mut c: ChunkMut<'_>) -> MaxOverlap {
     let l = g.length_m;
     let half = 0.5 * l;
     let Law { k_n, k_t, mu, .. } = g.law;
@@ -376,6 +702,70 @@ fn force_chunk_body(g: &ForceInput<'_>, mut c: ChunkMut<'_>) -> MaxOverlap {
             };
             c.hist[s] = if sliding { -f_t * inv_kt } else { xi_trial };
             let (fx, fy) = (-f_n * nx - f_t * ny, -f_n * ny + f_t * nx);
+            if j < b {
+                let r = &mut c.acc[j - a];
+                r[0] -= fx;
+                r[1] -= fy;
+                r[2] += f_t;
+            } else {
+                c.out[s] = [fx, fy, f_t];
+            }
+            sfx += fx;
+            sfy += fy;
+            sft += f_t;
+        }
+        let k = i - a;
+        let r = c.acc[k];
+        c.acc[k] = [0.0; 3];
+        let p = [r[0] + sfx, r[1] + sfy, r[2] + sft];
+        if g.deferred[i] {
+            c.partial[k] = p;
+        } else {
+            finish(g, &mut c, i, k, p, &mut worst);
+        }
+    }
+    worst
+}
+
+/// The pass over one chunk with its pairs evaluated in [`PairBatch`]es
+/// (the v3 code). The batches pay when the law's loop runs four pairs to
+/// an instruction: 1.25x the fused loop of [`force_chunk_fused`] on the
+/// 24,732-disk bed with v3; with two (the baseline) the gathering and
+/// storing cost more than they save (0.85x). The forces are the same.
+#[inline(always)]
+fn force_chunk_batched(g: &ForceInput<'_>, mut c: ChunkMut<'_>) -> MaxOverlap {
+    let Law { k_n, k_t, mu, .. } = g.law;
+    let kernel = Kernel {
+        k_n,
+        k_t,
+        inv_kt: 1.0 / k_t,
+        mu,
+        dt: g.dt_s,
+        half_dt: 0.5 * g.dt_s,
+        limit_abs: g.overlap_limit * g.min_radius,
+    };
+    let mut worst = MaxOverlap::default();
+    let (a, b) = (c.a, c.b);
+    let base = g.start[a] as usize;
+    let mut batch = PairBatch::new();
+    for i in a..b {
+        let (s0, s1) = (g.start[i] as usize - base, g.start[i + 1] as usize - base);
+        if g.skip_idle_rows && s0 == s1 && g.prop[i][1] == 0.0 && !g.deferred[i] {
+            // Reactions from earlier rows of the chunk may have arrived.
+            c.acc[i - a] = [0.0; 3];
+            continue;
+        }
+        let (mut sfx, mut sfy, mut sft) = (0.0, 0.0, 0.0);
+        for s in s0..s1 {
+            let j = c.pj[s] as usize;
+            if s >= batch.end {
+                batch.fill(g, &kernel, &c, i, s);
+            }
+            // In the batch by construction; the mask lets the compiler
+            // drop the bounds checks.
+            let q = (s - batch.first) & (PAIR_BATCH - 1);
+            let [fx, fy, f_t, spring] = batch.result(g, &kernel, q, i, j, &mut worst);
+            c.hist[s] = spring;
             if j < b {
                 let r = &mut c.acc[j - a];
                 r[0] -= fx;
