@@ -956,16 +956,19 @@ fn mini_wheel_scene(dir: &Path, extra: &str) -> PathBuf {
     scene
 }
 
+/// The Parquet tables a pass session writes (a reduced one has no grains).
+const PASS_TABLES: [&str; 4] = [
+    "rotations.parquet",
+    "profiles.parquet",
+    "wheel.parquet",
+    "grains.parquet",
+];
+
 fn table_bytes(dir: &Path) -> Vec<(String, Vec<u8>)> {
-    [
-        "rotations.parquet",
-        "profiles.parquet",
-        "wheel.parquet",
-        "grains.parquet",
-    ]
-    .iter()
-    .map(|f| (f.to_string(), std::fs::read(dir.join(f)).unwrap()))
-    .collect()
+    PASS_TABLES
+        .iter()
+        .map(|f| (f.to_string(), std::fs::read(dir.join(f)).unwrap()))
+        .collect()
 }
 
 /// Every wheel-track sample of a session: the height of the wheel's
@@ -1098,15 +1101,10 @@ fn the_v3_code_gives_the_portable_codes_sessions_bit_for_bit() {
                 .output()
                 .unwrap();
             assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-            [
-                "rotations.parquet",
-                "profiles.parquet",
-                "wheel.parquet",
-                "grains.parquet",
-            ]
-            .iter()
-            .filter_map(|f| Some((f.to_string(), std::fs::read(out.join(f)).ok()?)))
-            .collect::<Vec<_>>()
+            PASS_TABLES
+                .iter()
+                .filter_map(|f| Some((f.to_string(), std::fs::read(out.join(f)).ok()?)))
+                .collect::<Vec<_>>()
         };
         let (v3, portable) = (run("0"), run("1"));
         assert!(v3.len() >= 3, "{}: tables missing", scene.display());

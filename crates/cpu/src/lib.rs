@@ -26,7 +26,8 @@
 use std::sync::OnceLock;
 
 /// The features the v3 copies are compiled with (`#[target_feature]`
-/// takes a literal, so each copy spells them out; they must match).
+/// takes a literal, so each copy spells them out; tests in `washboard-dem`
+/// and `washboard-reduced` check that they match).
 pub const V3_FEATURES: &str = "avx,avx2,fma,bmi1,bmi2,lzcnt,movbe,f16c";
 
 /// Whether the x86-64-v3 copies of the hot loops may run: the processor

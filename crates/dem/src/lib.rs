@@ -191,3 +191,23 @@ pub use washboard::{
     ForceWindow, Pass, PassOptions, ProfileTiming, Washboard, WheelParams, WheelSample, WheelShape,
     WheelVertical,
 };
+
+/// Every `#[target_feature]` copy of a hot loop is compiled with exactly
+/// the features `washboard_cpu::x86_64_v3` checks for (the attribute takes
+/// a literal, so the lists could drift apart).
+#[cfg(test)]
+#[test]
+fn the_v3_copies_use_the_features_that_are_checked() {
+    let attr = format!(
+        "#[target_feature(enable = \"{}\")]",
+        washboard_cpu::V3_FEATURES
+    );
+    for (file, src) in [
+        ("contact.rs", include_str!("contact.rs")),
+        ("integrate.rs", include_str!("integrate.rs")),
+    ] {
+        let copies = src.matches("#[target_feature").count();
+        assert!(copies > 0, "{file} has no v3 copy");
+        assert_eq!(src.matches(attr.as_str()).count(), copies, "{file}: {attr}");
+    }
+}

@@ -217,3 +217,22 @@ fn fast_kernel_is_bit_identical_to_the_reference() {
         assert_ne!(fast[0].0, fast[passes as usize - 1].0);
     }
 }
+
+/// Every `#[target_feature]` copy of a hot loop is compiled with exactly
+/// the features `washboard_cpu::x86_64_v3` checks for (the attribute takes
+/// a literal, so the lists could drift apart).
+#[test]
+fn the_v3_copies_use_the_features_that_are_checked() {
+    let attr = format!(
+        "#[target_feature(enable = \"{}\")]",
+        washboard_cpu::V3_FEATURES
+    );
+    let src = include_str!("model.rs");
+    let copies = src.matches("#[target_feature").count();
+    assert!(copies > 0, "model.rs has no v3 copy");
+    assert_eq!(
+        src.matches(attr.as_str()).count(),
+        copies,
+        "model.rs: {attr}"
+    );
+}
