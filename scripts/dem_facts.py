@@ -23,8 +23,9 @@ Per pass:
 
 Per session, `lagged_drift_mm_per_pass(h, x, lag)`: the shift that best
 correlates the smoothed bed of pass k with that of pass k + lag, with the
-wheel's start and end (its landing crater, fixed in x) left out, divided
-by lag, as a median over k.
+wheel's start and end (its landing crater, fixed in x) left out (0.3 m
+either side, at most a tenth of the box), divided by lag, as a median
+over k.
 """
 import math
 import re
@@ -91,7 +92,8 @@ def lagged_drift_mm_per_pass(s, x, lag):
     box = n * dx
     if s.shape[0] <= lag:
         return math.nan
-    keep = (x > CRATER_M) & (x < box - CRATER_M)
+    crater = min(CRATER_M, 0.1 * box)
+    keep = (x > crater) & (x < box - crater)
     window = np.where(keep, 1.0, 0.0)
     shifts = []
     for k in range(s.shape[0] - lag):
@@ -174,14 +176,16 @@ def flights(session):
 
 
 def flight_summary(f, first, last):
-    """Median flight and the length-weighted mean (sum l^2 / sum l: the
+    """Mean and median flight, the length-weighted mean (sum l^2 / sum l: the
     flight a point of the track most likely lies under) over passes
     first..last, and take-offs a pass."""
     w = f[(f["rotation"] >= first) & (f["rotation"] <= last)]["length_mm"]
     passes = last - first + 1
     if w.empty:
-        return {"flight_median_mm": math.nan, "flight_weighted_mm": math.nan, "takeoffs_per_pass": 0.0}
+        return {"flight_mean_mm": math.nan, "flight_median_mm": math.nan, "flight_weighted_mm": math.nan,
+                "takeoffs_per_pass": 0.0}
     return {
+        "flight_mean_mm": float(w.mean()),
         "flight_median_mm": float(w.median()),
         "flight_weighted_mm": float((w**2).sum() / w.sum()),
         "takeoffs_per_pass": len(w) / passes,

@@ -6,8 +6,10 @@ OUT holds a `washboard sweep` of sweeps/dem-grain-size.toml (level 3,
 16 mm grains, several seeds: OUT/runs/*/session) after `washboard sweep
 collect OUT`, and one or more level-2 sessions (8 mm grains) at
 OUT/level2-seed*/ after `washboard analyze`. For every session it prints
-the medians of the per-pass facts of scripts/dem_facts.py over passes
-0-49 and 50-99 and the lagged drift (25 passes) over the run; then, for
+the medians of the per-pass facts of scripts/dem_facts.py over the two
+halves of the shortest level-2 run (all sessions over the same passes;
+0-49 and 50-99 without a level-2 session) and the lagged drift (3
+passes) over those passes; then, for
 each metric and window, the level-3 seeds' mean and standard deviation
 and how far each level-2 session lies from that mean in those standard
 deviations. A level-2 value within about two of them is what "grain size
@@ -15,7 +17,7 @@ changes nothing beyond the statistics" predicts; with four seeds the
 standard deviation is itself uncertain by about 40 %.
 
 With --figure (matplotlib) it draws, against pass, the smoothed bed rms,
-analyze's amplitude, wavelength and count (running medians over 9
+analyze's amplitude, wavelength, count and drift (running medians over 9
 passes), the level-3 seeds thin and the level-2 sessions thick.
 """
 import math
@@ -26,10 +28,11 @@ import pandas as pd
 
 from dem_facts import describe, lagged_drift_mm_per_pass, per_pass, window_summary
 
-WINDOWS = ((0, 49), (50, 99))
 METRICS = ("pattern", "count", "wavelength_mm", "spectral_wavelength_mm", "amplitude_mm",
            "smooth_rms_mm", "rms_mm", "drift_mm_per_pass", "lagged_drift_mm_per_pass", "airborne")
-LAG = 25
+# Short: a lag whose shift passes half a wavelength aliases (8 mm grains
+# drift 15-25 mm a pass on wavelengths of about 300 mm).
+LAG = 3
 
 
 def gather(out):
@@ -37,19 +40,21 @@ def gather(out):
     sessions += [(2, s) for s in sorted(out.glob("level2-seed*")) if s.is_dir()]
     if not sessions:
         sys.exit(f"no sessions under {out}/runs/*/session or {out}/level2-seed*")
+    loaded = [(level, describe(s), *per_pass(s)) for level, s in sessions]
+    fine = [len(f) for level, _, f, _, _ in loaded if level == 2]
+    n = min(fine) if fine else 100
+    windows = ((0, n // 2 - 1), (n // 2, n - 1))
     rows, series = [], []
-    for level, s in sessions:
-        d = describe(s)
-        facts, smoothed, x = per_pass(s)
-        drift = lagged_drift_mm_per_pass(smoothed, x, LAG)
-        for first, last in WINDOWS:
+    for level, d, facts, smoothed, x in loaded:
+        drift = lagged_drift_mm_per_pass(smoothed[:n], x, LAG)
+        for first, last in windows:
             if facts["rotation"].max() < last:
                 continue
             rows.append({"level": level, "seed": d["seed"], "grain_mm": d["grain_mm"],
                          "speed_m_s": d["speed_m_s"], **window_summary(facts, first, last),
                          "lagged_drift_mm_per_pass": drift})
         series.append((level, d, facts))
-    return pd.DataFrame(rows), series
+    return pd.DataFrame(rows), series, n
 
 
 def compare(table):
@@ -66,7 +71,7 @@ def compare(table):
     return pd.DataFrame(lines)
 
 
-def draw(figure, series):
+def draw(figure, series, n):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -75,8 +80,9 @@ def draw(figure, series):
     panels = (("smooth_rms_mm", 1, "bed rms, 40 mm running mean (mm)"),
               ("amplitude_m", 1000, "amplitude, analyze (mm)"),
               ("wavelength_m", 1000, "wavelength, analyze (mm)"),
-              ("ripple_count", 1, "ripple count, analyze"))
-    fig, axes = plt.subplots(len(panels), 1, figsize=(8, 11), sharex=True)
+              ("ripple_count", 1, "ripple count, analyze"),
+              ("drift_m_per_rotation", 1000, "drift, analyze (mm/pass)"))
+    fig, axes = plt.subplots(len(panels), 1, figsize=(9, 13), sharex=True)
     for level, d, f in series:
         for ax, (col, scale, label) in zip(axes, panels):
             y = (scale * f[col]).rolling(9, center=True, min_periods=3).median()
@@ -89,10 +95,12 @@ def draw(figure, series):
             ax.set_ylabel(label)
     for ax in axes:
         ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=8, ncol=2)
+        ax.axvspan(n - 0.5, max(len(f) for _, _, f in series) - 0.5, color="0.92", zorder=0)
+    axes[0].legend(fontsize=7, ncol=3, loc="lower right")
     axes[-1].set_xlabel("pass")
     fig.suptitle("DEM, 3 m box, 5 g wheel at 2 m/s: 8 mm against 16 mm grains\n"
-                 "(running medians over 9 passes; analyze's metrics on patterned passes)")
+                 "running medians over 9 passes; analyze's metrics on patterned passes;\n"
+                 f"compared over passes 0-{n - 1} (unshaded)", fontsize=11)
     fig.tight_layout()
     fig.savefig(figure, dpi=110)
 
@@ -107,7 +115,7 @@ def main(argv):
             args.append(a)
     if len(args) != 1:
         sys.exit(__doc__)
-    table, series = gather(Path(args[0]))
+    table, series, n = gather(Path(args[0]))
     with pd.option_context("display.width", 250, "display.max_columns", 30):
         print(table.drop(columns=["speed_m_s"]).to_string(index=False, float_format=lambda v: f"{v:.3g}"))
         print()
@@ -118,7 +126,7 @@ def main(argv):
         else:
             print("no level-2 session to compare")
     if figure:
-        draw(figure, series)
+        draw(figure, series, n)
 
 
 if __name__ == "__main__":

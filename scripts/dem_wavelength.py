@@ -117,7 +117,7 @@ def main(argv):
         sys.exit(__doc__)
     table, series = gather([Path(a) for a in args], window)
     cols = ["speed_m_s", "passes", "pattern", "count", "wavelength_mm", "spectral_wavelength_mm",
-            "amplitude_mm", "smooth_rms_mm", "airborne", "takeoffs_per_pass", "flight_median_mm",
+            "amplitude_mm", "smooth_rms_mm", "airborne", "takeoffs_per_pass", "flight_mean_mm", "flight_median_mm",
             "flight_weighted_mm", "v2_over_g_mm", "lambda_over_L", "spectral_over_L", "flight_weighted_over_L"]
     with pd.option_context("display.width", 250, "display.max_columns", 30):
         print(table[cols].to_string(index=False, float_format=lambda v: f"{v:.3g}"))
