@@ -17,8 +17,8 @@ both the ripples and the flights are set against it here.
 With --figure (matplotlib) it draws, against pass, the wavelengths over
 v^2/g (analyze's and the spectral one, running medians over 9 passes)
 and the smoothed bed rms, and, against v^2/g, the last window's
-wavelengths and flights with the line of proportionality through the
-origin fitted to each.
+wavelengths and flights, over the last window that every session has,
+with the line of proportionality through the origin fitted to each.
 """
 import sys
 from pathlib import Path
@@ -45,7 +45,8 @@ def gather(outs, window):
         for first in range(0, n - window + 1, window):
             last = first + window - 1
             w = {**window_summary(facts, first, last), **flight_summary(fl, first, last)}
-            rows.append({"speed_m_s": d["speed_m_s"], "seed": d["seed"], "v2_over_g_mm": kin_mm, **w,
+            rows.append({"speed_m_s": d["speed_m_s"], "seed": d["seed"], "first": first,
+                         "v2_over_g_mm": kin_mm, **w,
                          "lambda_over_L": w["wavelength_mm"] / kin_mm,
                          "spectral_over_L": w["spectral_wavelength_mm"] / kin_mm,
                          "flight_weighted_over_L": w["flight_weighted_mm"] / kin_mm})
@@ -79,7 +80,10 @@ def draw(figure, table, series):
     ax_r.set_ylabel("bed rms, 40 mm running mean (mm)")
     ax_r.set_xlabel("pass")
     ax_r.legend(fontsize=7)
-    last = table.sort_values("passes").groupby("speed_m_s").tail(1)
+    # The last window every session has, so that all speeds are compared
+    # after the same number of passes.
+    common = table.groupby("speed_m_s")["first"].max().min()
+    last = table[table["first"] == common]
     x = last["v2_over_g_mm"]
     for col, mark, name in (("wavelength_mm", "o", "wavelength, analyze"),
                             ("spectral_wavelength_mm", "s", "wavelength, spectral"),
@@ -92,7 +96,7 @@ def draw(figure, table, series):
             xs = pd.Series([0, x.max() * 1.1])
             ax_k.plot(xs, a * xs, "--", lw=0.8, color=pts.get_color())
     ax_k.set_xlabel("v^2/g (mm)")
-    ax_k.set_ylabel("length (mm), last window")
+    ax_k.set_ylabel(f"length (mm), passes {last['passes'].iloc[0]}")
     ax_k.set_xlim(left=0)
     ax_k.set_ylim(bottom=0)
     ax_k.legend(fontsize=8)
