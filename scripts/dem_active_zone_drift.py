@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from dem_facts import describe, lagged_drift_mm_per_pass, per_pass, scene_value, window_summary
+from dem_facts import describe, lagged_drift_mm_per_pass, per_pass, window_summary
 
 
 def main(argv):
@@ -38,12 +38,9 @@ def main(argv):
         d = describe(run)
         facts, smoothed, x = per_pass(run)
         n = len(facts)
-        text = (run / "session.toml").read_text()
-        active = "active_zone = true" in text
-        rows.append({"active_zone": active, "grain_mm": d["grain_mm"], "passes": n,
+        rows.append({"active_zone": d["active_zone"], "grain_mm": d["grain_mm"], "passes": n,
                      **window_summary(facts, n // 2, n - 1),
-                     "lagged_drift_mm_per_pass": lagged_drift_mm_per_pass(smoothed, x, lag),
-                     "box_m": scene_value(run, "periodic_length_m", float("nan"))})
+                     "lagged_drift_mm_per_pass": lagged_drift_mm_per_pass(smoothed, x, lag)})
     if not rows:
         sys.exit(f"no finished session under {args[0]}/runs")
     t = pd.DataFrame(rows).sort_values(["grain_mm", "active_zone"])

@@ -47,6 +47,7 @@ def scene_value(session, key, default):
 
 def describe(session):
     """The scene's numbers that tell sessions apart."""
+    text = (Path(session) / "session.toml").read_text()
     coarse = scene_value(session, "coarse_factor", 1.0)
     grain = scene_value(session, "grain_diameter_m", BASE_GRAIN_M)
     return {
@@ -56,6 +57,7 @@ def describe(session):
         "grain_mm": 1000 * grain * coarse,
         "wheel_density_ratio": scene_value(session, "wheel_density_ratio", 0.2),
         "box_m": scene_value(session, "periodic_length_m", math.nan),
+        "active_zone": re.search(r"^\s*active_zone\s*=\s*true", text, re.M) is not None,
     }
 
 

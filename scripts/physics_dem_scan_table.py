@@ -23,16 +23,12 @@ a session: the bed rms, and the amplitude and the wavelength `analyze`
 found (passes without a pattern left out).
 """
 import json
-import re
 import sys
 
 import pandas as pd
 
+from dem_facts import scene_value
 
-def scene_value(session, key, default):
-    text = open(f"{session}/session.toml").read()
-    m = re.search(rf"^\s*{key}\s*=\s*([0-9.eE+-]+)", text, re.M)
-    return float(m.group(1)) if m else default
 
 
 def facts(session):
