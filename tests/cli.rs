@@ -997,8 +997,8 @@ fn run_passes_writes_one_rotation_per_pass_with_the_wheel_track() {
     let session = Session::open(&out).unwrap();
     assert_eq!(session.rotations.len(), 3);
     assert!(
-        !out.join("checkpoint.bin").exists(),
-        "removed when complete"
+        out.join("checkpoint.bin").exists(),
+        "kept when complete, to extend the run"
     );
     for (k, r) in session.rotations.iter().enumerate() {
         assert_eq!(r.rotation, k as u32);
@@ -1061,6 +1061,77 @@ fn a_killed_pass_run_resumes_into_the_same_session() {
     let other = mini_wheel_scene(tmp.path(), "friction = 0.5\n");
     let e = fails(&["run", s(&other), "-o", s(&cut), "--resume"]);
     assert!(e.contains("not recording") || e.contains("differs"), "{e}");
+}
+
+/// A finished run extended with `--resume --passes M` gives the tables of
+/// a run of M passes made at once; asking for no more passes than it has
+/// is refused without touching the session.
+#[test]
+fn a_finished_pass_run_extends_into_the_session_of_a_longer_run() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scene = mini_wheel_scene(tmp.path(), "");
+    let whole = tmp.path().join("whole");
+    ok(&[
+        "run",
+        s(&scene),
+        "-o",
+        s(&whole),
+        "--passes",
+        "4",
+        "--quiet",
+    ]);
+    let short = tmp.path().join("short");
+    ok(&[
+        "run",
+        s(&scene),
+        "-o",
+        s(&short),
+        "--passes",
+        "2",
+        "--quiet",
+    ]);
+    let before = table_bytes(&short);
+    let e = fails(&[
+        "run",
+        s(&scene),
+        "-o",
+        s(&short),
+        "--resume",
+        "--passes",
+        "2",
+    ]);
+    assert!(
+        e.contains("complete with 2 passes") && e.contains("more than 2"),
+        "{e}"
+    );
+    assert_eq!(
+        table_bytes(&short),
+        before,
+        "a refused extension leaves the session"
+    );
+    assert_eq!(
+        Session::open(&short).unwrap().meta.status,
+        washboard_session::Status::Complete
+    );
+    let (stdout, stderr) = ok(&[
+        "run",
+        s(&scene),
+        "-o",
+        s(&short),
+        "--resume",
+        "--passes",
+        "4",
+    ]);
+    assert!(stdout.contains("4 passes"), "{stdout}");
+    assert!(stderr.contains("extending"), "{stderr}");
+    assert_eq!(
+        table_bytes(&whole),
+        table_bytes(&short),
+        "bit-identical tables"
+    );
+    let session = Session::open(&short).unwrap();
+    assert_eq!(session.meta.status, washboard_session::Status::Complete);
+    assert_eq!(session.rotations.len(), 4);
 }
 
 /// The x86-64-v3 copies of the hot loops (`washboard_cpu`) give the

@@ -160,6 +160,40 @@ impl SessionWriter {
         Ok(w)
     }
 
+    /// Puts a closed session (`complete` or `recovered`) back to
+    /// `recording`, so that [`resume`](Self::resume) can continue it: a DEM
+    /// run extended past the passes it was started for. Its rotations and
+    /// grain snapshots are read back from the Parquet tables (checked
+    /// against their digests) into a new journal, written atomically; the
+    /// event log stays in `session.toml`. Only then does the status change,
+    /// so a crash in between leaves the session closed as it was (the stray
+    /// journal is replaced by the next reopen). The tables stay on disk
+    /// until the session is closed again.
+    pub fn reopen(dir: &Path) -> Result<()> {
+        let session = Session::open(dir)?;
+        let mut meta = session.meta.clone();
+        if !matches!(meta.status, Status::Complete | Status::Recovered) {
+            return Err(Error::state(
+                dir,
+                format!(
+                    "session is {}: only a complete or recovered session can be continued",
+                    meta.status.as_str()
+                ),
+            ));
+        }
+        let mut bytes = journal::HEADER.to_vec();
+        for r in &session.rotations {
+            bytes.extend_from_slice(&journal::encode(&Entry::Rotation(r.clone())));
+        }
+        for s in session.snapshots()? {
+            bytes.extend_from_slice(&journal::encode(&Entry::Snapshot(s)));
+        }
+        fsutil::write_atomic(&dir.join(journal::FILE_NAME), &bytes)?;
+        meta.status = Status::Recording;
+        fsutil::write_atomic(&dir.join(META_FILE), meta.to_toml().as_bytes())?;
+        fsutil::sync_dir(dir)
+    }
+
     pub fn dir(&self) -> &Path {
         &self.dir
     }

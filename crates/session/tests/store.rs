@@ -350,3 +350,108 @@ fn grain_snapshots_round_trip_and_grain_tables_name_bad_lines() {
     assert!(grains[0].fixed && !grains[1].fixed);
     assert_eq!(grains[1].mass_kg, None);
 }
+
+/// A closed session reopened and resumed (a DEM run extended past its
+/// passes) ends with the tables of one written straight through, and its
+/// event log keeps the old events once; an aborted or live one is refused.
+#[test]
+fn a_reopened_session_continues_into_the_tables_of_one_written_straight_through() {
+    use washboard_session::grains::{GrainRow, Snapshot};
+    let snap = |t: f64| Snapshot {
+        t_s: t,
+        ids: vec![0, 1],
+        grains: (0..2)
+            .map(|i| GrainRow {
+                x_m: 0.01 * f64::from(i) + t,
+                y_m: 0.004,
+                radius_m: 0.004,
+                ..GrainRow::default()
+            })
+            .collect(),
+    };
+    let tmp = tempfile::tempdir().unwrap();
+    let write = |dir: &Path, rotations: std::ops::Range<u32>, w: Option<SessionWriter>| {
+        let mut w = w.unwrap_or_else(|| {
+            let mut w = SessionWriter::create(dir, source(), run()).unwrap();
+            w.log(Event::now(EventKind::Info, "started")).unwrap();
+            w.append_snapshot(&snap(0.0)).unwrap();
+            w
+        });
+        for n in rotations {
+            w.append(&rotation(n, 16 + n as usize)).unwrap();
+            w.append_snapshot(&snap(f64::from(n + 1))).unwrap();
+        }
+        w.finish(Status::Complete).unwrap();
+    };
+    let whole = tmp.path().join("whole");
+    write(&whole, 0..5, None);
+    let cut = tmp.path().join("cut");
+    write(&cut, 0..3, None);
+
+    SessionWriter::reopen(&cut).unwrap();
+    let live = Session::open(&cut).unwrap();
+    assert_eq!(live.meta.status, Status::Recording);
+    assert_eq!(live.rotations.len(), 3, "read back from the journal");
+    // Continued after rotation 1, as from a checkpoint one pass behind:
+    // rotation 2 and the snapshot after it are made again.
+    let w = SessionWriter::resume(&cut, 2, 2.5).unwrap();
+    write(&cut, 2..5, Some(w));
+
+    let (a, b) = (Session::open(&whole).unwrap(), Session::open(&cut).unwrap());
+    assert_eq!(b.meta.status, Status::Complete);
+    assert_eq!(a.rotations.len(), b.rotations.len());
+    for (x, y) in a.rotations.iter().zip(&b.rotations) {
+        assert_bitwise_eq(x, y);
+    }
+    assert_eq!(a.snapshots().unwrap(), b.snapshots().unwrap());
+    for t in [
+        "rotations.parquet",
+        "profiles.parquet",
+        "wheel.parquet",
+        "grains.parquet",
+    ] {
+        assert_eq!(
+            fs::read(whole.join(t)).unwrap(),
+            fs::read(cut.join(t)).unwrap(),
+            "{t}"
+        );
+    }
+    let started = b
+        .meta
+        .events
+        .iter()
+        .filter(|e| e.message == "started")
+        .count();
+    assert_eq!(started, 1, "the old event log is kept once");
+    assert!(
+        b.meta
+            .events
+            .iter()
+            .any(|e| e.message.starts_with("resumed"))
+    );
+
+    // A recovered session (its writer died) is reopened too.
+    let died = tmp.path().join("died");
+    {
+        let mut w = SessionWriter::create(&died, source(), run()).unwrap();
+        w.append(&rotation(0, 8)).unwrap();
+        w.append(&rotation(1, 8)).unwrap();
+    }
+    recover(&died).unwrap();
+    SessionWriter::reopen(&died).unwrap();
+    let s = Session::open(&died).unwrap();
+    assert_eq!((s.meta.status, s.rotations.len()), (Status::Recording, 2));
+
+    // Only closed sessions with their rotations intact are reopened.
+    let aborted = tmp.path().join("aborted");
+    write_session(&aborted, &[rotation(0, 8)], Status::Aborted);
+    let e = SessionWriter::reopen(&aborted).unwrap_err().to_string();
+    assert!(
+        e.contains("aborted") && e.contains("complete or recovered"),
+        "{e}"
+    );
+    let recording = tmp.path().join("recording");
+    let _live = SessionWriter::create(&recording, source(), run()).unwrap();
+    let e = SessionWriter::reopen(&recording).unwrap_err().to_string();
+    assert!(e.contains("recording"), "{e}");
+}

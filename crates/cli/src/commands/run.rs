@@ -25,7 +25,8 @@ use washboard_session::{RigConfig, RigKind, Rotation};
 /// bed profile at its end and the wheel track, grain snapshots every
 /// `snapshot_every_passes`, a checkpoint after every pass; a run killed
 /// at any moment continues with `--resume` (same scene, same OUTPUT) into
-/// the same session. A DEM scene without passes runs for its `duration_s`
+/// the same session, and a finished one is extended by `--resume` with a
+/// larger `--passes` (it keeps its last checkpoint). A DEM scene without passes runs for its `duration_s`
 /// (grain snapshots every `snapshot_interval_s`, surface profiles as
 /// rotations).
 ///
@@ -51,7 +52,8 @@ pub struct Args {
     #[arg(long, conflicts_with_all = ["rotations", "duration"])]
     passes: Option<u32>,
     /// DEM scenes: continue the session at OUTPUT from its last checkpoint
-    /// (after a kill or a crash), with the same scene file.
+    /// (after a kill or a crash), with the same scene file; with a larger
+    /// `--passes`, extend a finished run to that many passes.
     #[arg(long, conflicts_with = "force")]
     resume: bool,
     /// Use this arm/trigger port instead of the rig file's.

@@ -20,6 +20,11 @@
 //! deterministic for any thread count, so the resumed session's tables are
 //! bit-identical to an uninterrupted run's; only the event log and the
 //! session id and creation time differ.
+//!
+//! Extend: a complete run keeps its last checkpoint, and `--resume` with
+//! more `--passes` than it has reopens the session (its tables read back
+//! into a journal, `SessionWriter::reopen`) and runs on from there, into
+//! the tables an uninterrupted run of the longer length writes.
 
 use std::path::Path;
 use std::time::Instant;
@@ -153,9 +158,26 @@ pub fn run(
         let wb = Washboard::from_state(&state, &params)
             .with_context(|| format!("restarting from {}", checkpoint.display()))?;
         let done = wb.passes_done();
+        // A finished run keeps its last checkpoint, so it can be extended:
+        // checked before the session is touched.
+        let closed = session.meta.status != Status::Recording;
+        if closed && done >= passes {
+            bail!(
+                "{}: the session is {} with {done} passes; give --passes more than {done} to extend it",
+                out.display(),
+                session.meta.status.as_str()
+            );
+        }
+        if closed {
+            SessionWriter::reopen(out).with_context(|| format!("extending {}", out.display()))?;
+        }
         let writer = SessionWriter::resume(out, done, state.t_s + 0.5 * state.dt_s)?;
         if !opts.quiet {
-            eprintln!("resuming {} after pass {done} of {passes}", out.display());
+            let verb = if closed { "extending" } else { "resuming" };
+            eprintln!(
+                "{verb} {} after pass {done} to pass {passes}",
+                out.display()
+            );
         }
         (wb, writer)
     } else {
@@ -262,10 +284,9 @@ pub fn run(
         ),
     ))?;
     let rotations = writer.rotations();
+    // The checkpoint (the state after the last pass) stays, so that
+    // `--resume --passes M` can extend the finished run.
     let meta = writer.finish(Status::Complete)?;
-    // The run is complete: nothing to resume from any more.
-    std::fs::remove_file(&checkpoint)
-        .with_context(|| format!("removing {}", checkpoint.display()))?;
     println!(
         "wrote session {} to {}: {rotations} passes, {mean:.3} s wall per pass",
         meta.id,
