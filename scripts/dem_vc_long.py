@@ -1,0 +1,168 @@
+"""Critical speed from long DEM runs: does the bed ever grow? (issue 6)
+
+usage: python3 scripts/dem_vc_long.py OUT... [--early A B] [--late A B]
+                                      [--threshold R] [--figure OUT.png]
+
+Each OUT is a `washboard sweep` directory (OUT/runs/*/session, after
+`washboard sweep collect OUT`) of the 3 m coarse table scene at one or more
+speeds: sweeps/dem-vc-long.toml (1.25-1.75 m/s, 300 passes) and
+sweeps/dem-wavelength.toml (2.0-3.0 m/s), for example. sweeps/dem-vc.toml's
+50-pass runs showed the bed's rms growing only from 2.0 m/s, but at 2.0 m/s
+the bed stayed flat for about 170 passes before it grew, so a short run
+cannot tell a bed that stays flat from one whose growth has not started.
+
+Per session it takes the 40 mm-smoothed bed rms of every pass
+(scripts/dem_facts.py: grain texture mostly removed) and prints
+- its median over the early passes A..B (default 0..9: the settled bed
+  after its first passes, the same bed at every speed for one seed), over
+  the late passes (default 150..199, which every run of both sweeps has),
+  and over the session's last 50 passes;
+- the growth ratios late / early and last-50 / early;
+- the first pass after B at which the 9-pass running median of the
+  smoothed rms exceeds R (default 1.25) times the early median: where
+  the growth starts, or none.
+
+A speed "grows" when its last-50 / early ratio exceeds R. The critical
+speed is bracketed between the fastest speed that does not grow and the
+slowest that does, when every speed above the bracket grows and every
+one below does not; otherwise the script says the speeds are not
+monotonic. R is a choice, printed with the result; 1.25 was fixed from
+the 2.0-3.0 m/s runs (last-50 / early 1.39-2.1) before the slower runs
+had finished.
+
+With --figure (matplotlib) it draws the smoothed rms against pass for
+every session, and the two growth ratios against speed with R.
+Needs pandas, numpy and pyarrow.
+"""
+import math
+import sys
+from pathlib import Path
+
+import pandas as pd
+
+from dem_facts import describe, per_pass
+
+
+def sessions(outs):
+    runs = sorted(r / "session" for out in outs for r in (out / "runs").glob("*")
+                  if (r / "session" / "profiles.parquet").exists())
+    if not runs:
+        sys.exit("no finished session under " + ", ".join(f"{o}/runs/*/session" for o in outs))
+    return runs
+
+
+def facts(session, early, late, threshold):
+    d = describe(session)
+    rows, _, _ = per_pass(session)
+    rms = rows.set_index("rotation")["smooth_rms_mm"].sort_index()
+    n = len(rms)
+
+    def median(first, last):
+        w = rms[(rms.index >= first) & (rms.index <= last)]
+        return float(w.median()) if len(w) == last - first + 1 else math.nan
+
+    e = median(*early)
+    running = rms.rolling(9, center=True, min_periods=9).median()
+    over = running[(running.index > early[1]) & (running > threshold * e)]
+    return {
+        "speed_m_s": d["speed_m_s"],
+        "seed": d["seed"],
+        "grain_mm": d["grain_mm"],
+        "passes": n,
+        "early_mm": e,
+        "late_mm": median(*late),
+        "last50_mm": median(n - 50, n - 1),
+        "late_over_early": median(*late) / e,
+        "last50_over_early": median(n - 50, n - 1) / e,
+        "growth_starts": int(over.index[0]) if len(over) else None,
+    }, d, rms
+
+
+def bracket(table, threshold):
+    """(slowest growing speed, fastest flat speed, note), seed by seed."""
+    t = table.sort_values("speed_m_s")
+    grows = list(zip(t["speed_m_s"], t["last50_over_early"] > threshold))
+    flat = [v for v, g in grows if not g]
+    up = [v for v, g in grows if g]
+    if not up:
+        return None, None, f"no speed grows (ratio > {threshold:g}) up to {t['speed_m_s'].max():g} m/s"
+    if not flat:
+        return None, None, f"every speed grows, from {t['speed_m_s'].min():g} m/s"
+    if max(flat) > min(up):
+        return None, None, (f"not monotonic: flat at {', '.join(f'{v:g}' for v in flat)} m/s, "
+                            f"growing at {', '.join(f'{v:g}' for v in up)} m/s")
+    return max(flat), min(up), f"between {max(flat):g} and {min(up):g} m/s"
+
+
+def main(argv):
+    early, late, threshold, figure, outs = (0, 9), (150, 199), 1.25, None, []
+    it = iter(argv)
+    for a in it:
+        if a == "--early":
+            early = (int(next(it)), int(next(it)))
+        elif a == "--late":
+            late = (int(next(it)), int(next(it)))
+        elif a == "--threshold":
+            threshold = float(next(it))
+        elif a == "--figure":
+            figure = next(it)
+        elif a.startswith("-"):
+            sys.exit(__doc__)
+        else:
+            outs.append(Path(a))
+    if not outs:
+        sys.exit(__doc__)
+    results = [facts(s, early, late, threshold) for s in sessions(outs)]
+    table = pd.DataFrame([r for r, _, _ in results]).sort_values(["seed", "speed_m_s"])
+    with pd.option_context("display.width", 200, "display.max_columns", 20):
+        print(table.to_string(index=False, float_format=lambda x: f"{x:.3g}"))
+    print(f"smoothed rms medians: early passes {early[0]}-{early[1]}, late {late[0]}-{late[1]}, "
+          f"last 50; growth starts: 9-pass running median > {threshold:g} x early")
+    for seed, t in table.groupby("seed"):
+        _, _, note = bracket(t, threshold)
+        print(f"seed {seed}: v_c (last-50 / early > {threshold:g}) {note}")
+    if figure:
+        draw(figure, table, results, early, threshold)
+
+
+def draw(figure, table, results, early, threshold):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    speeds = sorted(table["speed_m_s"].unique())
+    cmap = plt.get_cmap("viridis")
+    colour = {v: cmap(i / max(1, len(speeds) - 1)) for i, v in enumerate(speeds)}
+    fig, (ax_t, ax_g) = plt.subplots(2, 1, figsize=(8, 9))
+    for r, d, rms in sorted(results, key=lambda x: (x[0]["speed_m_s"], x[0]["seed"])):
+        ax_t.plot(rms.index, rms.rolling(9, center=True, min_periods=1).median(), lw=1.2,
+                  color=colour[r["speed_m_s"]], label=f"{r['speed_m_s']:g} m/s, seed {r['seed']}")
+        if r["growth_starts"] is not None:
+            ax_t.plot(r["growth_starts"], threshold * r["early_mm"], "v", color=colour[r["speed_m_s"]])
+    ax_t.axvspan(early[0], early[1], color="0.9", zorder=0, label="early passes")
+    ax_t.set_xlabel("pass")
+    ax_t.set_ylabel("bed rms, 40 mm smoothed (mm), 9-pass running median")
+    ax_t.set_title(f"bed rms against pass (triangles: growth starts, > {threshold:g} x early)",
+                   fontsize=10)
+    ax_t.legend(fontsize=8, ncol=2)
+    for col, mark, label in (("late_over_early", "o", "late / early"),
+                             ("last50_over_early", "s", "last 50 passes / early")):
+        ax_g.plot(table["speed_m_s"], table[col], mark, label=label)
+    ax_g.axhline(threshold, color="C3", lw=1, label=f"threshold {threshold:g}")
+    ax_g.axhline(1.0, color="k", lw=0.8)
+    ax_g.set_yscale("log")
+    ax_g.set_xlabel("wheel speed (m/s)")
+    ax_g.set_ylabel("growth of the smoothed rms (ratio)")
+    ax_g.set_title("growth against speed", fontsize=10)
+    ax_g.legend(fontsize=8)
+    for ax in (ax_t, ax_g):
+        ax.grid(alpha=0.3)
+    g = table.iloc[0]
+    fig.suptitle(f"DEM, 3 m box, {g['grain_mm']:g} mm grains, 5 g wheel: does the bed grow?")
+    fig.tight_layout()
+    fig.savefig(figure, dpi=110)
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
