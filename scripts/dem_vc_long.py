@@ -20,7 +20,9 @@ Per session it takes the 40 mm-smoothed bed rms of every pass
 - the growth ratios late / early and last-50 / early;
 - the first pass after B at which the 9-pass running median of the
   smoothed rms exceeds R (default 1.25) times the early median: where
-  the growth starts, or none.
+  the growth starts, or none; and the fraction of the passes after B at
+  which it does (near the onset a rough patch can grow and decay again,
+  so the bed is rough for a while and then not).
 
 A speed "grows" when its last-50 / early ratio exceeds R. The critical
 speed is bracketed between the fastest speed that does not grow and the
@@ -31,7 +33,8 @@ the 2.0-3.0 m/s runs (last-50 / early 1.39-2.1) before the slower runs
 had finished.
 
 With --figure (matplotlib) it draws the smoothed rms against pass for
-every session, and the two growth ratios against speed with R.
+every session, and the two growth ratios against speed with R, each
+speed marked with the fraction of its passes that are rough.
 Needs pandas, numpy and pyarrow.
 """
 import math
@@ -44,11 +47,22 @@ from dem_facts import describe, per_pass
 
 
 def sessions(outs):
+    """The sessions under OUT/runs/*, one per run: the engine is
+    deterministic, so two sessions of the same scene values (a run and the
+    longer run of sweeps/dem-saturation.toml, say) share their first passes
+    bit for bit, and only the longer is kept."""
     runs = sorted(r / "session" for out in outs for r in (out / "runs").glob("*")
                   if (r / "session" / "profiles.parquet").exists())
     if not runs:
         sys.exit("no finished session under " + ", ".join(f"{o}/runs/*/session" for o in outs))
-    return runs
+    longest = {}
+    for s in runs:
+        d = describe(s)
+        key = tuple(v for k, v in d.items() if k != "session")
+        n = len(pd.read_parquet(s / "rotations.parquet", columns=["rotation"]))
+        if key not in longest or n > longest[key][0]:
+            longest[key] = (n, s)
+    return sorted(s for _, s in longest.values())
 
 
 def facts(session, early, late, threshold):
@@ -63,7 +77,8 @@ def facts(session, early, late, threshold):
 
     e = median(*early)
     running = rms.rolling(9, center=True, min_periods=9).median()
-    over = running[(running.index > early[1]) & (running > threshold * e)]
+    after = running[running.index > early[1]].dropna()
+    over = after[after > threshold * e]
     return {
         "speed_m_s": d["speed_m_s"],
         "seed": d["seed"],
@@ -75,6 +90,7 @@ def facts(session, early, late, threshold):
         "late_over_early": median(*late) / e,
         "last50_over_early": median(n - 50, n - 1) / e,
         "growth_starts": int(over.index[0]) if len(over) else None,
+        "rough_fraction": len(over) / len(after) if len(after) else math.nan,
     }, d, rms
 
 
@@ -114,6 +130,7 @@ def main(argv):
         sys.exit(__doc__)
     results = [facts(s, early, late, threshold) for s in sessions(outs)]
     table = pd.DataFrame([r for r, _, _ in results]).sort_values(["seed", "speed_m_s"])
+    table["growth_starts"] = table["growth_starts"].astype("Int64")  # <NA>: never
     with pd.option_context("display.width", 200, "display.max_columns", 20):
         print(table.to_string(index=False, float_format=lambda x: f"{x:.3g}"))
     print(f"smoothed rms medians: early passes {early[0]}-{early[1]}, late {late[0]}-{late[1]}, "
@@ -149,6 +166,9 @@ def draw(figure, table, results, early, threshold):
     for col, mark, label in (("late_over_early", "o", "late / early"),
                              ("last50_over_early", "s", "last 50 passes / early")):
         ax_g.plot(table["speed_m_s"], table[col], mark, label=label)
+    for _, r in table.iterrows():
+        ax_g.annotate(f"rough {100 * r['rough_fraction']:.0f} %", (r["speed_m_s"], r["last50_over_early"]),
+                      textcoords="offset points", xytext=(6, -3), fontsize=8)
     ax_g.axhline(threshold, color="C3", lw=1, label=f"threshold {threshold:g}")
     ax_g.axhline(1.0, color="k", lw=0.8)
     ax_g.set_yscale("log")
