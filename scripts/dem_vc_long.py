@@ -96,7 +96,9 @@ def facts(session, early, late, threshold):
 
 def bracket(table, threshold):
     """(slowest growing speed, fastest flat speed, note), seed by seed."""
-    t = table.sort_values("speed_m_s")
+    t = table[table["last50_over_early"].notna()].sort_values("speed_m_s")  # long enough
+    if t.empty:
+        return None, None, "no run has passes past the early ones and 50 more"
     grows = list(zip(t["speed_m_s"], t["last50_over_early"] > threshold))
     flat = [v for v, g in grows if not g]
     up = [v for v, g in grows if g]
