@@ -1132,6 +1132,99 @@ fn a_finished_pass_run_extends_into_the_session_of_a_longer_run() {
     let session = Session::open(&short).unwrap();
     assert_eq!(session.meta.status, washboard_session::Status::Complete);
     assert_eq!(session.rotations.len(), 4);
+    // A finished run without its checkpoint (one finished before they
+    // were kept) is refused with the reason, and left as it is.
+    std::fs::remove_file(short.join("checkpoint.bin")).unwrap();
+    let e = fails(&[
+        "run",
+        s(&scene),
+        "-o",
+        s(&short),
+        "--resume",
+        "--passes",
+        "6",
+    ]);
+    assert!(
+        e.contains("no checkpoint.bin to continue from") && e.contains("--force"),
+        "{e}"
+    );
+    assert_eq!(table_bytes(&short), table_bytes(&whole));
+}
+
+/// Raising a sweep's `[run] passes` and running it again extends its
+/// finished DEM run from the checkpoint it kept (the same session, the
+/// tables of a straight run of the new length) and redoes a finished run
+/// that has no checkpoint (a reduced-model run); run once more, nothing
+/// is left to do.
+#[test]
+fn a_sweep_asked_for_more_passes_extends_its_finished_runs() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dem = mini_wheel_scene(tmp.path(), "");
+    let reduced = reduced_scene(tmp.path(), 0.5, "");
+    let dem_spec = tmp.path().join("dem.toml");
+    let reduced_spec = tmp.path().join("reduced.toml");
+    let write_specs = |passes: u32| {
+        for (spec, scene) in [(&dem_spec, &dem), (&reduced_spec, &reduced)] {
+            std::fs::write(
+                spec,
+                format!(
+                    "scene = {:?}\nseeds = [2]\n[run]\npasses = {passes}\n",
+                    s(scene)
+                ),
+            )
+            .unwrap();
+        }
+    };
+    write_specs(2);
+    for spec in [&dem_spec, &reduced_spec] {
+        let (_, stderr) = ok(&["sweep", s(spec), "-j", "1"]);
+        assert!(stderr.contains("1 to run"), "{stderr}");
+    }
+    let dem_run = tmp.path().join("dem/runs/seed=2");
+    let reduced_session = tmp.path().join("reduced/runs/seed=2/session");
+    let dem_id = session_field(&dem_run.join("session"), "id");
+    let reduced_id = session_field(&reduced_session, "id");
+
+    write_specs(4);
+    let (_, stderr) = ok(&["sweep", s(&dem_spec), "-j", "1"]);
+    assert!(
+        stderr.contains("0 already complete, 1 to run") && stderr.contains("1 extended"),
+        "{stderr}"
+    );
+    let log = std::fs::read_to_string(dem_run.join("log.txt")).unwrap();
+    assert!(
+        log.contains("--resume") && !log.contains("--force"),
+        "{log}"
+    );
+    let session = Session::open(&dem_run.join("session")).unwrap();
+    assert_eq!(session.rotations.len(), 4);
+    assert_eq!(session_field(&dem_run.join("session"), "id"), dem_id);
+    let straight = tmp.path().join("straight");
+    ok(&[
+        "run",
+        s(&dem_run.join("scene.toml")),
+        "-o",
+        s(&straight),
+        "--passes",
+        "4",
+        "--quiet",
+    ]);
+    assert_eq!(
+        table_bytes(&dem_run.join("session")),
+        table_bytes(&straight),
+        "the extended run's tables are a straight 4-pass run's"
+    );
+
+    let (_, stderr) = ok(&["sweep", s(&reduced_spec), "-j", "1"]);
+    assert!(stderr.contains("1 of them redone"), "{stderr}");
+    let session = Session::open(&reduced_session).unwrap();
+    assert_eq!(session.rotations.len(), 4);
+    assert_ne!(session_field(&reduced_session, "id"), reduced_id);
+
+    for spec in [&dem_spec, &reduced_spec] {
+        let (_, stderr) = ok(&["sweep", s(spec), "-j", "1"]);
+        assert!(stderr.contains("1 already complete, 0 to run"), "{stderr}");
+    }
 }
 
 /// The x86-64-v3 copies of the hot loops (`washboard_cpu`) give the

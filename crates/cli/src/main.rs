@@ -15,7 +15,7 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             // The whole chain: what failed, and why, down to the file and line.
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", commands::error_chain(&e));
             ExitCode::FAILURE
         }
     }

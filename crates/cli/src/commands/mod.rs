@@ -62,6 +62,26 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     }
 }
 
+/// An error and its causes on one line, `what failed: why: ...`, as
+/// `{:#}` prints them, but with a cause left out when the message above
+/// it already ends with it: our typed errors name the file and repeat the
+/// operating system's reason, which is also their source, so `{:#}`
+/// alone said `file: No such file (os error 2): No such file (os error 2)`.
+pub fn error_chain(e: &anyhow::Error) -> String {
+    let mut out = String::new();
+    for cause in e.chain() {
+        let text = cause.to_string();
+        if out.ends_with(&text) {
+            continue;
+        }
+        if !out.is_empty() {
+            out.push_str(": ");
+        }
+        out.push_str(&text);
+    }
+    out
+}
+
 /// A stop flag set by Ctrl-C (SIGINT) or SIGTERM, so long work ends
 /// cleanly with everything recorded kept.
 pub fn stop_on_ctrl_c() -> anyhow::Result<std::sync::Arc<std::sync::atomic::AtomicBool>> {
@@ -70,4 +90,28 @@ pub fn stop_on_ctrl_c() -> anyhow::Result<std::sync::Arc<std::sync::atomic::Atom
     ctrlc::set_handler(move || flag.store(true, std::sync::atomic::Ordering::SeqCst))
         .map_err(|e| anyhow::anyhow!("cannot install the Ctrl-C handler: {e}"))?;
     Ok(stop)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::error_chain;
+
+    #[test]
+    fn a_cause_the_message_above_already_ends_with_is_printed_once() {
+        let io = std::io::Error::new(std::io::ErrorKind::NotFound, "no such file");
+        let typed = washboard_session::Error::Io {
+            path: "out/checkpoint.bin".into(),
+            source: io,
+        };
+        let e = anyhow::Error::new(typed).context("reading the checkpoint of out");
+        assert_eq!(
+            error_chain(&e),
+            "reading the checkpoint of out: out/checkpoint.bin: no such file"
+        );
+        // Causes that add something are all kept, in order.
+        let e = anyhow::anyhow!("bad value")
+            .context("line 3")
+            .context("reading spec.toml");
+        assert_eq!(error_chain(&e), "reading spec.toml: line 3: bad value");
+    }
 }

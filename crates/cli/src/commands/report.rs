@@ -75,7 +75,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             let result = session_figure(session, a, figure, &args.options)
                 .and_then(|f| write_figure(&f, &args.output.join(&rel)))
                 .map(|()| rel)
-                .map_err(|e| format!("{e:#}"));
+                .map_err(|e| super::error_chain(&e));
             mine.push(Slot { figure, result });
             bar.inc(1);
         }
@@ -87,7 +87,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let result = sweep_figure(&analysed, figure, &args.options)
             .and_then(|f| write_figure(&f, &args.output.join(&rel)))
             .map(|()| rel)
-            .map_err(|e| format!("{e:#}"));
+            .map_err(|e| super::error_chain(&e));
         across.push(Slot { figure, result });
         bar.inc(1);
     }

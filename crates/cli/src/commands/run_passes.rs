@@ -153,6 +153,13 @@ pub fn run(
                 out.display()
             );
         }
+        if !checkpoint.is_file() {
+            bail!(
+                "{}: no {CHECKPOINT} to continue from (the session is {}); a run keeps one from its first pass on, but runs finished before 2026-12-17 had theirs removed, and such a run cannot be continued: run it again with --passes N --force",
+                out.display(),
+                session.meta.status.as_str()
+            );
+        }
         let state = State::read_checkpoint(&checkpoint)
             .with_context(|| format!("reading the checkpoint of {}", out.display()))?;
         let wb = Washboard::from_state(&state, &params)

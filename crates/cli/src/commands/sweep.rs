@@ -21,7 +21,7 @@ use std::sync::{Mutex, mpsc};
 use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::{Deserialize, Serialize};
-use washboard_session::{SessionMeta, Status};
+use washboard_session::{RigConfig, Session, SessionMeta, Status};
 
 use super::sweep_spec::{Plan, RunOptions, describe};
 
@@ -42,7 +42,11 @@ use super::sweep_spec::{Plan, RunOptions, describe};
 /// Complete sessions are skipped, so a sweep run again resumes; a session
 /// left `recording` by a DEM run that died after a checkpoint continues
 /// from it (`run --resume`); any other half-written session (`recording`
-/// without a checkpoint, `aborted`) is redone. A failed run is reported with
+/// without a checkpoint, `aborted`) is redone. Raising `[run] passes` (or
+/// the scene's `passes`) and running the sweep again extends every
+/// shorter run: a DEM run from the checkpoint it kept (`run --resume
+/// --passes M`, into the tables a run of M passes writes), a run without
+/// one (a reduced-model run) is redone. A failed run is reported with
 /// its parameters and log, the others go on, and the exit status is 1.
 ///
 /// `--emit slurm DIR` prepares the same run directories in DIR and writes
@@ -263,6 +267,13 @@ pub enum RunState {
     /// A session left `recording` by a DEM run counted in passes that
     /// died after a checkpoint: continued from it (`run --resume`).
     Resumable,
+    /// A closed DEM run (`complete`, or `recovered` by hand) with fewer
+    /// passes than the spec now asks and the checkpoint of its last pass:
+    /// extended from it (`run --resume`, which reopens the session).
+    Extendable {
+        /// Passes in the session.
+        has: usize,
+    },
     /// A session left half-written (`recording` by a writer that died,
     /// `aborted`, `recovered`) or unreadable: redone.
     Partial(String),
@@ -270,8 +281,28 @@ pub enum RunState {
     Live,
 }
 
-/// The state of the session in `run_dir/session`.
-pub fn state(run_dir: &Path) -> RunState {
+/// The passes a run is asked for: `[run] passes`, else its scene's own
+/// (`[dem] passes`, `[reduced] passes`); none for runs not counted in
+/// passes.
+pub fn wanted_passes(run_dir: &Path, options: &RunOptions) -> Option<u32> {
+    options.passes.or_else(|| {
+        let rig = RigConfig::load(&run_dir.join("scene.toml")).ok()?;
+        match (rig.dem, rig.reduced) {
+            (Some(dem), _) => dem.passes,
+            (None, Some(reduced)) => Some(reduced.passes),
+            (None, None) => None,
+        }
+    })
+}
+
+/// Passes (rotations) in a closed session, or None when it cannot be read.
+fn passes_in(session: &Path) -> Option<usize> {
+    Session::open(session).ok().map(|s| s.rotations.len())
+}
+
+/// The state of the session in `run_dir/session`, for a run asked for
+/// `wanted` passes (None: not counted in passes).
+pub fn state(run_dir: &Path, wanted: Option<u32>) -> RunState {
     let session = run_dir.join("session");
     let meta_path = session.join(washboard_session::store::META_FILE);
     if !meta_path.exists() {
@@ -284,14 +315,32 @@ pub fn state(run_dir: &Path) -> RunState {
         Ok(m) => m,
         Err(e) => return RunState::Partial(format!("unreadable session.toml: {e}")),
     };
+    let checkpoint = session.join(super::run_passes::CHECKPOINT).is_file();
+    // Only runs counted in passes, whose session has fewer than asked,
+    // are read whole: a complete session that cannot be read is left as
+    // it is (`sweep collect` names it), never redone over.
+    let short = |session: &Path| -> Option<usize> {
+        let want = usize::try_from(wanted?).ok()?;
+        passes_in(session).filter(|&has| has < want)
+    };
     match meta.status {
-        Status::Complete => RunState::Complete,
+        Status::Complete => match short(&session) {
+            None => RunState::Complete,
+            Some(has) if checkpoint => RunState::Extendable { has },
+            Some(has) => RunState::Partial(format!(
+                "complete with {has} passes, fewer than asked, and no checkpoint to extend it from"
+            )),
+        },
+        Status::Recovered if checkpoint => match short(&session) {
+            Some(has) => RunState::Extendable { has },
+            None => RunState::Partial("left recovered".into()),
+        },
         Status::Recording => {
             let journal = session.join(washboard_session::journal::FILE_NAME);
             match File::open(&journal) {
                 // The writer holds an exclusive lock while it lives.
                 Ok(f) if f.try_lock().is_err() => RunState::Live,
-                _ if session.join(super::run_passes::CHECKPOINT).is_file() => RunState::Resumable,
+                _ if checkpoint => RunState::Resumable,
                 _ => RunState::Partial("left recording by a run that died".into()),
             }
         }
@@ -318,6 +367,8 @@ pub enum Outcome {
 pub enum How {
     Fresh,
     Resumed,
+    /// A closed run taken on to more passes from its checkpoint.
+    Extended,
     Redone,
 }
 
@@ -325,7 +376,8 @@ pub enum How {
 /// child process, output into `log.txt`.
 pub fn execute(exe: &Path, run_dir: &Path, options: &RunOptions) -> anyhow::Result<Outcome> {
     let session = run_dir.join("session");
-    let how = match state(run_dir) {
+    let wanted = wanted_passes(run_dir, options);
+    let how = match state(run_dir, wanted) {
         RunState::Complete => return Ok(Outcome::Skipped),
         RunState::Live => return Ok(Outcome::Busy),
         RunState::Fresh => {
@@ -338,12 +390,17 @@ pub fn execute(exe: &Path, run_dir: &Path, options: &RunOptions) -> anyhow::Resu
             How::Fresh
         }
         RunState::Resumable => How::Resumed,
+        RunState::Extendable { .. } => How::Extended,
         RunState::Partial(_) => How::Redone,
     };
     let log_path = run_dir.join("log.txt");
     let mut log =
         File::create(&log_path).with_context(|| format!("creating {}", log_path.display()))?;
     let mut outcome = run_child(exe, run_dir, options, how, &mut log, &log_path)?;
+    // An extension that fails is not redone: its first passes are a
+    // finished run's, and what stopped it (a blow-up in a later pass) would
+    // stop a run from scratch too. A failure left `recording` with its
+    // checkpoint resumes at the next sweep.
     if how == How::Resumed && matches!(outcome, Outcome::Failed { .. }) {
         // A checkpoint that cannot be continued (a scene changed under
         // it, a damaged file): the run is done again.
@@ -371,7 +428,7 @@ fn run_child(
         .args(options.args());
     match how {
         How::Fresh => {}
-        How::Resumed => {
+        How::Resumed | How::Extended => {
             cmd.arg("--resume");
         }
         // `run --force` moves the old session aside and drops it only
@@ -391,7 +448,7 @@ fn run_child(
     let reason = if !status.success() {
         last_line(log_path).unwrap_or_else(|| format!("exit status {status}"))
     } else {
-        match state(run_dir) {
+        match state(run_dir, wanted_passes(run_dir, options)) {
             RunState::Complete => return Ok(Outcome::Ran(how)),
             other => format!("the run ended but its session is not complete ({other:?})"),
         }
@@ -425,6 +482,7 @@ fn task(run_dir: &Path) -> anyhow::Result<()> {
             match how {
                 How::Fresh => "done",
                 How::Resumed => "resumed from its checkpoint and done",
+                How::Extended => "extended from its checkpoint and done",
                 How::Redone => "redone",
             }
         ),
@@ -456,7 +514,9 @@ fn run_local(
 ) -> anyhow::Result<()> {
     let total = runs.len();
     let pending: VecDeque<usize> = (0..total)
-        .filter(|&i| state(&runs[i]) != RunState::Complete)
+        .filter(|&i| {
+            state(&runs[i], wanted_passes(&runs[i], &plan.run_options)) != RunState::Complete
+        })
         .collect();
     let already = total - pending.len();
     eprintln!(
@@ -485,7 +545,7 @@ fn run_local(
     let stop = super::stop_on_ctrl_c()?;
     let queue = Mutex::new(pending);
     let (tx, rx) = mpsc::channel::<(usize, anyhow::Result<Outcome>)>();
-    let (mut ran, mut redone, mut resumed) = (0usize, 0usize, 0usize);
+    let (mut ran, mut redone, mut resumed, mut extended) = (0usize, 0usize, 0usize, 0usize);
     let (mut failed, mut busy) = (Vec::new(), 0usize);
     std::thread::scope(|s| {
         for _ in 0..jobs {
@@ -518,6 +578,7 @@ fn run_local(
                     ran += 1;
                     redone += usize::from(how == How::Redone);
                     resumed += usize::from(how == How::Resumed);
+                    extended += usize::from(how == How::Extended);
                 }
                 Ok(Outcome::Busy) => {
                     busy += 1;
@@ -542,7 +603,10 @@ fn run_local(
                     failed.push(p.name.clone());
                 }
                 Err(e) => {
-                    say(&bar, format!("run {} could not start: {e:#}", p.name));
+                    say(
+                        &bar,
+                        format!("run {} could not start: {}", p.name, super::error_chain(&e)),
+                    );
                     failed.push(p.name.clone());
                 }
             }
@@ -558,7 +622,7 @@ fn run_local(
     bar.finish_and_clear();
     let not_run = total - already - ran - failed.len() - busy;
     eprintln!(
-        "sweep: {ran} run now ({redone} of them redone, {resumed} resumed), {already} already complete, {} failed{}",
+        "sweep: {ran} run now ({redone} of them redone, {resumed} resumed, {extended} extended), {already} already complete, {} failed{}",
         failed.len(),
         if not_run > 0 {
             format!(", {not_run} not started (interrupted)")
@@ -595,29 +659,29 @@ mod tests {
     fn states_are_read_off_the_session_status() {
         let tmp = tempfile::tempdir().unwrap();
         let r = tmp.path();
-        assert_eq!(state(r), RunState::Fresh);
+        assert_eq!(state(r, None), RunState::Fresh);
         write_meta(r, "complete");
-        assert_eq!(state(r), RunState::Complete);
+        assert_eq!(state(r, None), RunState::Complete);
         write_meta(r, "aborted");
-        assert!(matches!(state(r), RunState::Partial(m) if m.contains("aborted")));
+        assert!(matches!(state(r, None), RunState::Partial(m) if m.contains("aborted")));
         // Recording, with nobody holding the journal: a run that died.
         write_meta(r, "recording");
         let journal = r
             .join("session")
             .join(washboard_session::journal::FILE_NAME);
         std::fs::write(&journal, b"").unwrap();
-        assert!(matches!(state(r), RunState::Partial(m) if m.contains("died")));
+        assert!(matches!(state(r, None), RunState::Partial(m) if m.contains("died")));
         // The same with a DEM checkpoint: continued, not redone.
         let checkpoint = r.join("session").join(super::super::run_passes::CHECKPOINT);
         std::fs::write(&checkpoint, b"").unwrap();
-        assert_eq!(state(r), RunState::Resumable);
+        assert_eq!(state(r, None), RunState::Resumable);
         // With a live writer holding the lock.
         let f = File::open(&journal).unwrap();
         f.lock().unwrap();
-        assert_eq!(state(r), RunState::Live);
+        assert_eq!(state(r, None), RunState::Live);
         drop(f);
         std::fs::remove_file(&checkpoint).unwrap();
         std::fs::write(r.join("session").join("session.toml"), "garbage").unwrap();
-        assert!(matches!(state(r), RunState::Partial(m) if m.contains("unreadable")));
+        assert!(matches!(state(r, None), RunState::Partial(m) if m.contains("unreadable")));
     }
 }

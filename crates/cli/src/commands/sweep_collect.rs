@@ -106,12 +106,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let run_dir = args.dir.join(RUNS_DIR).join(name);
         let file = RunFile::load(&run_dir)?;
         let session_dir = run_dir.join("session");
-        let st = state(&run_dir);
+        // A complete run is collected as it is, even when the spec now
+        // asks for more passes than it has.
+        let st = state(&run_dir, None);
         let status = match &st {
             RunState::Complete => "complete",
             RunState::Fresh if run_dir.join("log.txt").exists() => "failed",
             RunState::Fresh => "not run",
-            RunState::Partial(_) | RunState::Resumable => "incomplete",
+            RunState::Partial(_) | RunState::Resumable | RunState::Extendable { .. } => {
+                "incomplete"
+            }
             RunState::Live => "running",
         };
         let mut row = Row {
@@ -284,7 +288,10 @@ fn draw_figures(dir: &Path, rows: &[Row], groups: &mut [Group]) -> Option<PathBu
                 println!("wrote {}", path.display());
                 g.figure = Some(path);
             }
-            Err(e) => println!("bifurcation figure for {label} not drawn: {e:#}"),
+            Err(e) => println!(
+                "bifurcation figure for {label} not drawn: {}",
+                super::error_chain(&e)
+            ),
         }
     }
     // The collapse is of the ripples: below the onset a wavelength is
@@ -319,7 +326,7 @@ fn draw_figures(dir: &Path, rows: &[Row], groups: &mut [Group]) -> Option<PathBu
             Some(path)
         }
         Err(e) => {
-            println!("collapse figure not drawn: {e:#}");
+            println!("collapse figure not drawn: {}", super::error_chain(&e));
             None
         }
     }
