@@ -151,12 +151,16 @@ def draw(figure, table, results, early, threshold):
     import matplotlib.pyplot as plt
 
     speeds = sorted(table["speed_m_s"].unique())
-    cmap = plt.get_cmap("viridis")
-    colour = {v: cmap(i / max(1, len(speeds) - 1)) for i, v in enumerate(speeds)}
+    # A qualitative palette: neighbouring speeds get unlike colours (a
+    # sequential map made 1.5 and 1.75 m/s look alike); seeds by line style.
+    colour = {v: f"C{i % 10}" for i, v in enumerate(speeds)}
+    seeds = sorted(table["seed"].unique())
+    style = {s: ["-", "--", ":", "-."][i % 4] for i, s in enumerate(seeds)}
     fig, (ax_t, ax_g) = plt.subplots(2, 1, figsize=(8, 9))
     for r, d, rms in sorted(results, key=lambda x: (x[0]["speed_m_s"], x[0]["seed"])):
         ax_t.plot(rms.index, rms.rolling(9, center=True, min_periods=1).median(), lw=1.2,
-                  color=colour[r["speed_m_s"]], label=f"{r['speed_m_s']:g} m/s, seed {r['seed']}")
+                  color=colour[r["speed_m_s"]], ls=style[r["seed"]],
+                  label=f"{r['speed_m_s']:g} m/s, seed {r['seed']}")
         if r["growth_starts"] is not None:
             ax_t.plot(r["growth_starts"], threshold * r["early_mm"], "v", color=colour[r["speed_m_s"]])
     ax_t.axvspan(early[0], early[1], color="0.9", zorder=0, label="early passes")
@@ -167,7 +171,8 @@ def draw(figure, table, results, early, threshold):
     ax_t.legend(fontsize=8, ncol=2)
     for col, mark, label in (("late_over_early", "o", "late / early"),
                              ("last50_over_early", "s", "last 50 passes / early")):
-        ax_g.plot(table["speed_m_s"], table[col], mark, label=label)
+        ax_g.plot(table["speed_m_s"], table[col], mark, mfc="none" if mark == "o" else None,
+                  label=label)
     for _, r in table.iterrows():
         ax_g.annotate(f"rough {100 * r['rough_fraction']:.0f} %", (r["speed_m_s"], r["last50_over_early"]),
                       textcoords="offset points", xytext=(6, -3), fontsize=8)
