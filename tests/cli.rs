@@ -941,6 +941,18 @@ fn the_shipped_sweep_specs_check_and_list_their_runs() {
             "a dry run writes nothing"
         );
     }
+    // Every other shipped spec checks too: each of its runs' scenes builds.
+    let mut specs: Vec<PathBuf> = std::fs::read_dir(root().join("sweeps"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    specs.sort();
+    assert!(specs.len() >= 10, "{specs:?}");
+    for spec in &specs {
+        let (stdout, _) = ok(&["sweep", s(spec), "--dry-run"]);
+        assert!(stdout.contains(" runs of "), "{}: {stdout}", spec.display());
+    }
 }
 
 /// A DEM scene small enough for debug-build tests: 25 diameters, 3 thick.
