@@ -1163,6 +1163,24 @@ fn a_finished_pass_run_extends_into_the_session_of_a_longer_run() {
     assert_eq!(table_bytes(&short), table_bytes(&whole));
 }
 
+/// A run killed after its last pass was checkpointed but before its
+/// session was closed (the state `SessionWriter::reopen` leaves) is closed
+/// by `--resume`, with the tables it would have written.
+#[test]
+fn a_run_killed_after_its_last_pass_is_closed_by_resume() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scene = mini_wheel_scene(tmp.path(), "");
+    let out = tmp.path().join("run");
+    ok(&["run", s(&scene), "-o", s(&out), "--passes", "2", "--quiet"]);
+    let tables = table_bytes(&out);
+    washboard_session::SessionWriter::reopen(&out).unwrap();
+    assert_eq!(session_field(&out, "status"), "recording");
+    let (stdout, _) = ok(&["run", s(&scene), "-o", s(&out), "--resume", "--passes", "2"]);
+    assert!(stdout.contains("closed now"), "{stdout}");
+    assert_eq!(session_field(&out, "status"), "complete");
+    assert_eq!(table_bytes(&out), tables);
+}
+
 /// Raising a sweep's `[run] passes` and running it again extends its
 /// finished DEM run from the checkpoint it kept (the same session, the
 /// tables of a straight run of the new length) and redoes a finished run

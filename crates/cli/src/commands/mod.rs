@@ -71,7 +71,9 @@ pub fn error_chain(e: &anyhow::Error) -> String {
     let mut out = String::new();
     for cause in e.chain() {
         let text = cause.to_string();
-        if out.ends_with(&text) {
+        // The whole message, or its last `: `-separated part: a cause is
+        // never dropped for merely ending in the same characters.
+        if out == text || out.ends_with(&format!(": {text}")) {
             continue;
         }
         if !out.is_empty() {

@@ -48,6 +48,9 @@ use super::run_dem::{DemOptions, engine_params, initial_bed, snapshot_of};
 /// Checkpoint file inside the session directory.
 pub const CHECKPOINT: &str = "checkpoint.bin";
 
+/// The engine state where a pass blew up, beside the aborted session.
+pub const BLOWUP: &str = "blowup.bin";
+
 /// Engine parameters of the washboard run (the active zone switched on when
 /// the scene asks for it).
 fn run_params(dem: &DemConfig) -> DemParams {
@@ -154,8 +157,15 @@ pub fn run(
             );
         }
         if !checkpoint.is_file() {
+            let why = match session.meta.status {
+                Status::Recording => "the run died before its first checkpoint",
+                Status::Complete | Status::Recovered => {
+                    "a finished run keeps its checkpoint, but runs finished before 2026-12-17 had theirs removed"
+                }
+                _ => "it was removed",
+            };
             bail!(
-                "{}: no {CHECKPOINT} to continue from (the session is {}); a run keeps one from its first pass on, but runs finished before 2026-12-17 had theirs removed, and such a run cannot be continued: run it again with --passes N --force",
+                "{}: no {CHECKPOINT} to continue from (the session is {}: {why}); run it again with --passes N --force",
                 out.display(),
                 session.meta.status.as_str()
             );
@@ -220,6 +230,18 @@ pub fn run(
         (wb, writer)
     };
     let first = wb.passes_done();
+    if opts.resume && first == passes {
+        // Killed after its last pass was checkpointed but before the
+        // session was closed (writing the tables of hundreds of passes
+        // takes a while): nothing is left to run, only the closing.
+        let meta = writer.finish(Status::Complete)?;
+        println!(
+            "wrote session {} to {}: {passes} passes (all run before; closed now)",
+            meta.id,
+            out.display()
+        );
+        return Ok(());
+    }
     if first >= passes {
         bail!(
             "{}: the checkpoint is already at pass {first}, not before pass {passes}",
@@ -254,7 +276,7 @@ pub fn run(
             Ok(p) => p,
             Err(e) => {
                 bar.finish_and_clear();
-                let at = out.join("blowup.bin");
+                let at = out.join(BLOWUP);
                 let saved = wb.sim().state().write_checkpoint(&at);
                 writer.log(Event::now(
                     EventKind::Warning,

@@ -42,11 +42,12 @@ use super::sweep_spec::{Plan, RunOptions, describe};
 /// Complete sessions are skipped, so a sweep run again resumes; a session
 /// left `recording` by a DEM run that died after a checkpoint continues
 /// from it (`run --resume`); any other half-written session (`recording`
-/// without a checkpoint, `aborted`) is redone. Raising `[run] passes` (or
-/// the scene's `passes`) and running the sweep again extends every
-/// shorter run: a DEM run from the checkpoint it kept (`run --resume
-/// --passes M`, into the tables a run of M passes writes), a run without
-/// one (a reduced-model run) is redone. A failed run is reported with
+/// without a checkpoint, `aborted` by Ctrl-C) is redone; a DEM run that
+/// blew up (`aborted` with `blowup.bin`) would blow up again, and is
+/// reported, not redone. Raising `[run] passes` and running the sweep
+/// again extends every shorter run: a DEM run from the checkpoint it kept
+/// (`run --resume --passes M`, into the tables a run of M passes writes),
+/// a run without one (a reduced-model run) is redone. A failed run is reported with
 /// its parameters and log, the others go on, and the exit status is 1.
 ///
 /// `--emit slurm DIR` prepares the same run directories in DIR and writes
@@ -277,22 +278,32 @@ pub enum RunState {
     /// A session left half-written (`recording` by a writer that died,
     /// `aborted`, `recovered`) or unreadable: redone.
     Partial(String),
+    /// A DEM run stopped by a blow-up (`aborted`, its state in
+    /// `blowup.bin`): the engine is deterministic, so it would stop at the
+    /// same pass again; reported and left as it is.
+    BlownUp,
     /// A writer holds the session's journal: another process is running it.
     Live,
 }
 
 /// The passes a run is asked for: `[run] passes`, else its scene's own
 /// (`[dem] passes`, `[reduced] passes`); none for runs not counted in
-/// passes.
+/// passes (a DEM scene with `duration_s` runs for that long unless
+/// `--passes` is given, whatever its `passes`).
 pub fn wanted_passes(run_dir: &Path, options: &RunOptions) -> Option<u32> {
-    options.passes.or_else(|| {
-        let rig = RigConfig::load(&run_dir.join("scene.toml")).ok()?;
-        match (rig.dem, rig.reduced) {
-            (Some(dem), _) => dem.passes,
-            (None, Some(reduced)) => Some(reduced.passes),
-            (None, None) => None,
-        }
-    })
+    if options.passes.is_some() {
+        return options.passes;
+    }
+    if options.duration_s.is_some() || options.rotations.is_some() {
+        return None;
+    }
+    let rig = RigConfig::load(&run_dir.join("scene.toml")).ok()?;
+    match (rig.dem, rig.reduced) {
+        (Some(dem), _) if dem.duration_s.is_some() => None,
+        (Some(dem), _) => dem.passes,
+        (None, Some(reduced)) => Some(reduced.passes),
+        (None, None) => None,
+    }
 }
 
 /// Passes (rotations) in a closed session, or None when it cannot be read.
@@ -344,6 +355,7 @@ pub fn state(run_dir: &Path, wanted: Option<u32>) -> RunState {
                 _ => RunState::Partial("left recording by a run that died".into()),
             }
         }
+        Status::Aborted if session.join(super::run_passes::BLOWUP).is_file() => RunState::BlownUp,
         other => RunState::Partial(format!("left {}", other.as_str())),
     }
 }
@@ -380,6 +392,15 @@ pub fn execute(exe: &Path, run_dir: &Path, options: &RunOptions) -> anyhow::Resu
     let how = match state(run_dir, wanted) {
         RunState::Complete => return Ok(Outcome::Skipped),
         RunState::Live => return Ok(Outcome::Busy),
+        RunState::BlownUp => {
+            return Ok(Outcome::Failed {
+                log: run_dir.join("log.txt"),
+                reason: format!(
+                    "it blew up (session aborted, its state in {}); the engine would stop at the same pass again, so it is left as it is: change the scene (a smaller dt_s), or remove the session to run it again",
+                    session.join(super::run_passes::BLOWUP).display()
+                ),
+            });
+        }
         RunState::Fresh => {
             // A directory without session.toml is a run that died before
             // writing anything: nothing in it to keep.
@@ -664,6 +685,11 @@ mod tests {
         assert_eq!(state(r, None), RunState::Complete);
         write_meta(r, "aborted");
         assert!(matches!(state(r, None), RunState::Partial(m) if m.contains("aborted")));
+        // Aborted by a blow-up: left alone, not redone.
+        let blowup = r.join("session").join(super::super::run_passes::BLOWUP);
+        std::fs::write(&blowup, b"").unwrap();
+        assert_eq!(state(r, None), RunState::BlownUp);
+        std::fs::remove_file(&blowup).unwrap();
         // Recording, with nobody holding the journal: a run that died.
         write_meta(r, "recording");
         let journal = r
@@ -683,5 +709,29 @@ mod tests {
         std::fs::remove_file(&checkpoint).unwrap();
         std::fs::write(r.join("session").join("session.toml"), "garbage").unwrap();
         assert!(matches!(state(r, None), RunState::Partial(m) if m.contains("unreadable")));
+    }
+
+    #[test]
+    fn the_passes_asked_for_come_from_the_run_options_else_the_scene() {
+        let tmp = tempfile::tempdir().unwrap();
+        let r = tmp.path();
+        let scene = |extra: &str| {
+            std::fs::write(
+                r.join("scene.toml"),
+                format!("kind = \"dem\"\nname = \"t\"\n[dem]\nperiodic_length_m = 0.2\n{extra}"),
+            )
+            .unwrap();
+        };
+        let passes = |n| RunOptions {
+            passes: Some(n),
+            ..RunOptions::default()
+        };
+        scene("passes = 6\nwheel_speed_m_s = 2.0\n");
+        assert_eq!(wanted_passes(r, &RunOptions::default()), Some(6));
+        assert_eq!(wanted_passes(r, &passes(9)), Some(9));
+        // A scene with a duration runs for it, whatever its passes.
+        scene("passes = 6\nduration_s = 0.1\n");
+        assert_eq!(wanted_passes(r, &RunOptions::default()), None);
+        assert_eq!(wanted_passes(r, &passes(9)), Some(9));
     }
 }

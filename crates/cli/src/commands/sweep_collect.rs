@@ -111,6 +111,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let st = state(&run_dir, None);
         let status = match &st {
             RunState::Complete => "complete",
+            RunState::BlownUp => "failed",
             RunState::Fresh if run_dir.join("log.txt").exists() => "failed",
             RunState::Fresh => "not run",
             RunState::Partial(_) | RunState::Resumable | RunState::Extendable { .. } => {
