@@ -1173,8 +1173,12 @@ fn a_run_killed_after_its_last_pass_is_closed_by_resume() {
     let out = tmp.path().join("run");
     ok(&["run", s(&scene), "-o", s(&out), "--passes", "2", "--quiet"]);
     let tables = table_bytes(&out);
+    let (text, _) = ok(&["inspect", s(&out)]);
+    assert!(text.contains("--passes M` extends the run"), "{text}");
     washboard_session::SessionWriter::reopen(&out).unwrap();
     assert_eq!(session_field(&out, "status"), "recording");
+    let (text, _) = ok(&["inspect", s(&out)]);
+    assert!(text.contains("--resume` continues the run"), "{text}");
     let (stdout, _) = ok(&["run", s(&scene), "-o", s(&out), "--resume", "--passes", "2"]);
     assert!(stdout.contains("closed now"), "{stdout}");
     assert_eq!(session_field(&out, "status"), "complete");

@@ -3,11 +3,12 @@
 use std::path::PathBuf;
 
 use anyhow::Context;
-use washboard_session::Session;
 use washboard_session::summary::Summary;
+use washboard_session::{Session, Status};
 
 /// Summarise a session: source, status, rotations, duration, speed,
-/// samples per rotation, gaps and the event log.
+/// samples per rotation, gaps and the event log; for a DEM run counted in
+/// passes, whether it kept a checkpoint to continue or extend it from.
 ///
 /// A session still recording (or whose writer died) is read from its
 /// journal without changing it.
@@ -28,6 +29,21 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         println!("{}", serde_json::to_string_pretty(&summary)?);
     } else {
         print!("{summary}");
+        if args.session.join(super::run_passes::CHECKPOINT).is_file() {
+            // What can be done with it, since the checkpoint is ours and not
+            // part of the session format.
+            let what = match session.meta.status {
+                Status::Recording => "`washboard run SCENE -o DIR --resume` continues the run",
+                Status::Complete | Status::Recovered => {
+                    "`washboard run SCENE -o DIR --resume --passes M` extends the run"
+                }
+                _ => "the run cannot be continued from it",
+            };
+            println!(
+                "checkpoint {} (the state after the last pass): {what}",
+                super::run_passes::CHECKPOINT
+            );
+        }
     }
     Ok(())
 }
