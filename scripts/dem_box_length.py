@@ -20,8 +20,10 @@ the three strongest wavelengths of the window's mean amplitude spectrum
 lengths compare), each also over v^2/g.
 
 With --figure (matplotlib) it draws the smoothed rms against pass, box by
-box, and the mean amplitude spectrum against wavelength over passes A..B
-(default: the last N passes every session has), with v^2/g marked.
+box, and the mean power spectral density (a mode's variance over the mode
+spacing 1/L, which reads the same in both boxes for power spread over a
+band) against wavelength over passes A..B (default: the last N passes
+every session has), with v^2/g marked.
 Needs pandas, numpy and pyarrow; no `washboard analyze` needed.
 """
 import sys
@@ -121,9 +123,13 @@ def draw(figure, results, first, last):
         rms = r["rms_mm"]
         run = np.array([np.median(rms[max(0, k - 4): k + 5]) for k in range(len(rms))])
         ax_t.plot(np.arange(len(rms)), run, color=f"C{i}", lw=1.2, label=label)
-        mean = r["amp_mm"][first: last + 1].mean(axis=0)
+        # Power per unit wavenumber (variance a^2/2 of a mode over the
+        # mode spacing 1/L), so that a bed whose power is spread over a band
+        # reads the same in both boxes, where a mode's amplitude would not:
+        # the 6 m box has twice the modes in any band.
+        psd = (r["amp_mm"][first: last + 1] ** 2 / 2).mean(axis=0) * r["box_m"]
         n = np.arange(1, r["top"] + 1)
-        ax_s.plot(r["box_m"] / n, mean[1: r["top"] + 1], "o-", color=f"C{i}", ms=4, lw=1,
+        ax_s.plot(r["box_m"] / n, psd[1: r["top"] + 1], "o-", color=f"C{i}", ms=4, lw=1,
                   label=f"{label}, passes {first}-{last}")
     v2g = {r["v2g_m"] for r in results}
     for L in sorted(v2g):
@@ -136,14 +142,15 @@ def draw(figure, results, first, last):
     ax_t.set_title("growth, box by box", fontsize=10)
     ax_t.legend(fontsize=8)
     ax_s.set_xscale("log")
+    ax_s.set_yscale("log")
     longest = max(r["box_m"] for r in results)
     ticks = [t for t in (0.1, 0.2, 0.3, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0, 6.0, 12.0) if t <= longest * 1.01]
     ax_s.set_xticks(ticks, [f"{t:g}" for t in ticks])
     ax_s.minorticks_off()
     ax_s.set_xlim(0.1, longest * 1.1)
     ax_s.set_xlabel("wavelength (m): box / n, the only ones a periodic box carries")
-    ax_s.set_ylabel("mean mode amplitude (mm)")
-    ax_s.set_title("amplitude spectrum of the smoothed bed", fontsize=10)
+    ax_s.set_ylabel("power spectral density (mm\u00b2 m)")
+    ax_s.set_title("spectrum of the smoothed bed (mean power over the passes)", fontsize=10)
     ax_s.legend(fontsize=8)
     for ax in (ax_t, ax_s):
         ax.grid(alpha=0.3, which="both")
