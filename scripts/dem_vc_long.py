@@ -174,11 +174,15 @@ def draw(figure, table, results, early, threshold):
         ax_g.plot(table["speed_m_s"], table[col], mark, mfc="none" if mark == "o" else None,
                   label=label)
     for _, r in table.iterrows():
-        ax_g.annotate(f"rough {100 * r['rough_fraction']:.0f} %", (r["speed_m_s"], r["last50_over_early"]),
+        ax_g.annotate(f"seed {r['seed']}: rough {100 * r['rough_fraction']:.0f} %",
+                      (r["speed_m_s"], r["last50_over_early"]),
                       textcoords="offset points", xytext=(6, -3), fontsize=8)
     ax_g.axhline(threshold, color="C3", lw=1, label=f"threshold {threshold:g}")
     ax_g.axhline(1.0, color="k", lw=0.8)
     ax_g.set_yscale("log")
+    ticks = [0.8, 1.0, 1.25, 1.5, 2.0, 3.0, 4.0]
+    ax_g.set_yticks(ticks, [f"{t:g}" for t in ticks])
+    ax_g.minorticks_off()
     ax_g.set_xlabel("wheel speed (m/s)")
     ax_g.set_ylabel("growth of the smoothed rms (ratio)")
     ax_g.set_title("growth against speed", fontsize=10)
