@@ -27,21 +27,12 @@ every session has), with v^2/g marked.
 Needs pandas, numpy and pyarrow; no `washboard analyze` needed.
 """
 import sys
-from pathlib import Path
 
 import numpy as np
 
-from dem_facts import bed, describe, smooth
+from dem_facts import bed, closed_sessions, describe, mode_limit, smooth, spectral_wavelength_m
 
 G = 9.81
-
-
-def sessions(outs):
-    runs = sorted(r / "session" for out in outs for r in (Path(out) / "runs").glob("*")
-                  if (r / "session" / "profiles.parquet").exists())
-    if not runs:
-        sys.exit("no closed session under " + ", ".join(f"{o}/runs/*/session" for o in outs))
-    return runs
 
 
 def amplitude_spectrum(s):
@@ -55,16 +46,14 @@ def load(session):
     s = smooth(h, x)
     box = len(x) * (x[1] - x[0])
     amp = amplitude_spectrum(s)
-    top = max(1, min(amp.shape[1] - 1, int(box / 0.1)))
-    peak = 1 + np.argmax(amp[:, 1: top + 1], axis=1)
     return {
         **d,
         "box_m": box,
         "v2g_m": d["speed_m_s"] ** 2 / G,
         "rms_mm": 1000 * s.std(axis=1),
-        "spectral_m": box / peak,
+        "spectral_m": spectral_wavelength_m(s, x),
         "amp_mm": 1000 * amp,
-        "top": top,
+        "top": mode_limit(box, amp.shape[1]),
     }
 
 
@@ -92,7 +81,7 @@ def main(argv):
             outs.append(a)
     if not outs or window < 1:
         sys.exit(__doc__)
-    results = [load(s) for s in sessions(outs)]
+    results = [load(s) for s in closed_sessions(outs)]
     for r in results:
         n = len(r["rms_mm"])
         print(f"\n{r['session']}: box {r['box_m']:g} m, {r['speed_m_s']:g} m/s, seed {r['seed']}, "

@@ -29,6 +29,7 @@ over k.
 """
 import math
 import re
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -43,6 +44,23 @@ def scene_value(session, key, default):
     text = (Path(session) / "session.toml").read_text()
     m = re.search(rf"^\s*{key}\s*=\s*([0-9.eE+-]+)", text, re.M)
     return float(m.group(1)) if m else default
+
+
+def closed_sessions(outs):
+    """The closed sessions (those with their Parquet tables) under
+    OUT/runs/*/session of every sweep directory OUT, sorted; exits naming
+    the directories when there is none."""
+    runs = sorted(r / "session" for out in outs for r in (Path(out) / "runs").glob("*")
+                  if (r / "session" / "profiles.parquet").exists())
+    if not runs:
+        sys.exit("no finished session under " + ", ".join(f"{o}/runs/*/session" for o in outs))
+    return runs
+
+
+def mode_limit(box_m, modes):
+    """The highest mode n the spectra look at: wavelengths down to 100 mm,
+    within the `modes` an rfft of the profile has."""
+    return max(1, min(modes - 1, int(box_m / 0.1)))
 
 
 def describe(session):
@@ -84,7 +102,7 @@ def spectral_wavelength_m(s, x):
     n, dx = len(x), x[1] - x[0]
     box = n * dx
     power = np.abs(np.fft.rfft(s, axis=1)) ** 2
-    top = max(1, min(power.shape[1] - 1, int(box / 0.1)))
+    top = mode_limit(box, power.shape[1])
     peak = 1 + np.argmax(power[:, 1 : top + 1], axis=1)
     return box / peak
 

@@ -43,7 +43,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from dem_facts import describe, per_pass
+from dem_facts import closed_sessions, describe, per_pass
 
 
 def sessions(outs):
@@ -51,10 +51,7 @@ def sessions(outs):
     deterministic, so two sessions of the same scene values (a run and the
     longer run of sweeps/dem-saturation.toml, say) share their first passes
     bit for bit, and only the longer is kept."""
-    runs = sorted(r / "session" for out in outs for r in (out / "runs").glob("*")
-                  if (r / "session" / "profiles.parquet").exists())
-    if not runs:
-        sys.exit("no finished session under " + ", ".join(f"{o}/runs/*/session" for o in outs))
+    runs = closed_sessions(outs)
     longest = {}
     for s in runs:
         d = describe(s)

@@ -25,17 +25,14 @@ from pathlib import Path
 
 import pandas as pd
 
-from dem_facts import describe, flight_summary, flights, per_pass, window_summary
+from dem_facts import closed_sessions, describe, flight_summary, flights, per_pass, window_summary
 
 G = 9.81
 
 
 def gather(outs, window):
     rows, series = [], []
-    runs = sorted(r / "session" for out in outs for r in (out / "runs").glob("*")
-                  if (r / "session" / "profiles.parquet").exists())
-    if not runs:
-        sys.exit("no finished session under " + ", ".join(f"{o}/runs/*/session" for o in outs))
+    runs = closed_sessions(outs)
     for s in runs:
         d = describe(s)
         facts, _, _ = per_pass(s)
