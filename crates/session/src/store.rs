@@ -458,6 +458,18 @@ impl Session {
         }
     }
 
+    /// The number of rotations a session holds, without reading them all
+    /// when it is closed: the row count of its rotation table. One still
+    /// recording is counted from its journal.
+    pub fn count_rotations(dir: &Path) -> Result<usize> {
+        let meta = read_meta(dir)?;
+        if meta.status == Status::Recording {
+            Ok(Session::open(dir)?.rotations.len())
+        } else {
+            tables::count_rotations(dir, &meta.tables)
+        }
+    }
+
     /// Reads a session. A closed one is read from its Parquet tables; one
     /// still recording (or whose writer died) from its journal, read-only.
     pub fn open(dir: &Path) -> Result<Session> {

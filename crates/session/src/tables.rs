@@ -210,6 +210,20 @@ fn write_table(dir: &Path, name: &str, frame: PolarsResult<DataFrame>) -> Result
     })
 }
 
+/// The number of rotations in a closed session: the rows of its rotation
+/// table (checked against its digest; it is small), read off the Parquet
+/// footer. The large profile and wheel tables are not read, which is what
+/// makes this cheaper than [`read_all`] for a sweep counting the passes of
+/// every run.
+pub(crate) fn count_rotations(
+    dir: &Path,
+    digests: &BTreeMap<String, TableDigest>,
+) -> Result<usize> {
+    let path = dir.join(ROTATIONS);
+    verify(&path, digests.get(ROTATIONS))?;
+    with_reader(&path, |mut reader| reader.num_rows())
+}
+
 /// Reads the three tables back into rotations, checking that they fit
 /// together.
 pub(crate) fn read_all(
@@ -329,10 +343,18 @@ fn rows_of(
 /// returning an error; a file from outside must not bring the program
 /// down, so such a panic becomes an error naming the file.
 pub fn read_table(path: &Path) -> Result<DataFrame> {
+    with_reader(path, |reader| reader.finish())
+}
+
+/// Opens a Parquet file and asks `read` something of it, turning the
+/// decoder's errors and panics into errors naming the file.
+fn with_reader<T>(
+    path: &Path,
+    read: impl FnOnce(ParquetReader<File>) -> PolarsResult<T>,
+) -> Result<T> {
     let file = File::open(path).map_err(|e| Error::io(path, e))?;
-    let result = quiet_panics::catch(move || ParquetReader::new(file).finish());
-    match result {
-        Ok(Ok(frame)) => Ok(frame),
+    match quiet_panics::catch(move || read(ParquetReader::new(file))) {
+        Ok(Ok(value)) => Ok(value),
         Ok(Err(e)) => Err(Error::table(
             path,
             format!("not a readable Parquet table: {e}"),

@@ -124,6 +124,40 @@ fn a_live_session_reads_from_its_journal_and_recovery_is_refused_while_locked() 
 }
 
 #[test]
+fn rotations_are_counted_without_reading_the_tables_and_a_damaged_count_is_an_error() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("s");
+    let rotations: Vec<_> = (0..5).map(|n| rotation(n, 24)).collect();
+    write_session(&dir, &rotations, Status::Complete);
+    assert_eq!(Session::count_rotations(&dir).unwrap(), 5);
+    // The large tables are not read: a damaged profile table does not
+    // change the count (Session::open would refuse it).
+    fs::write(dir.join("profiles.parquet"), b"not parquet").unwrap();
+    assert!(Session::open(&dir).is_err());
+    assert_eq!(Session::count_rotations(&dir).unwrap(), 5);
+    // The rotation table is checked against its digest.
+    let p = dir.join("rotations.parquet");
+    let mut bytes = fs::read(&p).unwrap();
+    let last = bytes.len() - 1;
+    bytes[last] ^= 0xff;
+    fs::write(&p, &bytes).unwrap();
+    let e = Session::count_rotations(&dir).unwrap_err().to_string();
+    assert!(
+        e.contains("rotations.parquet") && e.contains("damaged"),
+        "{e}"
+    );
+
+    // A live session is counted from its journal.
+    let live = tmp.path().join("live");
+    let mut w = SessionWriter::create(&live, source(), run()).unwrap();
+    w.append(&rotation(0, 16)).unwrap();
+    w.append(&rotation(1, 16)).unwrap();
+    assert_eq!(Session::count_rotations(&live).unwrap(), 2);
+    w.finish(Status::Complete).unwrap();
+    assert_eq!(Session::count_rotations(&live).unwrap(), 2);
+}
+
+#[test]
 fn writer_refuses_bad_rotations_without_touching_the_journal() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path().join("s");

@@ -308,7 +308,7 @@ pub fn wanted_passes(run_dir: &Path, options: &RunOptions) -> Option<u32> {
 
 /// Passes (rotations) in a closed session, or None when it cannot be read.
 fn passes_in(session: &Path) -> Option<usize> {
-    Session::open(session).ok().map(|s| s.rotations.len())
+    Session::count_rotations(session).ok()
 }
 
 /// The state of the session in `run_dir/session`, for a run asked for
