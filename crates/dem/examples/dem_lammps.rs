@@ -72,9 +72,9 @@ fn main() -> Result<(), DemError> {
         std::process::exit(2);
     };
     let dir = PathBuf::from(dir);
-    std::fs::create_dir_all(&dir).map_err(|source| DemError::Io {
+    std::fs::create_dir_all(&dir).map_err(|error| DemError::Io {
         path: dir.clone(),
-        source,
+        error,
     })?;
     match cmd.as_str() {
         "export" => export(&dir, &args),
@@ -142,9 +142,9 @@ fn export(dir: &Path, args: &[String]) -> Result<(), DemError> {
         )
         .unwrap();
     }
-    std::fs::write(dir.join("bed.data"), data).map_err(|source| DemError::Io {
+    std::fs::write(dir.join("bed.data"), data).map_err(|error| DemError::Io {
         path: dir.join("bed.data"),
-        source,
+        error,
     })?;
     let m8 = p.grain.mass_of_diameter(p.grain.diameter_m);
     let df = c.damping_factor();
@@ -182,14 +182,14 @@ write_dump all custom final.dump id x y vx vy radius modify sort id format float
         kn = c.k_n_n_m,
         mu = c.friction,
     );
-    std::fs::write(dir.join("in.bed"), input).map_err(|source| DemError::Io {
+    std::fs::write(dir.join("in.bed"), input).map_err(|error| DemError::Io {
         path: dir.join("in.bed"),
-        source,
+        error,
     })?;
-    std::fs::write(dir.join("meta.txt"), format!("{dt:e} {steps} {l:e}\n")).map_err(|source| {
+    std::fs::write(dir.join("meta.txt"), format!("{dt:e} {steps} {l:e}\n")).map_err(|error| {
         DemError::Io {
             path: dir.join("meta.txt"),
-            source,
+            error,
         }
     })?;
     println!(
@@ -244,9 +244,9 @@ fn run(dir: &Path, args: &[String]) -> Result<(), DemError> {
         )
         .unwrap();
     }
-    std::fs::write(dir.join("ours_ke.txt"), ke).map_err(|source| DemError::Io {
+    std::fs::write(dir.join("ours_ke.txt"), ke).map_err(|error| DemError::Io {
         path: dir.join("ours_ke.txt"),
-        source,
+        error,
     })?;
     write_grain_csv(&dir.join("ours_final.csv"), &sim.to_grain_inits())?;
     let rate = sim.len() as f64 * steps as f64 / wall;
@@ -255,9 +255,9 @@ fn run(dir: &Path, args: &[String]) -> Result<(), DemError> {
         dir.join("ours_rate.txt"),
         format!("{rate:e} {cpu_rate:e}\n"),
     )
-    .map_err(|source| DemError::Io {
+    .map_err(|error| DemError::Io {
         path: dir.join("ours_rate.txt"),
-        source,
+        error,
     })?;
     println!(
         "washboard-dem: {} disks, {steps} steps in {wall:.2} s wall, {cpu:.2} s CPU (main thread), {threads} thread(s): {rate:.3e} particle-steps/s wall, {cpu_rate:.3e} per CPU-s, {} ({} neighbour builds, {} contact-list refreshes; per disk at the end: {:.2} pairs in the neighbour list, {:.2} in the contact list, {:.2} touching)",

@@ -248,9 +248,9 @@ fn main() -> Result<(), DemError> {
             break;
         }
     }
-    std::fs::write(&out, csv).map_err(|source| DemError::Io {
+    std::fs::write(&out, csv).map_err(|error| DemError::Io {
         path: out.clone().into(),
-        source,
+        error,
     })?;
     println!(
         "\nmeasured stability limit: dt/t_c = {limit:.3} (1/{:.1}); the engine refuses dt > {MAX_STABLE_DT_OVER_TC} t_c unless forced",

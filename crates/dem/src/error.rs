@@ -101,13 +101,15 @@ pub enum DemError {
     /// Bed making could not reach the requested state.
     #[error("bed making: {0}")]
     Bed(String),
-    /// Reading or writing a checkpoint or table failed.
-    #[error("{path}: {source}")]
+    /// Reading or writing a checkpoint or table failed. The OS error is
+    /// in the message and not returned as `source()` (a printed chain
+    /// would repeat it).
+    #[error("{path}: {error}")]
     Io {
         /// File concerned.
         path: PathBuf,
         /// Underlying error.
-        source: std::io::Error,
+        error: std::io::Error,
     },
     /// A checkpoint file is malformed.
     #[error("{path}: malformed checkpoint: {reason}")]

@@ -96,9 +96,9 @@ impl State {
 
     /// Writes a checkpoint file (atomically: a temporary file is renamed).
     pub fn write_checkpoint(&self, path: &Path) -> Result<(), DemError> {
-        let io = |source| DemError::Io {
+        let io = |error| DemError::Io {
             path: path.to_path_buf(),
-            source,
+            error,
         };
         let tmp = path.with_extension("tmp");
         let mut w = std::io::BufWriter::new(std::fs::File::create(&tmp).map_err(io)?);
@@ -116,9 +116,9 @@ impl State {
         let mut bytes = Vec::new();
         std::fs::File::open(path)
             .and_then(|mut f| f.read_to_end(&mut bytes))
-            .map_err(|source| DemError::Io {
+            .map_err(|error| DemError::Io {
                 path: path.to_path_buf(),
-                source,
+                error,
             })?;
         State::decode(&bytes).map_err(|reason| DemError::Checkpoint {
             path: path.to_path_buf(),

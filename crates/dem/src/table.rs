@@ -12,9 +12,9 @@ use crate::sim::GrainInit;
 
 /// Writes grains as CSV (17 significant digits, round-trips exactly).
 pub fn write_grain_csv(path: &Path, grains: &[GrainInit]) -> Result<(), DemError> {
-    let io = |source| DemError::Io {
+    let io = |error| DemError::Io {
         path: path.to_path_buf(),
-        source,
+        error,
     };
     let mut w = std::io::BufWriter::new(std::fs::File::create(path).map_err(io)?);
     writeln!(
@@ -37,9 +37,9 @@ pub fn write_grain_csv(path: &Path, grains: &[GrainInit]) -> Result<(), DemError
 /// Reads a grain table written by [`write_grain_csv`] (or any CSV with
 /// at least `x_m,y_m,radius_m` in its header).
 pub fn read_grain_csv(path: &Path) -> Result<Vec<GrainInit>, DemError> {
-    let text = std::fs::read_to_string(path).map_err(|source| DemError::Io {
+    let text = std::fs::read_to_string(path).map_err(|error| DemError::Io {
         path: path.to_path_buf(),
-        source,
+        error,
     })?;
     let bad = |line: usize, reason: String| DemError::Table {
         path: path.to_path_buf(),

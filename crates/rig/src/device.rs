@@ -12,12 +12,10 @@ use crate::protocol::{Command, DeviceMessage};
 /// What can go wrong talking to a device. Every variant names the port.
 #[derive(Debug, thiserror::Error)]
 pub enum DeviceError {
-    #[error("{port}: {source}")]
-    Io {
-        port: String,
-        #[source]
-        source: std::io::Error,
-    },
+    /// The port's OS error, in the message and not returned as `source()`
+    /// (a printed chain would repeat it).
+    #[error("{port}: {error}")]
+    Io { port: String, error: std::io::Error },
     #[error("{port}: no reply to {command} within {timeout:?}")]
     NoReply {
         port: String,
@@ -69,10 +67,10 @@ impl<P: Read + Write> Device<P> {
         self.decoder.stats
     }
 
-    fn io(&self, source: std::io::Error) -> DeviceError {
+    fn io(&self, error: std::io::Error) -> DeviceError {
         DeviceError::Io {
             port: self.name.clone(),
-            source,
+            error,
         }
     }
 

@@ -142,7 +142,7 @@ fn port_label(port: PortName) -> &'static str {
 fn open_port(config: &PortConfig, shared: bool) -> Result<TTYPort, DeviceError> {
     let io = |e: std::io::Error| DeviceError::Io {
         port: config.path.display().to_string(),
-        source: e,
+        error: e,
     };
     let builder = serialport::new(config.path.to_string_lossy(), config.baud)
         .data_bits(match config.data_bits {

@@ -6,12 +6,13 @@ use std::path::PathBuf;
 /// Anything that can go wrong reading or writing sessions and rig files.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
-    /// An operating-system error on a named file.
-    #[error("{path}: {source}")]
+    /// An operating-system error on a named file. The OS error is part of
+    /// the message and on purpose not returned as `source()` too: with
+    /// both, a printed chain (`{:#}`) repeated it.
+    #[error("{path}: {error}")]
     Io {
         path: PathBuf,
-        #[source]
-        source: std::io::Error,
+        error: std::io::Error,
     },
 
     /// A TOML file (rig description or `session.toml`) that does not parse
@@ -53,10 +54,10 @@ pub enum Error {
 }
 
 impl Error {
-    pub(crate) fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+    pub(crate) fn io(path: impl Into<PathBuf>, error: std::io::Error) -> Self {
         Error::Io {
             path: path.into(),
-            source,
+            error,
         }
     }
 

@@ -64,9 +64,10 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
 
 /// An error and its causes on one line, `what failed: why: ...`, as
 /// `{:#}` prints them, but with a cause left out when the message above
-/// it already ends with it: our typed errors name the file and repeat the
-/// operating system's reason, which is also their source, so `{:#}`
-/// alone said `file: No such file (os error 2): No such file (os error 2)`.
+/// it already ends with it. Our own typed errors no longer both print and
+/// return their OS error (they used to, and `{:#}` said `file: No such
+/// file (os error 2): No such file (os error 2)`); this keeps an error of
+/// another crate that does so from printing its cause twice.
 pub fn error_chain(e: &anyhow::Error) -> String {
     let mut out = String::new();
     for cause in e.chain() {
@@ -98,10 +99,30 @@ pub fn stop_on_ctrl_c() -> anyhow::Result<std::sync::Arc<std::sync::atomic::Atom
 mod tests {
     use super::error_chain;
 
+    /// An error that, like many, names its cause in its message and also
+    /// returns it as its source.
+    #[derive(Debug)]
+    struct Repeats {
+        path: String,
+        source: std::io::Error,
+    }
+
+    impl std::fmt::Display for Repeats {
+        fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+            write!(f, "{}: {}", self.path, self.source)
+        }
+    }
+
+    impl std::error::Error for Repeats {
+        fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+            Some(&self.source)
+        }
+    }
+
     #[test]
     fn a_cause_the_message_above_already_ends_with_is_printed_once() {
         let io = std::io::Error::new(std::io::ErrorKind::NotFound, "no such file");
-        let typed = washboard_session::Error::Io {
+        let typed = Repeats {
             path: "out/checkpoint.bin".into(),
             source: io,
         };
@@ -115,5 +136,33 @@ mod tests {
             .context("line 3")
             .context("reading spec.toml");
         assert_eq!(error_chain(&e), "reading spec.toml: line 3: bad value");
+    }
+
+    #[test]
+    fn our_io_errors_name_the_os_error_once_even_in_a_plain_chain() {
+        let io = || std::io::Error::new(std::io::ErrorKind::NotFound, "no such file");
+        let errors: Vec<anyhow::Error> = vec![
+            washboard_session::Error::Io {
+                path: "a.toml".into(),
+                error: io(),
+            }
+            .into(),
+            washboard_dem::DemError::Io {
+                path: "a.toml".into(),
+                error: io(),
+            }
+            .into(),
+            washboard_rig::device::DeviceError::Io {
+                port: "a.toml".into(),
+                error: io(),
+            }
+            .into(),
+        ];
+        for e in errors {
+            assert_eq!(
+                format!("{:#}", e.context("reading")),
+                "reading: a.toml: no such file"
+            );
+        }
     }
 }
