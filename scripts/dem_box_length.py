@@ -1,7 +1,7 @@
 """Is the DEM's long undulation the bed's or the box's? (issue 6)
 
 usage: python3 scripts/dem_box_length.py OUT... [--window N] [--passes A B]
-                                         [--figure OUT.png]
+                                         [--figure OUT.png] [--scan-figure OUT.png]
 
 Each OUT is a `washboard sweep` directory (OUT/runs/*/session, closed:
 complete or recovered) of the coarse table scene at one speed in boxes of
@@ -19,11 +19,22 @@ the three strongest wavelengths of the window's mean amplitude spectrum
 (the amplitude of mode n is 2 |c_n| / points, in mm, so boxes of different
 lengths compare), each also over v^2/g.
 
+Then, over passes A..B (default: the last N passes every session has), it
+prints each session's strongest long wavelength (the mode with the most
+amplitude in the mean spectrum, 0.3 m and longer) over v^2/g, the modes
+within 70 % of its amplitude ("close behind"), the centroid (the box over
+the power-weighted mean n of those long modes, not held to L / n) and the
+median smoothed rms: the speed scan and
+the heavy wheel (sweeps/dem-box-length-slow.toml and
+sweeps/dem-box-length-heavy.toml) read off this table.
+
 With --figure (matplotlib) it draws the smoothed rms against pass, box by
 box, and the mean power spectral density (a mode's variance over the mode
 spacing 1/L, which reads the same in both boxes for power spread over a
-band) against wavelength over passes A..B (default: the last N passes
-every session has), with v^2/g marked.
+band) against wavelength over passes A..B, with v^2/g marked. With
+--scan-figure it draws that strongest wavelength against v^2/g, session
+by session, with the lines a wavelength proportional to v^2/g and one
+proportional to v would follow through the 5 g wheel's fastest run.
 Needs pandas, numpy and pyarrow; no `washboard analyze` needed.
 """
 import sys
@@ -33,6 +44,10 @@ import numpy as np
 from dem_facts import bed, closed_sessions, describe, mode_limit, smooth, spectral_wavelength_m
 
 G = 9.81
+# The long undulation, not the grain-scale ripples: wavelengths from here up.
+LONG_M = 0.3
+# A mode with this fraction of the strongest one's amplitude is "close behind".
+CLOSE = 0.7
 
 
 def amplitude_spectrum(s):
@@ -65,14 +80,62 @@ def strongest(r, first, last, k=3):
     return [(r["box_m"] / m, mean[m]) for m in n]
 
 
+def long_modes(r, first, last):
+    """The strongest wavelength (m) of LONG_M and longer in the mean
+    amplitude spectrum over passes first..last, its amplitude (mm), and the
+    shortest and longest wavelengths within CLOSE of that amplitude."""
+    mean = r["amp_mm"][first: last + 1].mean(axis=0)
+    n = np.arange(1, int(r["box_m"] / LONG_M) + 1)
+    peak = n[np.argmax(mean[n])]
+    close = n[mean[n] >= CLOSE * mean[peak]]
+    return r["box_m"] / peak, mean[peak], r["box_m"] / close.max(), r["box_m"] / close.min()
+
+
+def centroid_m(r, first, last):
+    """The box over the power-weighted mean mode n of LONG_M and longer
+    (mean power over passes first..last): a wavelength that is not held to
+    the box's L / n, for telling two beds apart between two modes."""
+    power = (r["amp_mm"][first: last + 1] ** 2).mean(axis=0)
+    n = np.arange(1, int(r["box_m"] / LONG_M) + 1)
+    return r["box_m"] / (np.sum(n * power[n]) / np.sum(power[n]))
+
+
+def law_fits(results, first, last):
+    """One-parameter least-squares fits of the strongest long wavelength of
+    the lightest wheel's runs in the longest box, over passes first..last:
+    lambda = a v^2/g and lambda = b v (b in m per m/s), each with its rms
+    relative residual, and the exponent p of lambda ~ v^p (a straight line
+    in log-log). None with fewer than two speeds."""
+    light = min(r["wheel_g"] for r in results)
+    longest = max(r["box_m"] for r in results)
+    runs = [r for r in results if r["wheel_g"] == light and r["box_m"] == longest]
+    if len({r["speed_m_s"] for r in runs}) < 2:
+        return None
+    lam = np.array([long_modes(r, first, last)[0] for r in runs])
+    x = np.array([r["v2g_m"] for r in runs])
+    v = np.array([r["speed_m_s"] for r in runs])
+    a = np.sum(lam * x) / np.sum(x * x)
+    b = np.sum(lam * v) / np.sum(v * v)
+    rel = lambda fit: float(np.sqrt(np.mean((fit / lam - 1) ** 2)))
+    p = np.polyfit(np.log(v), np.log(lam), 1)[0]
+    return {"a": a, "a_rel": rel(a * x), "b": b, "b_rel": rel(b * v), "p": p,
+            "speeds": sorted(v), "box_m": longest, "wheel_g": light}
+
+
+def label(r):
+    return f"{r['box_m']:g} m box, {r['speed_m_s']:g} m/s, {r['wheel_g']:g} g wheel, seed {r['seed']}"
+
+
 def main(argv):
-    window, figure, passes, outs = 50, None, None, []
+    window, figure, scan_figure, passes, outs = 50, None, None, None, []
     it = iter(argv)
     for a in it:
         if a == "--window":
             window = int(next(it))
         elif a == "--figure":
             figure = next(it)
+        elif a == "--scan-figure":
+            scan_figure = next(it)
         elif a == "--passes":
             passes = (int(next(it)), int(next(it)))
         elif a.startswith("-"):
@@ -84,8 +147,7 @@ def main(argv):
     results = [load(s) for s in closed_sessions(outs)]
     for r in results:
         n = len(r["rms_mm"])
-        print(f"\n{r['session']}: box {r['box_m']:g} m, {r['speed_m_s']:g} m/s, seed {r['seed']}, "
-              f"{n} passes, v^2/g = {r['v2g_m']:.3f} m")
+        print(f"\n{r['session']}: {label(r)}, {n} passes, v^2/g = {r['v2g_m']:.3f} m")
         print(f"{'passes':>9} {'rms mm':>7} {'spec m':>7} {'/(v2/g)':>8}   strongest modes of the mean spectrum")
         for first in range(0, n - window + 1, window):
             last = first + window - 1
@@ -94,10 +156,31 @@ def main(argv):
                               for w, a in strongest(r, first, last))
             print(f"{first:>4}-{last:<4} {np.median(r['rms_mm'][first: last + 1]):7.2f} "
                   f"{spec:7.2f} {spec / r['v2g_m']:8.2f}   {modes}")
+    common = min(len(r["rms_mm"]) for r in results)
+    a, b = passes if passes else (max(0, common - window), common - 1)
+    if b >= common:
+        sys.exit(f"--passes {a} {b}: a session has only {common} passes")
+    print(f"\nthe strongest wavelength of {LONG_M:g} m and longer, passes {a}-{b}"
+          f" (close behind: modes within {CLOSE:.0%} of its amplitude)")
+    print(f"{'session':<56} {'v2/g m':>6} {'lambda m':>8} {'/(v2/g)':>7} {'amp mm':>6} "
+          f"{'centroid m':>10} {'rms mm':>6}   close behind")
+    for r in results:
+        lam, amp, lo, hi = long_modes(r, a, b)
+        rms = np.median(r["rms_mm"][a: b + 1])
+        print(f"{label(r):<56} {r['v2g_m']:6.3f} {lam:8.2f} {lam / r['v2g_m']:7.2f} {amp:6.1f} "
+              f"{centroid_m(r, a, b):10.2f} {rms:6.1f}"
+              f"   {lo:.2f}-{hi:.2f} m ({lo / r['v2g_m']:.2f}-{hi / r['v2g_m']:.2f})")
+    fits = law_fits(results, a, b)
+    if fits:
+        print(f"\n{fits['wheel_g']:g} g wheel, {fits['box_m']:g} m box, "
+              f"{', '.join(f'{v:g}' for v in fits['speeds'])} m/s, passes {a}-{b}: "
+              f"lambda = {fits['a']:.2f} v^2/g (rms relative residual {fits['a_rel']:.0%}); "
+              f"lambda = {fits['b']:.3f} s x v ({fits['b_rel']:.0%}); "
+              f"lambda ~ v^{fits['p']:.2f}")
     if figure:
-        common = min(len(r["rms_mm"]) for r in results)
-        a, b = passes if passes else (max(0, common - window), common - 1)
         draw(figure, results, a, b)
+    if scan_figure:
+        draw_scan(scan_figure, results, a, b)
 
 
 def draw(figure, results, first, last):
@@ -108,10 +191,10 @@ def draw(figure, results, first, last):
 
     fig, (ax_t, ax_s) = plt.subplots(2, 1, figsize=(8, 9))
     for i, r in enumerate(sorted(results, key=lambda r: (r["box_m"], r["speed_m_s"]))):
-        label = f"{r['box_m']:g} m box, {r['speed_m_s']:g} m/s, seed {r['seed']}"
+        name = label(r)
         rms = r["rms_mm"]
         run = np.array([np.median(rms[max(0, k - 4): k + 5]) for k in range(len(rms))])
-        ax_t.plot(np.arange(len(rms)), run, color=f"C{i}", lw=1.2, label=label)
+        ax_t.plot(np.arange(len(rms)), run, color=f"C{i}", lw=1.2, label=name)
         # Power per unit wavenumber (variance a^2/2 of a mode over the
         # mode spacing 1/L), so that a bed whose power is spread over a band
         # reads the same in both boxes, where a mode's amplitude would not:
@@ -119,7 +202,7 @@ def draw(figure, results, first, last):
         psd = (r["amp_mm"][first: last + 1] ** 2 / 2).mean(axis=0) * r["box_m"]
         n = np.arange(1, r["top"] + 1)
         ax_s.plot(r["box_m"] / n, psd[1: r["top"] + 1], "o-", color=f"C{i}", ms=4, lw=1,
-                  label=f"{label}, passes {first}-{last}")
+                  label=f"{name}, passes {first}-{last}")
     v2g = {r["v2g_m"] for r in results}
     for L in sorted(v2g):
         ax_s.axvline(L, color="0.5", ls="--", lw=1)
@@ -144,7 +227,77 @@ def draw(figure, results, first, last):
     for ax in (ax_t, ax_s):
         ax.grid(alpha=0.3, which="both")
     g = results[0]
-    fig.suptitle(f"DEM, {g['grain_mm']:g} mm grains, 5 g wheel: the long undulation in two box lengths")
+    fig.suptitle(f"DEM, {g['grain_mm']:g} mm grains: the long undulation in two box lengths")
+    fig.tight_layout()
+    fig.savefig(figure, dpi=110)
+
+
+def draw_scan(figure, results, first, last):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax_t, ax) = plt.subplots(1, 2, figsize=(13, 5.5), width_ratios=[1, 1])
+    boxes = sorted({r["box_m"] for r in results})
+    # Left: the strongest long wavelength window by window, since the
+    # undulation coarsens and two runs compare only at a like stage.
+    step = 25
+    order = sorted(results, key=lambda r: (r["box_m"], r["wheel_g"], r["speed_m_s"]))
+    for i, r in enumerate(order):
+        n = len(r["rms_mm"])
+        mids, lams = [], []
+        for w0 in range(0, n - step + 1, step):
+            mids.append(w0 + step / 2)
+            lams.append(long_modes(r, w0, w0 + step - 1)[0])
+        ax_t.plot(mids, lams, marker="o", color=f"C{i}", ms=4, lw=1,
+                  ls="-" if r["wheel_g"] == min(q["wheel_g"] for q in results) else "--",
+                  label=label(r))
+    ax_t.axvspan(first, last, color="0.9", zorder=0, label="passes on the right")
+    ax_t.set_xlabel(f"pass ({step}-pass windows)")
+    ax_t.set_ylabel("strongest wavelength \u2265 0.3 m (m)")
+    ax_t.set_title("the undulation's wavelength as it grows", fontsize=10)
+    ax_t.grid(alpha=0.3)
+    ax_t.legend(fontsize=7)
+    wheels = sorted({r["wheel_g"] for r in results})
+    markers = "osD^v"
+    for i, r in enumerate(order):
+        lam, amp, lo, hi = long_modes(r, first, last)
+        colour = f"C{i}"
+        heavy = wheels.index(r["wheel_g"])
+        # The boxes side by side at one speed, the longest box's labels to
+        # the right and the others' to the left, so they do not overlap.
+        longest = boxes.index(r["box_m"]) == len(boxes) - 1
+        x = r["v2g_m"] + 0.012 * (boxes.index(r["box_m"]) - (len(boxes) - 1) / 2)
+        ax.errorbar(x, lam, yerr=[[lam - lo], [hi - lam]], fmt=markers[heavy % 5],
+                    color=colour, ms=8, capsize=4, mfc=colour if heavy == 0 else "white",
+                    mew=1.5)
+        ax.annotate(f"{r['speed_m_s']:g} m/s, {amp:.0f} mm", (x, lam), fontsize=8,
+                    xytext=(7 if longest else -7, -3), textcoords="offset points",
+                    ha="left" if longest else "right")
+    # Colours are the runs of the left panel; markers the wheels.
+    for j, w in enumerate(wheels):
+        ax.plot([], [], markers[j % 5], color="0.3", mfc="0.3" if j == 0 else "white",
+                label=f"{w:g} g wheel")
+    # The two laws, fitted to the light wheel's runs in the longest box.
+    fits = law_fits(results, first, last)
+    if fits:
+        xs = np.linspace(0.02, 1.2 * max(r["v2g_m"] for r in results), 100)
+        ax.plot(xs, fits["a"] * xs, "k--", lw=1,
+                label=f"\u03bb = {fits['a']:.2f} v\u00b2/g (rms {fits['a_rel']:.0%})")
+        ax.plot(xs, fits["b"] * np.sqrt(xs * G), "k:", lw=1,
+                label=f"\u03bb = {fits['b']:.2f} s \u00d7 v (rms {fits['b_rel']:.0%}); "
+                      f"fitted power v^{fits['p']:.2f}")
+    ax.set_xlim(0, 1.2 * max(r["v2g_m"] for r in results))
+    ax.set_ylim(0, 1.3 * max(long_modes(r, first, last)[3] for r in results))
+    ax.set_xlabel("v\u00b2/g (m)")
+    ax.set_ylabel("strongest wavelength \u2265 0.3 m (m); bars: modes within 70 %")
+    ax.set_title(f"against v\u00b2/g, passes {first}-{last} (a box of length L carries "
+                 f"only L / n)", fontsize=10)
+    fig.suptitle(f"DEM, {results[0]['grain_mm']:g} mm grains, active zone: the long undulation's "
+                 f"wavelength")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="upper left")
     fig.tight_layout()
     fig.savefig(figure, dpi=110)
 

@@ -74,6 +74,7 @@ def describe(session):
         "seed": int(scene_value(session, "seed", 0)),
         "grain_mm": 1000 * grain * coarse,
         "wheel_density_ratio": scene_value(session, "wheel_density_ratio", 0.2),
+        "wheel_g": 1000 * scene_value(session, "wheel_mass_kg", math.nan),
         "box_m": scene_value(session, "periodic_length_m", math.nan),
         "active_zone": re.search(r"^\s*active_zone\s*=\s*true", text, re.M) is not None,
     }
