@@ -459,8 +459,10 @@ impl Session {
     }
 
     /// The number of rotations a session holds, without reading them all
-    /// when it is closed: the row count of its rotation table. One still
-    /// recording is counted from its journal.
+    /// when it is closed: the row count of its rotation table. The profile
+    /// and wheel tables are not checked, so [`open`](Self::open) may still
+    /// refuse a session counted here. One still recording is counted from
+    /// its journal.
     pub fn count_rotations(dir: &Path) -> Result<usize> {
         let meta = read_meta(dir)?;
         if meta.status == Status::Recording {

@@ -276,7 +276,8 @@ pub enum RunState {
         has: usize,
     },
     /// A session left half-written (`recording` by a writer that died,
-    /// `aborted`, `recovered`) or unreadable: redone.
+    /// `aborted`, `recovered`), one whose `session.toml` is unreadable, or
+    /// a complete one shorter than asked with no checkpoint: redone.
     Partial(String),
     /// A DEM run stopped by a blow-up (`aborted`, its state in
     /// `blowup.bin`): the engine is deterministic, so it would stop at the
@@ -306,7 +307,8 @@ pub fn wanted_passes(run_dir: &Path, options: &RunOptions) -> Option<u32> {
     }
 }
 
-/// Passes (rotations) in a closed session, or None when it cannot be read.
+/// Passes (rotations) in a closed session, or None when its `session.toml`
+/// or rotation table cannot be read.
 fn passes_in(session: &Path) -> Option<usize> {
     Session::count_rotations(session).ok()
 }
@@ -327,12 +329,13 @@ pub fn state(run_dir: &Path, wanted: Option<u32>) -> RunState {
         Err(e) => return RunState::Partial(format!("unreadable session.toml: {e}")),
     };
     let checkpoint = session.join(super::run_passes::CHECKPOINT).is_file();
-    // Only runs counted in passes, whose session has fewer than asked,
-    // are read whole: a complete session that cannot be read is left as
-    // it is (`sweep collect` names it), never redone over.
+    // A closed session's passes are counted off its rotation table; only
+    // one that comes out short is then read whole, so that a session that
+    // cannot be read (a damaged profile or wheel table) is left as it is
+    // (`sweep collect` names it), never extended or redone over.
     let short = |session: &Path| -> Option<usize> {
         let want = usize::try_from(wanted?).ok()?;
-        passes_in(session).filter(|&has| has < want)
+        passes_in(session).filter(|&has| has < want && Session::open(session).is_ok())
     };
     match meta.status {
         Status::Complete => match short(&session) {
@@ -709,6 +712,57 @@ mod tests {
         std::fs::remove_file(&checkpoint).unwrap();
         std::fs::write(r.join("session").join("session.toml"), "garbage").unwrap();
         assert!(matches!(state(r, None), RunState::Partial(m) if m.contains("unreadable")));
+    }
+
+    #[test]
+    fn a_short_session_is_extended_only_when_all_its_tables_read() {
+        use washboard_session::{
+            BedProfile, Rotation, RunParameters, SessionWriter, Source, SourceKind, Status,
+            WheelTrack,
+        };
+        let tmp = tempfile::tempdir().unwrap();
+        let r = tmp.path();
+        let source = Source {
+            kind: SourceKind::Dem,
+            name: "t".into(),
+            description: toml::Table::new(),
+        };
+        let run = RunParameters {
+            circumference_m: 1.0,
+            speed_m_s: None,
+            rotation_hz: None,
+            wheel_mass_kg: None,
+            wheel_diameter_m: None,
+            gravity_m_s2: None,
+        };
+        let mut w = SessionWriter::create(&r.join("session"), source, run).unwrap();
+        for n in 0..3 {
+            w.append(&Rotation {
+                rotation: n,
+                start_t_s: None,
+                period_s: None,
+                speed_m_s: None,
+                dropped_samples: 0,
+                profile: BedProfile {
+                    x_m: vec![0.0, 0.5],
+                    height_m: vec![0.0, 0.001],
+                },
+                wheel: WheelTrack::default(),
+            })
+            .unwrap();
+        }
+        w.finish(Status::Complete).unwrap();
+        std::fs::write(
+            r.join("session").join(super::super::run_passes::CHECKPOINT),
+            b"",
+        )
+        .unwrap();
+        assert_eq!(state(r, Some(3)), RunState::Complete);
+        assert_eq!(state(r, Some(5)), RunState::Extendable { has: 3 });
+        // A damaged profile table: left as it is for `sweep collect` to
+        // name, not extended (or redone) over.
+        std::fs::write(r.join("session").join("profiles.parquet"), b"damaged").unwrap();
+        assert_eq!(state(r, Some(5)), RunState::Complete);
     }
 
     #[test]
