@@ -240,6 +240,7 @@ def draw_scan(figure, results, first, last):
 
     fig, (ax_t, ax) = plt.subplots(1, 2, figsize=(13, 5.5), width_ratios=[1, 1])
     boxes = sorted({r["box_m"] for r in results})
+    wheels = sorted({r["wheel_g"] for r in results})
     # Left: the strongest long wavelength window by window, since the
     # undulation coarsens and two runs compare only at a like stage.
     step = 25
@@ -251,7 +252,7 @@ def draw_scan(figure, results, first, last):
             mids.append(w0 + step / 2)
             lams.append(long_modes(r, w0, w0 + step - 1)[0])
         ax_t.plot(mids, lams, marker="o", color=f"C{i}", ms=4, lw=1,
-                  ls="-" if r["wheel_g"] == min(q["wheel_g"] for q in results) else "--",
+                  ls="-" if r["wheel_g"] == wheels[0] else "--",
                   label=label(r))
     ax_t.axvspan(first, last, color="0.9", zorder=0, label="passes on the right")
     ax_t.set_xlabel(f"pass ({step}-pass windows)")
@@ -259,7 +260,6 @@ def draw_scan(figure, results, first, last):
     ax_t.set_title("the undulation's wavelength as it grows", fontsize=10)
     ax_t.grid(alpha=0.3)
     ax_t.legend(fontsize=7)
-    wheels = sorted({r["wheel_g"] for r in results})
     markers = "osD^v"
     for i, r in enumerate(order):
         lam, amp, lo, hi = long_modes(r, first, last)
