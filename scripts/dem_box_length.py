@@ -41,7 +41,7 @@ import sys
 
 import numpy as np
 
-from dem_facts import bed, closed_sessions, describe, mode_limit, smooth, spectral_wavelength_m
+from dem_facts import bed, closed_sessions, describe, froude, mode_limit, smooth, spectral_wavelength_m
 
 G = 9.81
 # The long undulation, not the grain-scale ripples: wavelengths from here up.
@@ -63,6 +63,7 @@ def load(session):
     amp = amplitude_spectrum(s)
     return {
         **d,
+        **froude(session),
         "box_m": box,
         "v2g_m": d["speed_m_s"] ** 2 / G,
         "rms_mm": 1000 * s.std(axis=1),
@@ -122,6 +123,27 @@ def law_fits(results, first, last):
             "speeds": sorted(v), "box_m": longest, "wheel_g": light}
 
 
+def froude_fit(results, first, last):
+    """The paper's collapse, lambda / (v^2/g) = f(Fr), fitted as c Fr^q to
+    the strongest long wavelength of the lightest wheel's runs in the
+    longest box over passes first..last (a straight line in log-log), with
+    the rms relative residual; None with fewer than two speeds. Other
+    wheels are then predicted, not fitted: if the collapse holds, a heavier
+    wheel (smaller Fr at one speed) sits on the same curve."""
+    light = min(r["wheel_g"] for r in results)
+    longest = max(r["box_m"] for r in results)
+    runs = [r for r in results if r["wheel_g"] == light and r["box_m"] == longest]
+    if len({r["speed_m_s"] for r in runs}) < 2:
+        return None
+    fr = np.array([r["froude"] for r in runs])
+    ratio = np.array([long_modes(r, first, last)[0] / r["v2g_m"] for r in runs])
+    q, log_c = np.polyfit(np.log(fr), np.log(ratio), 1)
+    c = float(np.exp(log_c))
+    rel = float(np.sqrt(np.mean((c * fr ** q / ratio - 1) ** 2)))
+    return {"c": c, "q": float(q), "rel": rel, "wheel_g": light, "box_m": longest,
+            "froude": sorted(fr)}
+
+
 def label(r):
     return f"{r['box_m']:g} m box, {r['speed_m_s']:g} m/s, {r['wheel_g']:g} g wheel, seed {r['seed']}"
 
@@ -162,14 +184,17 @@ def main(argv):
         sys.exit(f"--passes {a} {b}: a session has only {common} passes")
     print(f"\nthe strongest wavelength of {LONG_M:g} m and longer, passes {a}-{b}"
           f" (close behind: modes within {CLOSE:.0%} of its amplitude)")
-    print(f"{'session':<56} {'v2/g m':>6} {'lambda m':>8} {'/(v2/g)':>7} {'amp mm':>6} "
-          f"{'centroid m':>10} {'rms mm':>6}   close behind")
+    print(f"{'session':<56} {'v2/g m':>6} {'Fr':>5} {'lambda m':>8} {'/(v2/g)':>7} {'amp mm':>6} "
+          f"{'centroid m':>10} {'rms mm':>6} {'rms/(v2/g)':>10}   close behind")
     for r in results:
         lam, amp, lo, hi = long_modes(r, a, b)
         rms = np.median(r["rms_mm"][a: b + 1])
-        print(f"{label(r):<56} {r['v2g_m']:6.3f} {lam:8.2f} {lam / r['v2g_m']:7.2f} {amp:6.1f} "
-              f"{centroid_m(r, a, b):10.2f} {rms:6.1f}"
+        print(f"{label(r):<56} {r['v2g_m']:6.3f} {r['froude']:5.1f} {lam:8.2f} {lam / r['v2g_m']:7.2f} "
+              f"{amp:6.1f} {centroid_m(r, a, b):10.2f} {rms:6.1f} {rms / 1000 / r['v2g_m']:10.4f}"
               f"   {lo:.2f}-{hi:.2f} m ({lo / r['v2g_m']:.2f}-{hi / r['v2g_m']:.2f})")
+    rhos = sorted({round(float(r["rho_kg_m2"]), 2) for r in results})
+    print("Fr = (v^2/g) / sqrt(m / rho): m the wheel's mass, rho the bed's 2D density "
+          f"({', '.join(f'{x:.2f}' for x in rhos)} kg/m^2)")
     fits = law_fits(results, a, b)
     if fits:
         print(f"\n{fits['wheel_g']:g} g wheel, {fits['box_m']:g} m box, "
@@ -177,6 +202,18 @@ def main(argv):
               f"lambda = {fits['a']:.2f} v^2/g (rms relative residual {fits['a_rel']:.0%}); "
               f"lambda = {fits['b']:.3f} s x v ({fits['b_rel']:.0%}); "
               f"lambda ~ v^{fits['p']:.2f}")
+    collapse = froude_fit(results, a, b)
+    if collapse:
+        print(f"the paper's collapse, fitted to those runs: lambda / (v^2/g) = "
+              f"{collapse['c']:.2f} Fr^{collapse['q']:.2f} (rms relative residual {collapse['rel']:.0%}, "
+              f"Fr {collapse['froude'][0]:.1f}-{collapse['froude'][-1]:.1f}); predicted for the others:")
+        for r in results:
+            if r["wheel_g"] == collapse["wheel_g"] and r["box_m"] == collapse["box_m"]:
+                continue
+            lam = long_modes(r, a, b)[0]
+            pred = collapse["c"] * r["froude"] ** collapse["q"] * r["v2g_m"]
+            print(f"  {label(r):<56} Fr {r['froude']:5.1f}: predicted {pred:.2f} m, "
+                  f"strongest {lam:.2f} m ({lam / pred - 1:+.0%})")
     if figure:
         draw(figure, results, a, b)
     if scan_figure:
@@ -238,7 +275,7 @@ def draw_scan(figure, results, first, last):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, (ax_t, ax) = plt.subplots(1, 2, figsize=(13, 5.5), width_ratios=[1, 1])
+    fig, ((ax_t, ax), (ax_f, ax_a)) = plt.subplots(2, 2, figsize=(13, 11))
     boxes = sorted({r["box_m"] for r in results})
     wheels = sorted({r["wheel_g"] for r in results})
     # Left: the strongest long wavelength window by window, since the
@@ -298,8 +335,50 @@ def draw_scan(figure, results, first, last):
                  f"wavelength")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="upper left")
+    draw_froude(ax_f, ax_a, order, wheels, first, last)
     fig.tight_layout()
     fig.savefig(figure, dpi=110)
+
+
+def draw_froude(ax_f, ax_a, order, wheels, first, last):
+    """The paper's collapse: lambda / (v^2/g) and the rms over v^2/g
+    against Fr, run by run (the colours and markers of the panels above),
+    with the fit of froude_fit through the light wheel's runs."""
+    markers = "osD^v"
+    for i, r in enumerate(order):
+        lam, amp, lo, hi = long_modes(r, first, last)
+        heavy = wheels.index(r["wheel_g"])
+        style = dict(fmt=markers[heavy % 5], color=f"C{i}", ms=8, capsize=4, mew=1.5,
+                     mfc=f"C{i}" if heavy == 0 else "white")
+        L = r["v2g_m"]
+        ax_f.errorbar(r["froude"], lam / L, yerr=[[(lam - lo) / L], [(hi - lam) / L]], **style)
+        rms = r["rms_mm"][first: last + 1] / 1000 / L
+        med = float(np.median(rms))
+        ax_a.errorbar(r["froude"], med, yerr=[[med - rms.min()], [rms.max() - med]], **style)
+        for a_, y in ((ax_f, lam / L), (ax_a, med)):
+            a_.annotate(f"{r['speed_m_s']:g} m/s, {r['wheel_g']:g} g", (r["froude"], y), fontsize=8,
+                        xytext=(7, -3), textcoords="offset points")
+    collapse = froude_fit(order, first, last)
+    fr_max = 1.2 * max(r["froude"] for r in order)
+    if collapse:
+        xs = np.linspace(0.5 * min(r["froude"] for r in order), fr_max, 100)
+        ax_f.plot(xs, collapse["c"] * xs ** collapse["q"], "k-.", lw=1,
+                  label=f"{collapse['c']:.2f} Fr^{collapse['q']:.2f}, fitted to the "
+                        f"{collapse['wheel_g']:g} g wheel (rms {collapse['rel']:.0%})")
+        fits = law_fits(order, first, last)
+        ax_f.axhline(fits["a"], color="k", ls="--", lw=1,
+                     label=f"λ = {fits['a']:.2f} v²/g: no dependence on Fr")
+        ax_f.legend(fontsize=8, loc="upper right")
+    ax_f.set_ylim(0, 1.3 * max(long_modes(r, first, last)[3] / r["v2g_m"] for r in order))
+    ax_f.set_ylabel("strongest wavelength / (v²/g)")
+    ax_f.set_title(f"the paper's collapse λ/(v²/g) = f(Fr), passes {first}-{last}", fontsize=10)
+    ax_a.set_ylim(0, None)
+    ax_a.set_ylabel("bed rms (40 mm smoothed) / (v²/g); bars: range over the passes")
+    ax_a.set_title(f"and the amplitude's, A/(v²/g) = f(Fr), passes {first}-{last}", fontsize=10)
+    for a_ in (ax_f, ax_a):
+        a_.set_xlim(0, fr_max)
+        a_.set_xlabel("Fr = (v²/g) / √(m/ρ): m the wheel's mass, ρ the bed's 2D density")
+        a_.grid(alpha=0.3)
 
 
 if __name__ == "__main__":

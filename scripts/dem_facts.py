@@ -80,6 +80,29 @@ def describe(session):
     }
 
 
+def froude(session):
+    """The paper's penetration length and Froude number for the wheel of a
+    session: L1 = sqrt(m / rho), with m the wheel's mass and rho the bed's
+    2D density (kg/m^2: the grains' mass over the box times the bed's mean
+    height after pass 0, so the packing is in it), and Fr = (v^2/g) / L1.
+    The paper (p. 3) argues lambda / (v^2/g) = f(Fr): runs at one Fr, with
+    any wheel or speed, should have one lambda / (v^2/g)."""
+    session = Path(session)
+    m = scene_value(session, "wheel_mass_kg", math.nan)
+    v = scene_value(session, "wheel_speed_m_s", math.nan)
+    g = scene_value(session, "gravity_m_s2", 9.81)
+    box = scene_value(session, "periodic_length_m", math.nan)
+    grains = pd.read_parquet(session / "grains.parquet", columns=["t_s", "mass_kg"])
+    first = grains[grains["t_s"] == grains["t_s"].min()]
+    # The wheel is a body of the snapshot too; it is not bed.
+    bed_mass = first["mass_kg"][first["mass_kg"] < 0.5 * m].sum()
+    p = pd.read_parquet(session / "profiles.parquet", columns=["rotation", "height_m"])
+    height = p["height_m"][p["rotation"] == p["rotation"].min()].mean()
+    rho = bed_mass / (box * height)
+    l1 = math.sqrt(m / rho)
+    return {"rho_kg_m2": rho, "l1_m": l1, "froude": v * v / g / l1}
+
+
 def bed(session):
     """(h, x): heights [pass, point] about each pass's mean, and x."""
     p = pd.read_parquet(Path(session) / "profiles.parquet", columns=["rotation", "x_m", "height_m"])
