@@ -33,8 +33,13 @@ box, and the mean power spectral density (a mode's variance over the mode
 spacing 1/L, which reads the same in both boxes for power spread over a
 band) against wavelength over passes A..B, with v^2/g marked. With
 --scan-figure it draws that strongest wavelength against v^2/g, session
-by session, with the lines a wavelength proportional to v^2/g and one
-proportional to v would follow through the 5 g wheel's fastest run.
+by session, with the least-squares lines lambda = a v^2/g and lambda = b v
+through the 5 g wheel's runs, and below them the paper's collapse (p. 3:
+lambda / (v^2/g) = f(Fr), Fr = (v^2/g) / sqrt(m / rho), m the wheel's
+mass, rho the bed's 2D density, measured from the grains) with c Fr^q
+fitted to the 5 g wheel, and the rms over v^2/g against Fr beside the
+grain texture's floor. The table prints Fr and the other wheels'
+wavelengths that the fit predicts.
 Needs pandas, numpy and pyarrow; no `washboard analyze` needed.
 """
 import sys
@@ -212,8 +217,10 @@ def main(argv):
                 continue
             lam = long_modes(r, a, b)[0]
             pred = collapse["c"] * r["froude"] ** collapse["q"] * r["v2g_m"]
+            cen = centroid_m(r, a, b)
             print(f"  {label(r):<56} Fr {r['froude']:5.1f}: predicted {pred:.2f} m, "
-                  f"strongest {lam:.2f} m ({lam / pred - 1:+.0%})")
+                  f"strongest {lam:.2f} m ({lam / pred - 1:+.0%}), centroid {cen:.2f} m "
+                  f"({cen / pred - 1:+.0%})")
     if figure:
         draw(figure, results, a, b)
     if scan_figure:
@@ -292,6 +299,10 @@ def draw_scan(figure, results, first, last):
                   ls="-" if r["wheel_g"] == wheels[0] else "--",
                   label=label(r))
     ax_t.axvspan(first, last, color="0.9", zorder=0, label="passes on the right")
+    # Room above the lines for the legend.
+    top = max(long_modes(r, w0, w0 + step - 1)[0] for r in order
+              for w0 in range(0, len(r["rms_mm"]) - step + 1, step))
+    ax_t.set_ylim(LONG_M, 1.35 * top)
     ax_t.set_xlabel(f"pass ({step}-pass windows)")
     ax_t.set_ylabel("strongest wavelength \u2265 0.3 m (m)")
     ax_t.set_title("the undulation's wavelength as it grows", fontsize=10)
@@ -369,10 +380,23 @@ def draw_froude(ax_f, ax_a, order, wheels, first, last):
         ax_f.axhline(fits["a"], color="k", ls="--", lw=1,
                      label=f"λ = {fits['a']:.2f} v²/g: no dependence on Fr")
         ax_f.legend(fontsize=8, loc="upper right")
+    # The smoothed rms has a floor that is not ripples: the grain texture
+    # of a bed that has not grown, the same at every speed. Over v^2/g it
+    # falls as 1/Fr along the light wheel's runs (L1 fixed), so a low Fr
+    # reads high here without any more ripple.
+    light = [r for r in order if r["wheel_g"] == wheels[0]]
+    floor_mm = float(np.median([r["rms_mm"][:3] for r in light]))
+    l1 = float(np.median([r["l1_m"] for r in light]))
+    xs = np.linspace(0.5 * min(r["froude"] for r in order), fr_max, 100)
+    ax_a.plot(xs, floor_mm / 1000 / (xs * l1), color="0.5", ls=":", lw=1.2,
+              label=f"the {wheels[0]:g} g wheel's first passes, {floor_mm:.1f} mm: grain texture, "
+                    f"not ripples")
+    ax_a.legend(fontsize=8, loc="upper right")
     ax_f.set_ylim(0, 1.3 * max(long_modes(r, first, last)[3] / r["v2g_m"] for r in order))
     ax_f.set_ylabel("strongest wavelength / (v²/g)")
     ax_f.set_title(f"the paper's collapse λ/(v²/g) = f(Fr), passes {first}-{last}", fontsize=10)
-    ax_a.set_ylim(0, None)
+    ax_a.set_ylim(0, 1.3 * max(float(np.max(r["rms_mm"][first: last + 1])) / 1000 / r["v2g_m"]
+                               for r in order))
     ax_a.set_ylabel("bed rms (40 mm smoothed) / (v²/g); bars: range over the passes")
     ax_a.set_title(f"and the amplitude's, A/(v²/g) = f(Fr), passes {first}-{last}", fontsize=10)
     for a_ in (ax_f, ax_a):
