@@ -263,7 +263,8 @@ pub fn prepare(plan: &Plan, dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
 pub enum RunState {
     /// No session yet.
     Fresh,
-    /// A complete session: nothing to do.
+    /// A complete session, or a recovered one with all the passes asked:
+    /// nothing to do.
     Complete,
     /// A session left `recording` by a DEM run counted in passes that
     /// died after a checkpoint: continued from it (`run --resume`).
@@ -276,8 +277,9 @@ pub enum RunState {
         has: usize,
     },
     /// A session left half-written (`recording` by a writer that died,
-    /// `aborted`, `recovered`), one whose `session.toml` is unreadable, or
-    /// a complete one shorter than asked with no checkpoint: redone.
+    /// `aborted`, `recovered` from a run not counted in passes), one whose
+    /// `session.toml` is unreadable, or a complete or recovered one
+    /// shorter than asked with no checkpoint: redone.
     Partial(String),
     /// A DEM run stopped by a blow-up (`aborted`, its state in
     /// `blowup.bin`): the engine is deterministic, so it would stop at the
@@ -338,16 +340,19 @@ pub fn state(run_dir: &Path, wanted: Option<u32>) -> RunState {
         passes_in(session).filter(|&has| has < want && Session::open(session).is_ok())
     };
     match meta.status {
-        Status::Complete => match short(&session) {
+        // A run not counted in passes (a rig run for a duration) that was
+        // recovered may have stopped anywhere: nothing tells it is whole.
+        Status::Recovered if wanted.is_none() => RunState::Partial("left recovered".into()),
+        // A recovered session holds every pass its journal did, grain
+        // snapshots too: one with all the passes asked is as good as a
+        // complete one, and redoing it would spend the run's hours again.
+        Status::Complete | Status::Recovered => match short(&session) {
             None => RunState::Complete,
             Some(has) if checkpoint => RunState::Extendable { has },
             Some(has) => RunState::Partial(format!(
-                "complete with {has} passes, fewer than asked, and no checkpoint to extend it from"
+                "{} with {has} passes, fewer than asked, and no checkpoint to extend it from",
+                meta.status.as_str()
             )),
-        },
-        Status::Recovered if checkpoint => match short(&session) {
-            Some(has) => RunState::Extendable { has },
-            None => RunState::Partial("left recovered".into()),
         },
         Status::Recording => {
             let journal = session.join(washboard_session::journal::FILE_NAME);
@@ -714,14 +719,11 @@ mod tests {
         assert!(matches!(state(r, None), RunState::Partial(m) if m.contains("unreadable")));
     }
 
-    #[test]
-    fn a_short_session_is_extended_only_when_all_its_tables_read() {
+    /// A closed DEM session of three passes under `run_dir`, left `status`.
+    fn write_session(run_dir: &Path, status: Status) {
         use washboard_session::{
-            BedProfile, Rotation, RunParameters, SessionWriter, Source, SourceKind, Status,
-            WheelTrack,
+            BedProfile, Rotation, RunParameters, SessionWriter, Source, SourceKind, WheelTrack,
         };
-        let tmp = tempfile::tempdir().unwrap();
-        let r = tmp.path();
         let source = Source {
             kind: SourceKind::Dem,
             name: "t".into(),
@@ -735,7 +737,7 @@ mod tests {
             wheel_diameter_m: None,
             gravity_m_s2: None,
         };
-        let mut w = SessionWriter::create(&r.join("session"), source, run).unwrap();
+        let mut w = SessionWriter::create(&run_dir.join("session"), source, run).unwrap();
         for n in 0..3 {
             w.append(&Rotation {
                 rotation: n,
@@ -751,18 +753,46 @@ mod tests {
             })
             .unwrap();
         }
-        w.finish(Status::Complete).unwrap();
+        w.finish(status).unwrap();
+    }
+
+    fn write_checkpoint(run_dir: &Path) {
         std::fs::write(
-            r.join("session").join(super::super::run_passes::CHECKPOINT),
+            run_dir
+                .join("session")
+                .join(super::super::run_passes::CHECKPOINT),
             b"",
         )
         .unwrap();
+    }
+
+    #[test]
+    fn a_short_session_is_extended_only_when_all_its_tables_read() {
+        let tmp = tempfile::tempdir().unwrap();
+        let r = tmp.path();
+        write_session(r, Status::Complete);
+        write_checkpoint(r);
         assert_eq!(state(r, Some(3)), RunState::Complete);
         assert_eq!(state(r, Some(5)), RunState::Extendable { has: 3 });
         // A damaged profile table: left as it is for `sweep collect` to
         // name, not extended (or redone) over.
         std::fs::write(r.join("session").join("profiles.parquet"), b"damaged").unwrap();
         assert_eq!(state(r, Some(5)), RunState::Complete);
+    }
+
+    #[test]
+    fn a_recovered_session_with_all_its_passes_is_kept_and_a_short_one_extended_or_redone() {
+        let tmp = tempfile::tempdir().unwrap();
+        let r = tmp.path();
+        write_session(r, Status::Recovered);
+        assert_eq!(state(r, Some(3)), RunState::Complete);
+        assert!(matches!(state(r, Some(5)),
+            RunState::Partial(m) if m.contains("recovered with 3 passes")));
+        // Not counted in passes: nothing says it is whole.
+        assert!(matches!(state(r, None), RunState::Partial(m) if m.contains("recovered")));
+        write_checkpoint(r);
+        assert_eq!(state(r, Some(3)), RunState::Complete);
+        assert_eq!(state(r, Some(5)), RunState::Extendable { has: 3 });
     }
 
     #[test]
