@@ -24,6 +24,12 @@ Per session it takes the 40 mm-smoothed bed rms of every pass
   which it does (near the onset a rough patch can grow and decay again,
   so the bed is rough for a while and then not).
 
+Each row also gives the wheel's mass and the paper's Froude number Fr =
+(v^2/g) / sqrt(m / rho) (scripts/dem_facts.py), and the bracket is found
+seed by seed and wheel by wheel, in m/s and in Fr: the paper argues that
+Fr sets the onset, so a heavier wheel's bracket should sit at the same Fr
+(sweeps/dem-heavy-wheel-onset.toml).
+
 A speed "grows" when its last-50 / early ratio exceeds R. The critical
 speed is bracketed between the fastest speed that does not grow and the
 slowest that does, when every speed above the bracket grows and every
@@ -43,7 +49,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from dem_facts import closed_sessions, describe, per_pass
+from dem_facts import closed_sessions, describe, froude, per_pass
 
 
 def sessions(outs):
@@ -78,6 +84,8 @@ def facts(session, early, late, threshold):
     over = after[after > threshold * e]
     return {
         "speed_m_s": d["speed_m_s"],
+        "wheel_g": d["wheel_g"],
+        "froude": froude(session)["froude"],
         "seed": d["seed"],
         "grain_mm": d["grain_mm"],
         "passes": n,
@@ -92,7 +100,8 @@ def facts(session, early, late, threshold):
 
 
 def bracket(table, threshold):
-    """(slowest growing speed, fastest flat speed, note), seed by seed."""
+    """(fastest flat speed, slowest growing speed, note) of one seed and
+    wheel, the note also in the paper's Froude number."""
     t = table[table["last50_over_early"].notna()].sort_values("speed_m_s")  # long enough
     if t.empty:
         return None, None, "no run has passes past the early ones and 50 more"
@@ -106,7 +115,9 @@ def bracket(table, threshold):
     if max(flat) > min(up):
         return None, None, (f"not monotonic: flat at {', '.join(f'{v:g}' for v in flat)} m/s, "
                             f"growing at {', '.join(f'{v:g}' for v in up)} m/s")
-    return max(flat), min(up), f"between {max(flat):g} and {min(up):g} m/s"
+    fr = dict(zip(t["speed_m_s"], t["froude"]))
+    return max(flat), min(up), (f"between {max(flat):g} and {min(up):g} m/s "
+                                f"(Fr {fr[max(flat)]:.1f} and {fr[min(up)]:.1f})")
 
 
 def main(argv):
@@ -128,15 +139,16 @@ def main(argv):
     if not outs:
         sys.exit(__doc__)
     results = [facts(s, early, late, threshold) for s in sessions(outs)]
-    table = pd.DataFrame([r for r, _, _ in results]).sort_values(["seed", "speed_m_s"])
+    table = pd.DataFrame([r for r, _, _ in results]).sort_values(["seed", "wheel_g", "speed_m_s"])
     table["growth_starts"] = table["growth_starts"].astype("Int64")  # <NA>: never
     with pd.option_context("display.width", 200, "display.max_columns", 20):
         print(table.to_string(index=False, float_format=lambda x: f"{x:.3g}"))
     print(f"smoothed rms medians: early passes {early[0]}-{early[1]}, late {late[0]}-{late[1]}, "
           f"last 50; growth starts: 9-pass running median > {threshold:g} x early")
-    for seed, t in table.groupby("seed"):
+    print("Fr = (v^2/g) / sqrt(m / rho), the paper's Froude number (scripts/dem_facts.py)")
+    for (seed, wheel), t in table.groupby(["seed", "wheel_g"]):
         _, _, note = bracket(t, threshold)
-        print(f"seed {seed}: v_c (last-50 / early > {threshold:g}) {note}")
+        print(f"seed {seed}, {wheel:g} g wheel: v_c (last-50 / early > {threshold:g}) {note}")
     if figure:
         draw(figure, table, results, early, threshold)
 
@@ -151,13 +163,14 @@ def draw(figure, table, results, early, threshold):
     # A qualitative palette: neighbouring speeds get unlike colours (a
     # sequential map made 1.5 and 1.75 m/s look alike); seeds by line style.
     colour = {v: f"C{i % 10}" for i, v in enumerate(speeds)}
-    seeds = sorted(table["seed"].unique())
-    style = {s: ["-", "--", ":", "-."][i % 4] for i, s in enumerate(seeds)}
+    # Line style: seed and wheel.
+    kinds = sorted({(r["seed"], r["wheel_g"]) for r, _, _ in results})
+    style = {k: ["-", "--", ":", "-."][i % 4] for i, k in enumerate(kinds)}
     fig, (ax_t, ax_g) = plt.subplots(2, 1, figsize=(8, 9))
     for r, d, rms in sorted(results, key=lambda x: (x[0]["speed_m_s"], x[0]["seed"])):
         ax_t.plot(rms.index, rms.rolling(9, center=True, min_periods=1).median(), lw=1.2,
-                  color=colour[r["speed_m_s"]], ls=style[r["seed"]],
-                  label=f"{r['speed_m_s']:g} m/s, seed {r['seed']}")
+                  color=colour[r["speed_m_s"]], ls=style[(r["seed"], r["wheel_g"])],
+                  label=f"{r['speed_m_s']:g} m/s, seed {r['seed']}, {r['wheel_g']:g} g")
         if r["growth_starts"] is not None:
             ax_t.plot(r["growth_starts"], threshold * r["early_mm"], "v", color=colour[r["speed_m_s"]])
     ax_t.axvspan(early[0], early[1], color="0.9", zorder=0, label="early passes")
@@ -171,7 +184,7 @@ def draw(figure, table, results, early, threshold):
         ax_g.plot(table["speed_m_s"], table[col], mark, mfc="none" if mark == "o" else None,
                   label=label)
     for _, r in table.iterrows():
-        ax_g.annotate(f"seed {r['seed']}: rough {100 * r['rough_fraction']:.0f} %",
+        ax_g.annotate(f"seed {r['seed']}, {r['wheel_g']:g} g: rough {100 * r['rough_fraction']:.0f} %",
                       (r["speed_m_s"], r["last50_over_early"]),
                       textcoords="offset points", xytext=(6, -3), fontsize=8)
     ax_g.axhline(threshold, color="C3", lw=1, label=f"threshold {threshold:g}")
@@ -187,7 +200,8 @@ def draw(figure, table, results, early, threshold):
     for ax in (ax_t, ax_g):
         ax.grid(alpha=0.3)
     g = table.iloc[0]
-    fig.suptitle(f"DEM, 3 m box, {g['grain_mm']:g} mm grains, 5 g wheel: does the bed grow?")
+    wheels = " and ".join(f"{w:g} g" for w in sorted(table["wheel_g"].unique()))
+    fig.suptitle(f"DEM, 3 m box, {g['grain_mm']:g} mm grains, {wheels} wheel: does the bed grow?")
     fig.tight_layout()
     fig.savefig(figure, dpi=110)
 
