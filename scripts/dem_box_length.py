@@ -34,10 +34,10 @@ spacing 1/L, which reads the same in both boxes for power spread over a
 band) against wavelength over passes A..B, with v^2/g marked. With
 --scan-figure it draws that strongest wavelength against v^2/g, session
 by session, with the least-squares lines lambda = a v^2/g and lambda = b v
-through the 5 g wheel's runs, and below them the paper's collapse (p. 3:
+through the lightest wheel's runs, and below them the paper's collapse (p. 3:
 lambda / (v^2/g) = f(Fr), Fr = (v^2/g) / sqrt(m / rho), m the wheel's
 mass, rho the bed's 2D density, measured from the grains) with c Fr^q
-fitted to the 5 g wheel, and the rms over v^2/g against Fr beside the
+fitted to the lightest wheel, and the rms over v^2/g against Fr beside the
 grain texture's floor. The table prints Fr and the other wheels'
 wavelengths that the fit predicts.
 Needs pandas, numpy and pyarrow; no `washboard analyze` needed.
@@ -132,9 +132,11 @@ def froude_fit(results, first, last):
     """The paper's collapse, lambda / (v^2/g) = f(Fr), fitted as c Fr^q to
     the strongest long wavelength of the lightest wheel's runs in the
     longest box over passes first..last (a straight line in log-log), with
-    the rms relative residual; None with fewer than two speeds. Other
-    wheels are then predicted, not fitted: if the collapse holds, a heavier
-    wheel (smaller Fr at one speed) sits on the same curve."""
+    the rms relative residual; None with fewer than two speeds. With one
+    wheel Fr goes as v^2, so this is the fit lambda ~ v^p again (q = p/2 -
+    1) and tests nothing by itself: the other wheels, predicted and not
+    fitted, are the test. If the collapse holds, a heavier wheel (smaller
+    Fr at one speed) sits on the same curve."""
     light = min(r["wheel_g"] for r in results)
     longest = max(r["box_m"] for r in results)
     runs = [r for r in results if r["wheel_g"] == light and r["box_m"] == longest]
@@ -211,7 +213,9 @@ def main(argv):
     if collapse:
         print(f"the paper's collapse, fitted to those runs: lambda / (v^2/g) = "
               f"{collapse['c']:.2f} Fr^{collapse['q']:.2f} (rms relative residual {collapse['rel']:.0%}, "
-              f"Fr {collapse['froude'][0]:.1f}-{collapse['froude'][-1]:.1f}); predicted for the others:")
+              f"Fr {collapse['froude'][0]:.1f}-{collapse['froude'][-1]:.1f}; with one wheel, the same "
+              f"fit as lambda ~ v^p); predicted for the other wheels and boxes, the test "
+              f"(the box's modes L / n lie 10-20 % apart here):")
         for r in results:
             if r["wheel_g"] == collapse["wheel_g"] and r["box_m"] == collapse["box_m"]:
                 continue
@@ -389,8 +393,8 @@ def draw_froude(ax_f, ax_a, order, wheels, first, last):
     l1 = float(np.median([r["l1_m"] for r in light]))
     xs = np.linspace(0.5 * min(r["froude"] for r in order), fr_max, 100)
     ax_a.plot(xs, floor_mm / 1000 / (xs * l1), color="0.5", ls=":", lw=1.2,
-              label=f"the {wheels[0]:g} g wheel's first passes, {floor_mm:.1f} mm: grain texture, "
-                    f"not ripples")
+              label=f"the {wheels[0]:g} g wheel's first passes, {floor_mm:.1f} mm, over its "
+                    f"v²/g: grain texture, not ripples")
     ax_a.legend(fontsize=8, loc="upper right")
     ax_f.set_ylim(0, 1.3 * max(long_modes(r, first, last)[3] / r["v2g_m"] for r in order))
     ax_f.set_ylabel("strongest wavelength / (v²/g)")
@@ -398,7 +402,8 @@ def draw_froude(ax_f, ax_a, order, wheels, first, last):
     ax_a.set_ylim(0, 1.3 * max(float(np.max(r["rms_mm"][first: last + 1])) / 1000 / r["v2g_m"]
                                for r in order))
     ax_a.set_ylabel("bed rms (40 mm smoothed) / (v²/g); bars: range over the passes")
-    ax_a.set_title(f"and the amplitude's, A/(v²/g) = f(Fr), passes {first}-{last}", fontsize=10)
+    ax_a.set_title(f"and the amplitude's, A/(v²/g) = f(Fr), read as the rms, passes "
+                   f"{first}-{last}", fontsize=10)
     for a_ in (ax_f, ax_a):
         a_.set_xlim(0, fr_max)
         a_.set_xlabel("Fr = (v²/g) / √(m/ρ): m the wheel's mass, ρ the bed's 2D density")

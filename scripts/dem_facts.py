@@ -86,16 +86,22 @@ def froude(session):
     2D density (kg/m^2: the grains' mass over the box times the bed's mean
     height after pass 0, so the packing is in it), and Fr = (v^2/g) / L1.
     The paper (p. 3) argues lambda / (v^2/g) = f(Fr): runs at one Fr, with
-    any wheel or speed, should have one lambda / (v^2/g)."""
+    any wheel or speed, should have one lambda / (v^2/g). NaN where the
+    session has no grain snapshot to weigh the bed from."""
     session = Path(session)
     m = scene_value(session, "wheel_mass_kg", math.nan)
     v = scene_value(session, "wheel_speed_m_s", math.nan)
     g = scene_value(session, "gravity_m_s2", 9.81)
     box = scene_value(session, "periodic_length_m", math.nan)
-    grains = pd.read_parquet(session / "grains.parquet", columns=["t_s", "mass_kg"])
+    wheel_radius = 0.5 * scene_value(session, "wheel_diameter_m", math.nan)
+    if not (session / "grains.parquet").exists():
+        return {"rho_kg_m2": math.nan, "l1_m": math.nan, "froude": math.nan}
+    grains = pd.read_parquet(session / "grains.parquet", columns=["t_s", "radius_m", "mass_kg"])
     first = grains[grains["t_s"] == grains["t_s"].min()]
-    # The wheel is a body of the snapshot too; it is not bed.
-    bed_mass = first["mass_kg"][first["mass_kg"] < 0.5 * m].sum()
+    # The wheel is a body of the snapshot too; it is not bed. It is told
+    # by its radius, many grains across (its mass need not exceed a
+    # coarse grain's).
+    bed_mass = first["mass_kg"][first["radius_m"] < 0.5 * wheel_radius].sum()
     p = pd.read_parquet(session / "profiles.parquet", columns=["rotation", "height_m"])
     height = p["height_m"][p["rotation"] == p["rotation"].min()].mean()
     rho = bed_mass / (box * height)

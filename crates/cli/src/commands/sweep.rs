@@ -39,7 +39,8 @@ use super::sweep_spec::{Plan, RunOptions, describe};
 ///
 /// Runs go to OUTPUT/runs/NAME (scene.toml, run.toml, log.txt, session/),
 /// at most -j at a time, with a progress bar over the whole sweep.
-/// Complete sessions are skipped, so a sweep run again resumes; a session
+/// Complete sessions are skipped, and so are `washboard recover`ed ones
+/// that hold every pass asked, so a sweep run again resumes; a session
 /// left `recording` by a DEM run that died after a checkpoint continues
 /// from it (`run --resume`); any other half-written session (`recording`
 /// without a checkpoint, `aborted` by Ctrl-C) is redone; a DEM run that
@@ -366,6 +367,27 @@ pub fn state(run_dir: &Path, wanted: Option<u32>) -> RunState {
         Status::Aborted if session.join(super::run_passes::BLOWUP).is_file() => RunState::BlownUp,
         other => RunState::Partial(format!("left {}", other.as_str())),
     }
+}
+
+/// The state `sweep collect` reads a run in: a complete run as it is,
+/// even when the spec now asks for more passes than it has; a recovered
+/// one as the sweep judges it, whole when it holds the passes its run asks.
+pub fn collected_state(run_dir: &Path, options: &RunOptions) -> RunState {
+    match state(run_dir, None) {
+        RunState::Partial(_) if recorded_status(run_dir) == Some(Status::Recovered) => {
+            state(run_dir, wanted_passes(run_dir, options))
+        }
+        st => st,
+    }
+}
+
+/// The status in `run_dir/session/session.toml`, if it reads.
+fn recorded_status(run_dir: &Path) -> Option<Status> {
+    let path = run_dir
+        .join("session")
+        .join(washboard_session::store::META_FILE);
+    let text = std::fs::read_to_string(&path).ok()?;
+    SessionMeta::parse(&text, &path).ok().map(|m| m.status)
 }
 
 /// What happened to one run.
@@ -793,6 +815,21 @@ mod tests {
         write_checkpoint(r);
         assert_eq!(state(r, Some(3)), RunState::Complete);
         assert_eq!(state(r, Some(5)), RunState::Extendable { has: 3 });
+        // `sweep collect` reads it the same way.
+        let asked = |n| RunOptions {
+            passes: Some(n),
+            ..RunOptions::default()
+        };
+        assert_eq!(collected_state(r, &asked(3)), RunState::Complete);
+        assert_eq!(
+            collected_state(r, &asked(5)),
+            RunState::Extendable { has: 3 }
+        );
+        // A complete session is collected as it is, however many passes
+        // the spec now asks.
+        let c = tmp.path().join("complete");
+        write_session(&c, Status::Complete);
+        assert_eq!(collected_state(&c, &asked(5)), RunState::Complete);
     }
 
     #[test]

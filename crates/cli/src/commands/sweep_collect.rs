@@ -18,7 +18,7 @@ use washboard_plot::figures::{self, Onset, SweepPoint};
 
 use super::analyze::{SessionSummary, analyze_dir, write_json};
 use super::plot::write_figure;
-use super::sweep::{RUNS_DIR, RunFile, RunState, SweepIndex, state};
+use super::sweep::{RUNS_DIR, RunFile, RunState, SweepIndex, collected_state};
 
 /// Gather a sweep's finished sessions into one table and analyse them.
 ///
@@ -106,9 +106,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let run_dir = args.dir.join(RUNS_DIR).join(name);
         let file = RunFile::load(&run_dir)?;
         let session_dir = run_dir.join("session");
-        // A complete run is collected as it is, even when the spec now
-        // asks for more passes than it has.
-        let st = state(&run_dir, None);
+        let st = collected_state(&run_dir, &file.run);
         let status = match &st {
             RunState::Complete => "complete",
             RunState::BlownUp => "failed",
