@@ -35,8 +35,9 @@ pub struct Args {
     /// Where the sweep results go when several sessions are given.
     #[arg(long, default_value = "washboard-sweep")]
     sweep_dir: PathBuf,
-    /// 2D bed density for the Froude number (3D density times wheel
-    /// width), when the session does not state one.
+    /// 2D bed density for the Froude number (kg/m^2: 3D density times
+    /// wheel width), for sessions that give none: a reduced scene states
+    /// its own and a DEM session's is weighed from its grains.
     #[arg(long, default_value_t = 30.0)]
     bed_density_kg_per_m: f64,
     /// Fraction of the last rotations averaged as the saturated state.
@@ -89,6 +90,9 @@ pub(crate) struct SessionSummary {
     pub(crate) last_rotation: Option<LastRotation>,
     pub(crate) speed_m_s: Option<f64>,
     pub(crate) wheel_mass_kg: Option<f64>,
+    /// The bed's own 2D density (kg/m^2), where the session gives one
+    /// ([`bed_density_kg_m2`]); the Froude number uses it.
+    pub(crate) bed_density_kg_m2: Option<f64>,
     pub(crate) saturated_amplitude_m: Option<f64>,
     pub(crate) saturated_wavelength_m: Option<f64>,
     pub(crate) onset: Option<OnsetSummary>,
@@ -272,6 +276,7 @@ pub(crate) fn compute(
         last_rotation: last,
         speed_m_s,
         wheel_mass_kg: session.meta.run.wheel_mass_kg,
+        bed_density_kg_m2: bed_density_kg_m2(session),
         saturated_amplitude_m,
         saturated_wavelength_m,
         onset: analysis.onset.as_ref().map(|o| OnsetSummary {
@@ -512,6 +517,41 @@ struct SweepResult {
     critical_speed_uncertainty_m_s: Option<f64>,
 }
 
+/// The paper's 2D bed density rho (kg/m^2: the bed's mass per unit area
+/// of its side view, the 3D density times the wheel's width) that a
+/// session gives: a reduced scene states it; a DEM session's is weighed
+/// from its first grain snapshot, the grains' mass over the track length
+/// times the bed's mean height after the first pass, so the packing is in
+/// it. None for other sessions, which take `--bed-density-kg-per-m`.
+pub(crate) fn bed_density_kg_m2(session: &Session) -> Option<f64> {
+    let description = &session.meta.source.description;
+    if let Some(rho) = description
+        .get("reduced")
+        .and_then(|r| r.get("bed_density_kg_per_m"))
+        .and_then(toml::Value::as_float)
+    {
+        return Some(rho);
+    }
+    if session.meta.source.kind != washboard_session::SourceKind::Dem {
+        return None;
+    }
+    // The wheel is a body of the snapshot too, many grains across; it is
+    // told by its radius (its mass need not exceed a coarse grain's).
+    let wheel_radius_m = 0.5 * session.meta.run.wheel_diameter_m?;
+    let snapshots = session.snapshots().ok()?;
+    let bed_mass_kg: f64 = snapshots
+        .first()?
+        .grains
+        .iter()
+        .filter(|g| g.radius_m < 0.5 * wheel_radius_m)
+        .map(|g| g.mass_kg)
+        .sum::<Option<f64>>()?;
+    let heights = &session.rotations.first()?.profile.height_m;
+    let mean_height_m = heights.iter().sum::<f64>() / heights.len() as f64;
+    let rho = bed_mass_kg / (session.meta.run.circumference_m * mean_height_m);
+    (rho.is_finite() && rho > 0.0).then_some(rho)
+}
+
 /// The sweep rows (one a session) and the critical speed fitted to them.
 pub(crate) fn sweep_rows(
     summaries: &[SessionSummary],
@@ -527,7 +567,9 @@ pub(crate) fn sweep_rows(
             saturated_amplitude_m: s.saturated_amplitude_m,
             saturated_wavelength_m: s.saturated_wavelength_m,
             froude: match (s.speed_m_s, s.wheel_mass_kg) {
-                (Some(v), Some(m)) => froude_number(v, G, bed_density_kg_per_m, m),
+                (Some(v), Some(m)) => {
+                    froude_number(v, G, s.bed_density_kg_m2.unwrap_or(bed_density_kg_per_m), m)
+                }
                 _ => None,
             },
             scaled_wavelength: match (s.saturated_wavelength_m, s.speed_m_s) {
@@ -628,6 +670,78 @@ pub(super) fn write_json(path: &Path, value: &impl Serialize) -> anyhow::Result<
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_dem_sessions_bed_density_is_weighed_from_its_grains_without_the_wheel() {
+        use washboard_session::grains::{GrainRow, Snapshot};
+        use washboard_session::{
+            BedProfile, Rotation, RunParameters, SessionWriter, Source, SourceKind, Status,
+            WheelTrack,
+        };
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path().join("session");
+        let source = Source {
+            kind: SourceKind::Dem,
+            name: "t".into(),
+            description: toml::Table::new(),
+        };
+        let run = RunParameters {
+            circumference_m: 2.0,
+            speed_m_s: Some(2.0),
+            rotation_hz: None,
+            wheel_mass_kg: Some(0.005),
+            wheel_diameter_m: Some(0.1),
+            gravity_m_s2: None,
+        };
+        let mut w = SessionWriter::create(&dir, source, run).unwrap();
+        // 40 grains of 5 g in a bed 0.1 m deep over 2 m: 0.2 kg over
+        // 0.2 m^2, 1 kg/m^2; and the 1 kg wheel, which is not bed.
+        let mut grains: Vec<GrainRow> = (0..40)
+            .map(|i| GrainRow {
+                x_m: 0.05 * i as f64,
+                y_m: 0.05,
+                radius_m: 0.004,
+                mass_kg: Some(0.005),
+                ..GrainRow::default()
+            })
+            .collect();
+        grains.push(GrainRow {
+            x_m: 0.0,
+            y_m: 0.15,
+            radius_m: 0.05,
+            mass_kg: Some(1.0),
+            ..GrainRow::default()
+        });
+        let ids = (0..grains.len() as u32).collect();
+        w.append_snapshot(&Snapshot {
+            t_s: 0.0,
+            ids,
+            grains,
+        })
+        .unwrap();
+        w.append(&Rotation {
+            rotation: 0,
+            start_t_s: None,
+            period_s: None,
+            speed_m_s: None,
+            dropped_samples: 0,
+            profile: BedProfile {
+                x_m: vec![0.0, 0.5, 1.0, 1.5],
+                height_m: vec![0.09, 0.11, 0.09, 0.11],
+            },
+            wheel: WheelTrack::default(),
+        })
+        .unwrap();
+        w.finish(Status::Complete).unwrap();
+        let session = Session::open(&dir).unwrap();
+        let rho = bed_density_kg_m2(&session).unwrap();
+        assert!((rho - 1.0).abs() < 1e-12, "{rho}");
+        // The Froude number takes it over the flag's default (30 kg/m^2).
+        let (summary, _) = compute(&session, &AnalysisParams::default(), 0.25);
+        let (rows, _) = sweep_rows(&[summary], 30.0);
+        let expected = froude_number(2.0, 9.81, 1.0, 0.005).unwrap();
+        assert!((rows[0].froude.unwrap() - expected).abs() < 1e-9 * expected);
+    }
 
     #[test]
     fn uneven_profiles_are_interpolated_and_shifted_grids_kept() {

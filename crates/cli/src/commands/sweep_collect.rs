@@ -46,8 +46,8 @@ const SPEED_KEYS: &[&str] = &[
 ];
 /// Seeds: replicates within a group.
 const SEED_KEYS: &[&str] = &["reduced.seed", "dem.seed", "emulator.seed"];
-/// The paper's 2D bed density (1500 kg/m^3 sand under a 20 mm wheel),
-/// for sessions whose scene does not state one.
+/// The paper's 2D bed density (1500 kg/m^3 sand under a 20 mm wheel, in
+/// kg/m^2), for sessions that give none (not reduced or DEM).
 const DEFAULT_BED_DENSITY_KG_PER_M: f64 = 30.0;
 const G_M_S2: f64 = 9.81;
 
@@ -127,14 +127,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             scaled_wavelength: None,
         };
         if st == RunState::Complete {
-            let (session, summary) = analyze_dir(&session_dir, &params, args.saturated_fraction)?;
-            let rho = session
-                .meta
-                .source
-                .description
-                .get("reduced")
-                .and_then(|r| r.get("bed_density_kg_per_m"))
-                .and_then(toml::Value::as_float)
+            let (_, summary) = analyze_dir(&session_dir, &params, args.saturated_fraction)?;
+            let rho = summary
+                .bed_density_kg_m2
                 .unwrap_or(DEFAULT_BED_DENSITY_KG_PER_M);
             row.froude = match (summary.speed_m_s, summary.wheel_mass_kg) {
                 (Some(v), Some(m)) => froude_number(v, G_M_S2, rho, m),
