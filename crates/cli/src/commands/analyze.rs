@@ -672,6 +672,7 @@ mod tests {
     use super::*;
 
     #[test]
+    #[allow(clippy::unwrap_used)]
     fn a_dem_sessions_bed_density_is_weighed_from_its_grains_without_the_wheel() {
         use washboard_session::grains::{GrainRow, Snapshot};
         use washboard_session::{
