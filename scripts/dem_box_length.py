@@ -151,6 +151,13 @@ def froude_fit(results, first, last):
             "froude": sorted(fr)}
 
 
+def replicate(order, r):
+    """How many runs before r in order share its box, wheel and speed (the
+    seeds of one point): 0, 1, ..., for setting replicates side by side."""
+    key = lambda q: (q["box_m"], q["wheel_g"], q["speed_m_s"])
+    return [key(q) for q in order[: order.index(r)]].count(key(r))
+
+
 def label(r):
     return f"{r['box_m']:g} m box, {r['speed_m_s']:g} m/s, {r['wheel_g']:g} g wheel, seed {r['seed']}"
 
@@ -320,12 +327,14 @@ def draw_scan(figure, results, first, last):
         # The boxes side by side at one speed, the longest box's labels to
         # the right and the others' to the left, so they do not overlap.
         longest = boxes.index(r["box_m"]) == len(boxes) - 1
-        x = r["v2g_m"] + 0.012 * (boxes.index(r["box_m"]) - (len(boxes) - 1) / 2)
+        # Seeds of one point side by side, their labels one under another.
+        k = replicate(order, r)
+        x = r["v2g_m"] + 0.012 * (boxes.index(r["box_m"]) - (len(boxes) - 1) / 2) + 0.015 * k
         ax.errorbar(x, lam, yerr=[[lam - lo], [hi - lam]], fmt=markers[heavy % 5],
                     color=colour, ms=8, capsize=4, mfc=colour if heavy == 0 else "white",
                     mew=1.5)
-        ax.annotate(f"{r['speed_m_s']:g} m/s, {amp:.0f} mm", (x, lam), fontsize=8,
-                    xytext=(7 if longest else -7, -3), textcoords="offset points",
+        ax.annotate(f"{r['speed_m_s']:g} m/s, seed {r['seed']}, {amp:.0f} mm", (x, lam), fontsize=8,
+                    xytext=(7 if longest else -7, -3 - 11 * k), textcoords="offset points",
                     ha="left" if longest else "right")
     # Colours are the runs of the left panel; markers the wheels.
     for j, w in enumerate(wheels):
@@ -366,13 +375,15 @@ def draw_froude(ax_f, ax_a, order, wheels, first, last):
         style = dict(fmt=markers[heavy % 5], color=f"C{i}", ms=8, capsize=4, mew=1.5,
                      mfc=f"C{i}" if heavy == 0 else "white")
         L = r["v2g_m"]
-        ax_f.errorbar(r["froude"], lam / L, yerr=[[(lam - lo) / L], [(hi - lam) / L]], **style)
+        k = replicate(order, r)
+        fr = r["froude"] + 0.4 * k
+        ax_f.errorbar(fr, lam / L, yerr=[[(lam - lo) / L], [(hi - lam) / L]], **style)
         rms = r["rms_mm"][first: last + 1] / 1000 / L
         med = float(np.median(rms))
-        ax_a.errorbar(r["froude"], med, yerr=[[med - rms.min()], [rms.max() - med]], **style)
+        ax_a.errorbar(fr, med, yerr=[[med - rms.min()], [rms.max() - med]], **style)
         for a_, y in ((ax_f, lam / L), (ax_a, med)):
-            a_.annotate(f"{r['speed_m_s']:g} m/s, {r['wheel_g']:g} g", (r["froude"], y), fontsize=8,
-                        xytext=(7, -3), textcoords="offset points")
+            a_.annotate(f"{r['speed_m_s']:g} m/s, {r['wheel_g']:g} g, seed {r['seed']}", (fr, y),
+                        fontsize=8, xytext=(7, -3 - 11 * k), textcoords="offset points")
     collapse = froude_fit(order, first, last)
     fr_max = 1.2 * max(r["froude"] for r in order)
     if collapse:
