@@ -552,12 +552,28 @@ pub(crate) fn bed_density_kg_m2(session: &Session) -> Option<f64> {
     (rho.is_finite() && rho > 0.0).then_some(rho)
 }
 
+/// Gravity for the paper's scales (the Froude number, lambda/(v^2/g)).
+const G_M_S2: f64 = 9.81;
+
+impl SessionSummary {
+    /// The paper's Froude number, with the session's own bed density or,
+    /// where it gives none, `default_bed_density_kg_m2`.
+    pub(crate) fn froude(&self, default_bed_density_kg_m2: f64) -> Option<f64> {
+        let rho = self.bed_density_kg_m2.unwrap_or(default_bed_density_kg_m2);
+        froude_number(self.speed_m_s?, G_M_S2, rho, self.wheel_mass_kg?)
+    }
+
+    /// The saturated wavelength over v^2/g.
+    pub(crate) fn scaled_wavelength(&self) -> Option<f64> {
+        scaled_wavelength(self.saturated_wavelength_m?, self.speed_m_s?, G_M_S2)
+    }
+}
+
 /// The sweep rows (one a session) and the critical speed fitted to them.
 pub(crate) fn sweep_rows(
     summaries: &[SessionSummary],
     bed_density_kg_per_m: f64,
 ) -> (Vec<SweepRow>, Option<washboard_analysis::CriticalSpeed>) {
-    const G: f64 = 9.81;
     let rows: Vec<SweepRow> = summaries
         .iter()
         .map(|s| SweepRow {
@@ -566,16 +582,8 @@ pub(crate) fn sweep_rows(
             wheel_mass_kg: s.wheel_mass_kg,
             saturated_amplitude_m: s.saturated_amplitude_m,
             saturated_wavelength_m: s.saturated_wavelength_m,
-            froude: match (s.speed_m_s, s.wheel_mass_kg) {
-                (Some(v), Some(m)) => {
-                    froude_number(v, G, s.bed_density_kg_m2.unwrap_or(bed_density_kg_per_m), m)
-                }
-                _ => None,
-            },
-            scaled_wavelength: match (s.saturated_wavelength_m, s.speed_m_s) {
-                (Some(l), Some(v)) => scaled_wavelength(l, v, G),
-                _ => None,
-            },
+            froude: s.froude(bed_density_kg_per_m),
+            scaled_wavelength: s.scaled_wavelength(),
         })
         .collect();
     let points: Vec<(f64, f64)> = rows

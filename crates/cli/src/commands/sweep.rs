@@ -373,11 +373,9 @@ pub fn state(run_dir: &Path, wanted: Option<u32>) -> RunState {
 /// even when the spec now asks for more passes than it has; a recovered
 /// one as the sweep judges it, whole when it holds the passes its run asks.
 pub fn collected_state(run_dir: &Path, options: &RunOptions) -> RunState {
-    match state(run_dir, None) {
-        RunState::Partial(_) if recorded_status(run_dir) == Some(Status::Recovered) => {
-            state(run_dir, wanted_passes(run_dir, options))
-        }
-        st => st,
+    match recorded_status(run_dir) {
+        Some(Status::Recovered) => state(run_dir, wanted_passes(run_dir, options)),
+        _ => state(run_dir, None),
     }
 }
 

@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use serde::Serialize;
-use washboard_analysis::{AnalysisParams, fit_critical_speed, froude_number, scaled_wavelength};
+use washboard_analysis::{AnalysisParams, fit_critical_speed};
 use washboard_session::tables::{ColumnData, write_columns};
 
 use washboard_plot::AnyFigure;
@@ -49,7 +49,6 @@ const SEED_KEYS: &[&str] = &["reduced.seed", "dem.seed", "emulator.seed"];
 /// The paper's 2D bed density (1500 kg/m^3 sand under a 20 mm wheel, in
 /// kg/m^2), for sessions that give none (not reduced or DEM).
 const DEFAULT_BED_DENSITY_KG_PER_M: f64 = 30.0;
-const G_M_S2: f64 = 9.81;
 
 /// One run as collected.
 #[derive(Debug)]
@@ -128,17 +127,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         };
         if st == RunState::Complete {
             let (_, summary) = analyze_dir(&session_dir, &params, args.saturated_fraction)?;
-            let rho = summary
-                .bed_density_kg_m2
-                .unwrap_or(DEFAULT_BED_DENSITY_KG_PER_M);
-            row.froude = match (summary.speed_m_s, summary.wheel_mass_kg) {
-                (Some(v), Some(m)) => froude_number(v, G_M_S2, rho, m),
-                _ => None,
-            };
-            row.scaled_wavelength = match (summary.saturated_wavelength_m, summary.speed_m_s) {
-                (Some(l), Some(v)) => scaled_wavelength(l, v, G_M_S2),
-                _ => None,
-            };
+            row.froude = summary.froude(DEFAULT_BED_DENSITY_KG_PER_M);
+            row.scaled_wavelength = summary.scaled_wavelength();
             row.summary = Some(summary);
         }
         rows.push(row);
