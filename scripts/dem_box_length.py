@@ -106,16 +106,24 @@ def centroid_m(r, first, last):
     return r["box_m"] / (np.sum(n * power[n]) / np.sum(power[n]))
 
 
+def scan_runs(results):
+    """(lightest wheel g, longest box m, runs): the speed scan the laws are
+    fitted to, the lightest wheel's runs in the longest box; runs is None
+    with fewer than two speeds."""
+    light = min(r["wheel_g"] for r in results)
+    longest = max(r["box_m"] for r in results)
+    runs = [r for r in results if r["wheel_g"] == light and r["box_m"] == longest]
+    return light, longest, runs if len({r["speed_m_s"] for r in runs}) >= 2 else None
+
+
 def law_fits(results, first, last):
     """One-parameter least-squares fits of the strongest long wavelength of
     the lightest wheel's runs in the longest box, over passes first..last:
     lambda = a v^2/g and lambda = b v (b in m per m/s), each with its rms
     relative residual, and the exponent p of lambda ~ v^p (a straight line
     in log-log). None with fewer than two speeds."""
-    light = min(r["wheel_g"] for r in results)
-    longest = max(r["box_m"] for r in results)
-    runs = [r for r in results if r["wheel_g"] == light and r["box_m"] == longest]
-    if len({r["speed_m_s"] for r in runs}) < 2:
+    light, longest, runs = scan_runs(results)
+    if runs is None:
         return None
     lam = np.array([long_modes(r, first, last)[0] for r in runs])
     x = np.array([r["v2g_m"] for r in runs])
@@ -137,10 +145,8 @@ def froude_fit(results, first, last):
     1) and tests nothing by itself: the other wheels, predicted and not
     fitted, are the test. If the collapse holds, a heavier wheel (smaller
     Fr at one speed) sits on the same curve."""
-    light = min(r["wheel_g"] for r in results)
-    longest = max(r["box_m"] for r in results)
-    runs = [r for r in results if r["wheel_g"] == light and r["box_m"] == longest]
-    if len({r["speed_m_s"] for r in runs}) < 2:
+    light, longest, runs = scan_runs(results)
+    if runs is None:
         return None
     fr = np.array([r["froude"] for r in runs])
     ratio = np.array([long_modes(r, first, last)[0] / r["v2g_m"] for r in runs])
