@@ -23,8 +23,10 @@ Then, over passes A..B (default: the last N passes every session has), it
 prints each session's strongest long wavelength (the mode with the most
 amplitude in the mean spectrum, 0.3 m and longer) over v^2/g, the modes
 within 70 % of its amplitude ("close behind"), the centroid (the box over
-the power-weighted mean n of those long modes, not held to L / n) and the
-median smoothed rms: the speed scan and
+the power-weighted mean n of those long modes, not held to L / n), the
+median smoothed rms, and the wheel's length-weighted flight
+(scripts/dem_facts.py) with the wavelength over it: the paper's saturated
+wheel flies crest to crest (lambda / flight near 1). The speed scan and
 the heavy wheel (sweeps/dem-box-length-slow.toml and
 sweeps/dem-box-length-heavy.toml) read off this table.
 
@@ -46,7 +48,8 @@ import sys
 
 import numpy as np
 
-from dem_facts import bed, closed_sessions, describe, froude, mode_limit, smooth, spectral_wavelength_m
+from dem_facts import (bed, closed_sessions, describe, flight_summary, flights, froude, mode_limit, smooth,
+                       spectral_wavelength_m)
 
 G = 9.81
 # The long undulation, not the grain-scale ripples: wavelengths from here up.
@@ -75,6 +78,7 @@ def load(session):
         "spectral_m": spectral_wavelength_m(s, x),
         "amp_mm": 1000 * amp,
         "top": mode_limit(box, amp.shape[1]),
+        "flights": flights(session),
     }
 
 
@@ -205,12 +209,14 @@ def main(argv):
     print(f"\nthe strongest wavelength of {LONG_M:g} m and longer, passes {a}-{b}"
           f" (close behind: modes within {CLOSE:.0%} of its amplitude)")
     print(f"{'session':<56} {'v2/g m':>6} {'Fr':>5} {'lambda m':>8} {'/(v2/g)':>7} {'amp mm':>6} "
-          f"{'centroid m':>10} {'rms mm':>6} {'rms/(v2/g)':>10}   close behind")
+          f"{'centroid m':>10} {'rms mm':>6} {'rms/(v2/g)':>10} {'flight m':>8} {'lambda/flight':>13}   close behind")
     for r in results:
         lam, amp, lo, hi = long_modes(r, a, b)
         rms = np.median(r["rms_mm"][a: b + 1])
+        flight = flight_summary(r["flights"], a, b)["flight_weighted_mm"] / 1000
         print(f"{label(r):<56} {r['v2g_m']:6.3f} {r['froude']:5.1f} {lam:8.2f} {lam / r['v2g_m']:7.2f} "
               f"{amp:6.1f} {centroid_m(r, a, b):10.2f} {rms:6.1f} {rms / 1000 / r['v2g_m']:10.4f}"
+              f" {flight:8.2f} {lam / flight:13.2f}"
               f"   {lo:.2f}-{hi:.2f} m ({lo / r['v2g_m']:.2f}-{hi / r['v2g_m']:.2f})")
     rhos = sorted({round(float(r["rho_kg_m2"]), 2) for r in results})
     print("Fr = (v^2/g) / sqrt(m / rho): m the wheel's mass, rho the bed's 2D density "
