@@ -562,10 +562,16 @@ pub struct ReducedConfig {
     /// Cells of the height field around the track. Default: 4096.
     #[serde(default = "default_cells")]
     pub cells: u32,
-    /// 2D bed density: 3D density times wheel width. Default: 30 kg/m
-    /// (1500 kg/m^3 sand under a 20 mm wheel).
-    #[serde(default = "default_rho2d", deserialize_with = "positive")]
-    pub bed_density_kg_per_m: f64,
+    /// 2D bed density: 3D density times wheel width, so kg/m^2. Default:
+    /// 30 kg/m^2 (1500 kg/m^3 sand under a 20 mm wheel). Scene files
+    /// written before the key was renamed call it `bed_density_kg_per_m`,
+    /// which is still read.
+    #[serde(
+        default = "default_rho2d",
+        deserialize_with = "positive",
+        alias = "bed_density_kg_per_m"
+    )]
+    pub bed_density_kg_m2: f64,
     /// Angle of repose. Default: 32 degrees.
     #[serde(default = "default_repose", deserialize_with = "positive")]
     pub repose_angle_deg: f64,
@@ -939,6 +945,24 @@ width_m = 0.02
         assert_eq!(c.wheel.as_ref().unwrap().shape, WheelShape::Disk);
         let circ = c.circumference_m().unwrap();
         assert!((circ - 2.0 * std::f64::consts::PI * 0.45).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_bed_density_is_read_under_its_new_and_its_old_name() {
+        let parse = |line: &str| {
+            let text = MINIMAL_REDUCED.replace("[reduced]", &format!("[reduced]\n{line}"));
+            let c = RigConfig::parse(&text, Path::new("x.toml")).unwrap();
+            c.reduced.unwrap().bed_density_kg_m2
+        };
+        assert_eq!(parse(""), 30.0);
+        assert_eq!(parse("bed_density_kg_m2 = 2.5"), 2.5);
+        assert_eq!(parse("bed_density_kg_per_m = 3.5"), 3.5);
+        // Both at once is a mistake, not a silent choice.
+        let both = MINIMAL_REDUCED.replace(
+            "[reduced]",
+            "[reduced]\nbed_density_kg_m2 = 2.5\nbed_density_kg_per_m = 3.5",
+        );
+        assert!(RigConfig::parse(&both, Path::new("x.toml")).is_err());
     }
 
     #[test]

@@ -38,8 +38,9 @@ pub struct Args {
     /// 2D bed density for the Froude number (kg/m^2: 3D density times
     /// wheel width), for sessions that give none: a reduced scene states
     /// its own and a DEM session's is weighed from its grains.
-    #[arg(long, default_value_t = 30.0)]
-    bed_density_kg_per_m: f64,
+    /// (`--bed-density-kg-per-m`, its old name, is still accepted.)
+    #[arg(long, default_value_t = 30.0, alias = "bed-density-kg-per-m")]
+    bed_density_kg_m2: f64,
     /// Fraction of the last rotations averaged as the saturated state.
     #[arg(long, default_value_t = 0.25)]
     saturated_fraction: f64,
@@ -522,12 +523,16 @@ struct SweepResult {
 /// session gives: a reduced scene states it; a DEM session's is weighed
 /// from its first grain snapshot, the grains' mass over the track length
 /// times the bed's mean height after the first pass, so the packing is in
-/// it. None for other sessions, which take `--bed-density-kg-per-m`.
+/// it. None for other sessions, which take `--bed-density-kg-m2`.
 pub(crate) fn bed_density_kg_m2(session: &Session) -> Option<f64> {
     let description = &session.meta.source.description;
     if let Some(rho) = description
         .get("reduced")
-        .and_then(|r| r.get("bed_density_kg_per_m"))
+        // Sessions written before the key was renamed have its old name.
+        .and_then(|r| {
+            r.get("bed_density_kg_m2")
+                .or_else(|| r.get("bed_density_kg_per_m"))
+        })
         .and_then(toml::Value::as_float)
     {
         return Some(rho);
@@ -572,7 +577,7 @@ impl SessionSummary {
 /// The sweep rows (one a session) and the critical speed fitted to them.
 pub(crate) fn sweep_rows(
     summaries: &[SessionSummary],
-    bed_density_kg_per_m: f64,
+    bed_density_kg_m2: f64,
 ) -> (Vec<SweepRow>, Option<washboard_analysis::CriticalSpeed>) {
     let rows: Vec<SweepRow> = summaries
         .iter()
@@ -582,7 +587,7 @@ pub(crate) fn sweep_rows(
             wheel_mass_kg: s.wheel_mass_kg,
             saturated_amplitude_m: s.saturated_amplitude_m,
             saturated_wavelength_m: s.saturated_wavelength_m,
-            froude: s.froude(bed_density_kg_per_m),
+            froude: s.froude(bed_density_kg_m2),
             scaled_wavelength: s.scaled_wavelength(),
         })
         .collect();
@@ -595,7 +600,7 @@ pub(crate) fn sweep_rows(
 }
 
 fn sweep(summaries: &[SessionSummary], args: &Args) -> anyhow::Result<()> {
-    let (rows, fit) = sweep_rows(summaries, args.bed_density_kg_per_m);
+    let (rows, fit) = sweep_rows(summaries, args.bed_density_kg_m2);
     let dir = &args.sweep_dir;
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     write_columns(
@@ -750,6 +755,54 @@ mod tests {
         let (rows, _) = sweep_rows(&[summary], 30.0);
         let expected = froude_number(2.0, 9.81, 1.0, 0.005).unwrap();
         assert!((rows[0].froude.unwrap() - expected).abs() < 1e-9 * expected);
+    }
+
+    #[test]
+    #[allow(clippy::unwrap_used)]
+    fn a_reduced_sessions_bed_density_is_read_under_its_new_and_its_old_key() {
+        use washboard_session::{
+            BedProfile, Rotation, RunParameters, SessionWriter, Source, SourceKind, Status,
+            WheelTrack,
+        };
+        let tmp = tempfile::tempdir().unwrap();
+        let density = |key: &str| {
+            let dir = tmp.path().join(key);
+            let reduced: toml::Table = toml::from_str(&format!("{key} = 2.5")).unwrap();
+            let mut description = toml::Table::new();
+            description.insert("reduced".into(), toml::Value::Table(reduced));
+            let source = Source {
+                kind: SourceKind::Reduced,
+                name: "t".into(),
+                description,
+            };
+            let run = RunParameters {
+                circumference_m: 1.0,
+                speed_m_s: Some(2.0),
+                rotation_hz: None,
+                wheel_mass_kg: Some(0.5),
+                wheel_diameter_m: None,
+                gravity_m_s2: None,
+            };
+            let mut w = SessionWriter::create(&dir, source, run).unwrap();
+            w.append(&Rotation {
+                rotation: 0,
+                start_t_s: None,
+                period_s: None,
+                speed_m_s: None,
+                dropped_samples: 0,
+                profile: BedProfile {
+                    x_m: vec![0.0, 0.5],
+                    height_m: vec![0.0, 0.0],
+                },
+                wheel: WheelTrack::default(),
+            })
+            .unwrap();
+            w.finish(Status::Complete).unwrap();
+            bed_density_kg_m2(&Session::open(&dir).unwrap())
+        };
+        assert_eq!(density("bed_density_kg_m2"), Some(2.5));
+        assert_eq!(density("bed_density_kg_per_m"), Some(2.5));
+        assert_eq!(density("some_other_key"), None);
     }
 
     #[test]

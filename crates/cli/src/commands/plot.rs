@@ -92,9 +92,10 @@ pub struct FigureOptions {
     #[arg(long, value_parser = parse_window)]
     pub window: Option<(f64, f64)>,
     /// 2D bed density for the Froude number (3D density times wheel
-    /// width), when the session does not state one (as for analyze).
-    #[arg(long, default_value_t = 30.0)]
-    pub bed_density_kg_per_m: f64,
+    /// width, kg/m^2), when the session does not state one (as for
+    /// analyze; `--bed-density-kg-per-m`, its old name, is still accepted).
+    #[arg(long, default_value_t = 30.0, alias = "bed-density-kg-per-m")]
+    pub bed_density_kg_m2: f64,
 }
 
 fn parse_window(s: &str) -> Result<(f64, f64), String> {
@@ -429,7 +430,7 @@ pub(crate) fn sweep_figure(
         );
     }
     let summaries: Vec<SessionSummary> = analysed.iter().map(|a| a.summary.clone()).collect();
-    let (rows, fit) = analyze::sweep_rows(&summaries, opts.bed_density_kg_per_m);
+    let (rows, fit) = analyze::sweep_rows(&summaries, opts.bed_density_kg_m2);
     let points: Vec<SweepPoint> = rows
         .iter()
         .zip(analysed)

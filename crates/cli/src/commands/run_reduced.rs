@@ -58,7 +58,7 @@ pub fn model_params(rig: &RigConfig, scene_path: &Path) -> anyhow::Result<(Reduc
             ConfigShape::Disk => WheelShape::Disk,
             ConfigShape::Square => WheelShape::Square,
         },
-        bed_density_kg_m2: reduced.bed_density_kg_per_m,
+        bed_density_kg_m2: reduced.bed_density_kg_m2,
         repose_angle_deg: reduced.repose_angle_deg,
         force,
         flux_coefficient: reduced.flux_coefficient,
