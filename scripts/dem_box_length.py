@@ -228,6 +228,19 @@ def main(argv):
               f"lambda = {fits['a']:.2f} v^2/g (rms relative residual {fits['a_rel']:.0%}); "
               f"lambda = {fits['b']:.3f} s x v ({fits['b_rel']:.0%}); "
               f"lambda ~ v^{fits['p']:.2f}")
+    light, longest, runs = scan_runs(results)
+    if runs:
+        # The law against pass: does the exponent drift as the beds coarsen?
+        runs = sorted(runs, key=lambda r: r["speed_m_s"])
+        n_common = min(len(r["rms_mm"]) for r in runs)
+        print(f"\nthe {light:g} g wheel's strongest long wavelength in the {longest:g} m box, window by window:")
+        print(f"{'passes':>9}  " + "  ".join(f"{r['speed_m_s']:>5g} m/s" for r in runs)
+              + "   lambda ~ v^p   a v^2/g off by   b v off by")
+        for first in range(0, n_common - window + 1, window):
+            last = first + window - 1
+            w = law_fits(runs, first, last)
+            lams = "  ".join(f"{long_modes(r, first, last)[0]:7.2f} m" for r in runs)
+            print(f"{first:>4}-{last:<4}  {lams}   {w['p']:10.2f}   {w['a_rel']:13.0%}   {w['b_rel']:10.0%}")
     collapse = froude_fit(results, a, b)
     if collapse:
         print(f"the paper's collapse, fitted to those runs: lambda / (v^2/g) = "
