@@ -161,6 +161,11 @@ def froude_fit(results, first, last):
             "froude": sorted(fr)}
 
 
+def covers(r, last):
+    """Whether run r has passes up to `last`."""
+    return len(r["rms_mm"]) > last
+
+
 def replicate(order, r):
     """How many runs before r in order share its box, wheel and speed (the
     seeds of one point): 0, 1, ..., for setting replicates side by side."""
@@ -204,8 +209,15 @@ def main(argv):
                   f"{spec:7.2f} {spec / r['v2g_m']:8.2f}   {modes}")
     common = min(len(r["rms_mm"]) for r in results)
     a, b = passes if passes else (max(0, common - window), common - 1)
-    if b >= common:
-        sys.exit(f"--passes {a} {b}: a session has only {common} passes")
+    everything = results
+    # Runs that end before the window are left out of it (and said so);
+    # the per-window tables above and the figure's left panel keep them.
+    short = [r for r in results if not covers(r, b)]
+    results = [r for r in results if covers(r, b)]
+    if not results:
+        sys.exit(f"--passes {a} {b}: every session ends before pass {b}")
+    for r in short:
+        print(f"\nleft out of passes {a}-{b}: {label(r)}, {len(r['rms_mm'])} passes")
     print(f"\nthe strongest wavelength of {LONG_M:g} m and longer, passes {a}-{b}"
           f" (close behind: modes within {CLOSE:.0%} of its amplitude)")
     print(f"{'session':<56} {'v2/g m':>6} {'Fr':>5} {'lambda m':>8} {'/(v2/g)':>7} {'amp mm':>6} "
@@ -228,19 +240,22 @@ def main(argv):
               f"lambda = {fits['a']:.2f} v^2/g (rms relative residual {fits['a_rel']:.0%}); "
               f"lambda = {fits['b']:.3f} s x v ({fits['b_rel']:.0%}); "
               f"lambda ~ v^{fits['p']:.2f}")
-    light, longest, runs = scan_runs(results)
+    light, longest, runs = scan_runs(everything)
     if runs:
         # The law against pass: does the exponent drift as the beds coarsen?
+        # A window is fitted to the speeds whose runs reach it.
         runs = sorted(runs, key=lambda r: r["speed_m_s"])
-        n_common = min(len(r["rms_mm"]) for r in runs)
         print(f"\nthe {light:g} g wheel's strongest long wavelength in the {longest:g} m box, window by window:")
         print(f"{'passes':>9}  " + "  ".join(f"{r['speed_m_s']:>5g} m/s" for r in runs)
               + "   lambda ~ v^p   a v^2/g off by   b v off by")
-        for first in range(0, n_common - window + 1, window):
+        longest_run = max(len(r["rms_mm"]) for r in runs)
+        for first in range(0, longest_run - window + 1, window):
             last = first + window - 1
-            w = law_fits(runs, first, last)
-            lams = "  ".join(f"{long_modes(r, first, last)[0]:7.2f} m" for r in runs)
-            print(f"{first:>4}-{last:<4}  {lams}   {w['p']:10.2f}   {w['a_rel']:13.0%}   {w['b_rel']:10.0%}")
+            lams = "  ".join(f"{long_modes(r, first, last)[0]:7.2f} m" if covers(r, last) else f"{'-':>9}"
+                             for r in runs)
+            w = law_fits([r for r in runs if covers(r, last)], first, last)
+            fit = f"{w['p']:10.2f}   {w['a_rel']:13.0%}   {w['b_rel']:10.0%}" if w else "   (one speed)"
+            print(f"{first:>4}-{last:<4}  {lams}   {fit}")
     collapse = froude_fit(results, a, b)
     if collapse:
         print(f"the paper's collapse, fitted to those runs: lambda / (v^2/g) = "
@@ -260,7 +275,7 @@ def main(argv):
     if figure:
         draw(figure, results, a, b)
     if scan_figure:
-        draw_scan(scan_figure, results, a, b)
+        draw_scan(scan_figure, everything, a, b)
 
 
 def draw(figure, results, first, last):
@@ -345,7 +360,10 @@ def draw_scan(figure, results, first, last):
     ax_t.grid(alpha=0.3)
     ax_t.legend(fontsize=7)
     markers = "osD^v"
+    window = [r for r in order if covers(r, last)]
     for i, r in enumerate(order):
+        if not covers(r, last):
+            continue
         lam, amp, lo, hi = long_modes(r, first, last)
         colour = f"C{i}"
         heavy = wheels.index(r["wheel_g"])
@@ -366,16 +384,16 @@ def draw_scan(figure, results, first, last):
         ax.plot([], [], markers[j % 5], color="0.3", mfc="0.3" if j == 0 else "white",
                 label=f"{w:g} g wheel")
     # The two laws, fitted to the light wheel's runs in the longest box.
-    fits = law_fits(results, first, last)
+    fits = law_fits(window, first, last)
     if fits:
-        xs = np.linspace(0.02, 1.2 * max(r["v2g_m"] for r in results), 100)
+        xs = np.linspace(0.02, 1.2 * max(r["v2g_m"] for r in window), 100)
         ax.plot(xs, fits["a"] * xs, "k--", lw=1,
                 label=f"\u03bb = {fits['a']:.2f} v\u00b2/g (rms {fits['a_rel']:.0%})")
         ax.plot(xs, fits["b"] * np.sqrt(xs * G), "k:", lw=1,
                 label=f"\u03bb = {fits['b']:.2f} s \u00d7 v (rms {fits['b_rel']:.0%}); "
                       f"fitted power v^{fits['p']:.2f}")
-    ax.set_xlim(0, 1.2 * max(r["v2g_m"] for r in results))
-    ax.set_ylim(0, 1.3 * max(long_modes(r, first, last)[3] for r in results))
+    ax.set_xlim(0, 1.2 * max(r["v2g_m"] for r in window))
+    ax.set_ylim(0, 1.3 * max(long_modes(r, first, last)[3] for r in window))
     ax.set_xlabel("v\u00b2/g (m)")
     ax.set_ylabel("strongest wavelength \u2265 0.3 m (m); bars: modes within 70 %")
     ax.set_title(f"against v\u00b2/g, passes {first}-{last} (a box of length L carries "
@@ -395,6 +413,8 @@ def draw_froude(ax_f, ax_a, order, wheels, first, last):
     with the fit of froude_fit through the light wheel's runs."""
     markers = "osD^v"
     for i, r in enumerate(order):
+        if not covers(r, last):
+            continue
         lam, amp, lo, hi = long_modes(r, first, last)
         heavy = wheels.index(r["wheel_g"])
         style = dict(fmt=markers[heavy % 5], color=f"C{i}", ms=8, capsize=4, mew=1.5,
@@ -409,6 +429,9 @@ def draw_froude(ax_f, ax_a, order, wheels, first, last):
         for a_, y in ((ax_f, lam / L), (ax_a, med)):
             a_.annotate(f"{r['speed_m_s']:g} m/s, {r['wheel_g']:g} g, seed {r['seed']}", (fr, y),
                         fontsize=8, xytext=(7, -3 - 11 * k), textcoords="offset points")
+    # The colours are the runs of the top left panel; the runs that end
+    # before the window are drawn only there.
+    order = [r for r in order if covers(r, last)]
     collapse = froude_fit(order, first, last)
     fr_max = 1.2 * max(r["froude"] for r in order)
     if collapse:
