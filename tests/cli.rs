@@ -8,7 +8,7 @@ use std::process::{Command, Output};
 use washboard_session::Session;
 
 fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+    Path::new(&std::env::var("CARGO_MANIFEST_DIR").unwrap()).join("../..")
 }
 
 fn fixture(name: &str) -> PathBuf {

@@ -11,7 +11,7 @@ use washboard_plot::check::{dark_pixels, grey_variance};
 use washboard_plot::decode_png;
 
 fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+    Path::new(&std::env::var("CARGO_MANIFEST_DIR").unwrap()).join("../..")
 }
 
 fn washboard(args: &[&str]) -> Output {

@@ -8,8 +8,9 @@ use std::path::PathBuf;
 use washboard_analysis::{AnalysisParams, Profile, analyze_rotation, analyze_session};
 
 fn fixture(name: &str) -> String {
+    let manifest_dir = std::env::var("CARGO_MANIFEST_DIR").unwrap();
     let p: PathBuf = [
-        env!("CARGO_MANIFEST_DIR"),
+        manifest_dir.as_str(),
         "..",
         "..",
         "fixtures",

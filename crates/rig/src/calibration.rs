@@ -94,7 +94,8 @@ mod tests {
     use std::path::Path;
 
     fn paper() -> Calibration {
-        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../rig-config/paper-rig.toml");
+        let path = Path::new(&std::env::var("CARGO_MANIFEST_DIR").unwrap())
+            .join("../../rig-config/paper-rig.toml");
         Calibration::from_rig(&RigConfig::load(&path).unwrap()).unwrap()
     }
 

@@ -61,7 +61,7 @@ fn expected(v: &Value) -> DeviceMessage {
 }
 
 fn check(name: &str) {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/rig");
+    let dir = Path::new(&std::env::var("CARGO_MANIFEST_DIR").unwrap()).join("../../fixtures/rig");
     let wire = std::fs::read(dir.join(format!("{name}.bin"))).unwrap();
     let want: Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join(format!("{name}.json"))).unwrap())

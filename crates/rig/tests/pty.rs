@@ -23,7 +23,8 @@ fn serial() -> std::sync::MutexGuard<'static, ()> {
 }
 
 fn emulated_rig() -> RigConfig {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../rig-config/emulated.toml");
+    let path = Path::new(&std::env::var("CARGO_MANIFEST_DIR").unwrap())
+        .join("../../rig-config/emulated.toml");
     RigConfig::load(&path).unwrap()
 }
 

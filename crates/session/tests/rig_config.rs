@@ -8,7 +8,7 @@ use washboard_session::{RigConfig, RigKind};
 
 #[test]
 fn every_file_in_rig_config_parses() {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../rig-config");
+    let dir = Path::new(&std::env::var("CARGO_MANIFEST_DIR").unwrap()).join("../../rig-config");
     let mut kinds = Vec::new();
     for entry in std::fs::read_dir(&dir).unwrap() {
         let path = entry.unwrap().path();
@@ -34,7 +34,8 @@ fn every_file_in_rig_config_parses() {
 
 #[test]
 fn the_paper_rig_has_the_papers_geometry() {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../rig-config/paper-rig.toml");
+    let path = Path::new(&std::env::var("CARGO_MANIFEST_DIR").unwrap())
+        .join("../../rig-config/paper-rig.toml");
     let c = RigConfig::load(&path).unwrap();
     let table = c.table.unwrap();
     assert_eq!(table.diameter_m, 1.0);

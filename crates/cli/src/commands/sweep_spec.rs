@@ -790,8 +790,8 @@ mod tests {
     /// The shipped reduced-model scene (its [reduced] section last), with
     /// a calibration path relative to it.
     fn scene() -> String {
-        let path =
-            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../rig-config/reduced-paper.toml");
+        let path = Path::new(&std::env::var("CARGO_MANIFEST_DIR").unwrap())
+            .join("../../rig-config/reduced-paper.toml");
         std::fs::read_to_string(path).unwrap() + "calibration = \"cal.toml\"\n"
     }
 
@@ -940,7 +940,8 @@ mod tests {
         // The shipped physical rig: one table, no parallel runs.
         let dir = tempfile::tempdir().unwrap();
         let spec = dir.path().join("spec.toml");
-        let rig = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../rig-config/paper-rig.toml");
+        let rig = Path::new(&std::env::var("CARGO_MANIFEST_DIR").unwrap())
+            .join("../../rig-config/paper-rig.toml");
         std::fs::write(
             &spec,
             format!(
