@@ -377,7 +377,10 @@ def draw_scan(figure, results, first, last):
                     color=colour, ms=8, capsize=4, mfc=colour if heavy == 0 else "white",
                     mew=1.5)
         ax.annotate(f"{r['speed_m_s']:g} m/s, seed {r['seed']}, {amp:.0f} mm", (x, lam), fontsize=8,
-                    xytext=(7 if longest else -7, -3 - 11 * k), textcoords="offset points",
+                    # Neighbouring runs' labels alternate above and below, as
+                    # two speeds can share a mode.
+                    xytext=(7 if longest else -7, -3 - 11 * k + (6 if i % 2 else -6)),
+                    textcoords="offset points",
                     ha="left" if longest else "right")
     # Colours are the runs of the left panel; markers the wheels.
     for j, w in enumerate(wheels):
@@ -428,7 +431,8 @@ def draw_froude(ax_f, ax_a, order, wheels, first, last):
         ax_a.errorbar(fr, med, yerr=[[med - rms.min()], [rms.max() - med]], **style)
         for a_, y in ((ax_f, lam / L), (ax_a, med)):
             a_.annotate(f"{r['speed_m_s']:g} m/s, {r['wheel_g']:g} g, seed {r['seed']}", (fr, y),
-                        fontsize=8, xytext=(7, -3 - 11 * k), textcoords="offset points")
+                        fontsize=8, xytext=(7, -3 - 11 * k + (6 if i % 2 else -6)),
+                        textcoords="offset points")
     # The colours are the runs of the top left panel; the runs that end
     # before the window are drawn only there.
     order = [r for r in order if covers(r, last)]
