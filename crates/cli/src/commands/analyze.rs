@@ -684,30 +684,62 @@ pub(super) fn write_json(path: &Path, value: &impl Serialize) -> anyhow::Result<
 mod tests {
     use super::*;
 
+    use washboard_session::grains::{GrainRow, Snapshot};
+    use washboard_session::{
+        BedProfile, Rotation, RunParameters, SessionWriter, Source, SourceKind, Status, WheelTrack,
+    };
+
+    /// A closed session of one rotation over a 2 m track at 2 m/s, with
+    /// the given source, wheel mass and diameter, bed heights (evenly
+    /// spaced) and an optional grain snapshot: what the bed-density tests
+    /// read.
+    #[allow(clippy::unwrap_used)]
+    fn one_rotation_session(
+        dir: &Path,
+        source: Source,
+        wheel: (f64, Option<f64>),
+        height_m: Vec<f64>,
+        snapshot: Option<Snapshot>,
+    ) -> Session {
+        let run = RunParameters {
+            circumference_m: 2.0,
+            speed_m_s: Some(2.0),
+            rotation_hz: None,
+            wheel_mass_kg: Some(wheel.0),
+            wheel_diameter_m: wheel.1,
+            gravity_m_s2: None,
+        };
+        let mut w = SessionWriter::create(dir, source, run).unwrap();
+        if let Some(s) = snapshot {
+            w.append_snapshot(&s).unwrap();
+        }
+        let n = height_m.len();
+        w.append(&Rotation {
+            rotation: 0,
+            start_t_s: None,
+            period_s: None,
+            speed_m_s: None,
+            dropped_samples: 0,
+            profile: BedProfile {
+                x_m: (0..n).map(|i| 2.0 * i as f64 / n as f64).collect(),
+                height_m,
+            },
+            wheel: WheelTrack::default(),
+        })
+        .unwrap();
+        w.finish(Status::Complete).unwrap();
+        Session::open(dir).unwrap()
+    }
+
     #[test]
     #[allow(clippy::unwrap_used)]
     fn a_dem_sessions_bed_density_is_weighed_from_its_grains_without_the_wheel() {
-        use washboard_session::grains::{GrainRow, Snapshot};
-        use washboard_session::{
-            BedProfile, Rotation, RunParameters, SessionWriter, Source, SourceKind, Status,
-            WheelTrack,
-        };
         let tmp = tempfile::tempdir().unwrap();
-        let dir = tmp.path().join("session");
         let source = Source {
             kind: SourceKind::Dem,
             name: "t".into(),
             description: toml::Table::new(),
         };
-        let run = RunParameters {
-            circumference_m: 2.0,
-            speed_m_s: Some(2.0),
-            rotation_hz: None,
-            wheel_mass_kg: Some(0.005),
-            wheel_diameter_m: Some(0.1),
-            gravity_m_s2: None,
-        };
-        let mut w = SessionWriter::create(&dir, source, run).unwrap();
         // 40 grains of 5 g in a bed 0.1 m deep over 2 m: 0.2 kg over
         // 0.2 m^2, 1 kg/m^2; and the 1 kg wheel, which is not bed.
         let mut grains: Vec<GrainRow> = (0..40)
@@ -726,28 +758,18 @@ mod tests {
             mass_kg: Some(1.0),
             ..GrainRow::default()
         });
-        let ids = (0..grains.len() as u32).collect();
-        w.append_snapshot(&Snapshot {
+        let snapshot = Snapshot {
             t_s: 0.0,
-            ids,
+            ids: (0..grains.len() as u32).collect(),
             grains,
-        })
-        .unwrap();
-        w.append(&Rotation {
-            rotation: 0,
-            start_t_s: None,
-            period_s: None,
-            speed_m_s: None,
-            dropped_samples: 0,
-            profile: BedProfile {
-                x_m: vec![0.0, 0.5, 1.0, 1.5],
-                height_m: vec![0.09, 0.11, 0.09, 0.11],
-            },
-            wheel: WheelTrack::default(),
-        })
-        .unwrap();
-        w.finish(Status::Complete).unwrap();
-        let session = Session::open(&dir).unwrap();
+        };
+        let session = one_rotation_session(
+            &tmp.path().join("session"),
+            source,
+            (0.005, Some(0.1)),
+            vec![0.09, 0.11, 0.09, 0.11],
+            Some(snapshot),
+        );
         let rho = bed_density_kg_m2(&session).unwrap();
         assert!((rho - 1.0).abs() < 1e-12, "{rho}");
         // The Froude number takes it over the flag's default (30 kg/m^2).
@@ -760,13 +782,8 @@ mod tests {
     #[test]
     #[allow(clippy::unwrap_used)]
     fn a_reduced_sessions_bed_density_is_read_under_its_new_and_its_old_key() {
-        use washboard_session::{
-            BedProfile, Rotation, RunParameters, SessionWriter, Source, SourceKind, Status,
-            WheelTrack,
-        };
         let tmp = tempfile::tempdir().unwrap();
         let density = |key: &str| {
-            let dir = tmp.path().join(key);
             let reduced: toml::Table = toml::from_str(&format!("{key} = 2.5")).unwrap();
             let mut description = toml::Table::new();
             description.insert("reduced".into(), toml::Value::Table(reduced));
@@ -775,30 +792,14 @@ mod tests {
                 name: "t".into(),
                 description,
             };
-            let run = RunParameters {
-                circumference_m: 1.0,
-                speed_m_s: Some(2.0),
-                rotation_hz: None,
-                wheel_mass_kg: Some(0.5),
-                wheel_diameter_m: None,
-                gravity_m_s2: None,
-            };
-            let mut w = SessionWriter::create(&dir, source, run).unwrap();
-            w.append(&Rotation {
-                rotation: 0,
-                start_t_s: None,
-                period_s: None,
-                speed_m_s: None,
-                dropped_samples: 0,
-                profile: BedProfile {
-                    x_m: vec![0.0, 0.5],
-                    height_m: vec![0.0, 0.0],
-                },
-                wheel: WheelTrack::default(),
-            })
-            .unwrap();
-            w.finish(Status::Complete).unwrap();
-            bed_density_kg_m2(&Session::open(&dir).unwrap())
+            let session = one_rotation_session(
+                &tmp.path().join(key),
+                source,
+                (0.5, None),
+                vec![0.0; 2],
+                None,
+            );
+            bed_density_kg_m2(&session)
         };
         assert_eq!(density("bed_density_kg_m2"), Some(2.5));
         assert_eq!(density("bed_density_kg_per_m"), Some(2.5));
