@@ -29,6 +29,12 @@ median smoothed rms, and the wheel's length-weighted flight
 wheel flies crest to crest (lambda / flight near 1). The speed scan and
 the heavy wheel (sweeps/dem-box-length-slow.toml and
 sweeps/dem-box-length-heavy.toml) read off this table.
+A session that ends before B is left out of that table, the fits and the
+figure's right and lower panels, and named. Then, window by window over
+every pass any run has, the lightest wheel's strongest long wavelength at
+each speed and the law fitted to the speeds that reach the window (the
+exponent of lambda ~ v^p and both fits' residuals): whether the law
+drifts as the beds coarsen.
 
 With --figure (matplotlib) it draws the smoothed rms against pass, box by
 box, and the mean power spectral density (a mode's variance over the mode
