@@ -528,6 +528,13 @@ fn analyze_reports_the_fixture_truth_and_writes_its_tables() {
     );
     // The session itself still reads (its tables untouched).
     assert_eq!(Session::open(&a).unwrap().rotations.len(), 6);
+    // The bed density's flag, under its name and under its old one.
+    let (new_name, _) = ok(&["analyze", s(&a), "--json", "--bed-density-kg-m2", "3"]);
+    let (old_name, _) = ok(&["analyze", s(&a), "--json", "--bed-density-kg-per-m", "3"]);
+    assert_eq!(new_name, old_name);
+    assert!(
+        fails(&["analyze", s(&a), "--bed-density-kg-per-m2", "3"]).contains("unexpected argument")
+    );
 }
 
 #[test]
