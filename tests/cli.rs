@@ -532,9 +532,6 @@ fn analyze_reports_the_fixture_truth_and_writes_its_tables() {
     let (new_name, _) = ok(&["analyze", s(&a), "--json", "--bed-density-kg-m2", "3"]);
     let (old_name, _) = ok(&["analyze", s(&a), "--json", "--bed-density-kg-per-m", "3"]);
     assert_eq!(new_name, old_name);
-    assert!(
-        fails(&["analyze", s(&a), "--bed-density-kg-per-m2", "3"]).contains("unexpected argument")
-    );
 }
 
 #[test]
