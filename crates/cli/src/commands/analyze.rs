@@ -39,7 +39,7 @@ pub struct Args {
     /// wheel width), for sessions that give none: a reduced scene states
     /// its own and a DEM session's is weighed from its grains.
     /// (`--bed-density-kg-per-m`, its old name, is still accepted.)
-    #[arg(long, default_value_t = 30.0, alias = "bed-density-kg-per-m")]
+    #[arg(long, default_value_t = DEFAULT_BED_DENSITY_KG_M2, alias = "bed-density-kg-per-m")]
     bed_density_kg_m2: f64,
     /// Fraction of the last rotations averaged as the saturated state.
     #[arg(long, default_value_t = 0.25)]
@@ -559,6 +559,11 @@ pub(crate) fn bed_density_kg_m2(session: &Session) -> Option<f64> {
 
 /// Gravity for the paper's scales (the Froude number, lambda/(v^2/g)).
 const G_M_S2: f64 = 9.81;
+
+/// The paper's 2D bed density (1500 kg/m^3 sand under a 20 mm wheel, in
+/// kg/m^2), for sessions that give none (not reduced or DEM): the default
+/// of `analyze` and `plot`, and what `sweep collect` takes.
+pub(crate) const DEFAULT_BED_DENSITY_KG_M2: f64 = 30.0;
 
 impl SessionSummary {
     /// The paper's Froude number, with the session's own bed density or,

@@ -94,7 +94,7 @@ pub struct FigureOptions {
     /// 2D bed density for the Froude number (3D density times wheel
     /// width, kg/m^2), when the session does not state one (as for
     /// analyze; `--bed-density-kg-per-m`, its old name, is still accepted).
-    #[arg(long, default_value_t = 30.0, alias = "bed-density-kg-per-m")]
+    #[arg(long, default_value_t = analyze::DEFAULT_BED_DENSITY_KG_M2, alias = "bed-density-kg-per-m")]
     pub bed_density_kg_m2: f64,
 }
 

@@ -16,7 +16,7 @@ use washboard_session::tables::{ColumnData, write_columns};
 use washboard_plot::AnyFigure;
 use washboard_plot::figures::{self, Onset, SweepPoint};
 
-use super::analyze::{SessionSummary, analyze_dir, write_json};
+use super::analyze::{DEFAULT_BED_DENSITY_KG_M2, SessionSummary, analyze_dir, write_json};
 use super::plot::write_figure;
 use super::sweep::{RUNS_DIR, RunFile, RunState, SweepIndex, collected_state};
 
@@ -46,9 +46,6 @@ const SPEED_KEYS: &[&str] = &[
 ];
 /// Seeds: replicates within a group.
 const SEED_KEYS: &[&str] = &["reduced.seed", "dem.seed", "emulator.seed"];
-/// The paper's 2D bed density (1500 kg/m^3 sand under a 20 mm wheel, in
-/// kg/m^2), for sessions that give none (not reduced or DEM).
-const DEFAULT_BED_DENSITY_KG_PER_M: f64 = 30.0;
 
 /// One run as collected.
 #[derive(Debug)]
@@ -127,7 +124,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         };
         if st == RunState::Complete {
             let (_, summary) = analyze_dir(&session_dir, &params, args.saturated_fraction)?;
-            row.froude = summary.froude(DEFAULT_BED_DENSITY_KG_PER_M);
+            row.froude = summary.froude(DEFAULT_BED_DENSITY_KG_M2);
             row.scaled_wavelength = summary.scaled_wavelength();
             row.summary = Some(summary);
         }
