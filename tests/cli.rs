@@ -814,6 +814,55 @@ fn sweep_runs_a_grid_locally_resumes_and_collects_one_table() {
     assert_eq!(summary["groups"].as_array().unwrap().len(), 2);
 }
 
+/// Two specs of one scene and keys swept into one directory share its
+/// index, so `sweep collect` finds both specs' runs; a spec over other keys
+/// is refused there before it writes anything.
+#[test]
+fn a_second_sweep_into_one_directory_adds_its_runs_to_the_index() {
+    let tmp = tempfile::tempdir().unwrap();
+    tiny_dem_scene(tmp.path());
+    let spec = |name: &str, text: &str| {
+        let path = tmp.path().join(name);
+        std::fs::write(&path, format!("scene = \"scene.toml\"\n{text}")).unwrap();
+        path
+    };
+    let first = spec(
+        "first.toml",
+        "seeds = [1]\n[grid]\ndem.restitution = [0.5]\n",
+    );
+    let second = spec(
+        "second.toml",
+        "seeds = [2]\n[grid]\ndem.restitution = [0.5]\n",
+    );
+    let other = spec("other.toml", "[grid]\ndem.friction = [0.3]\n");
+    let out = tmp.path().join("out");
+    ok(&["sweep", s(&first), "-o", s(&out), "-j", "1"]);
+    let (_, stderr) = ok(&["sweep", s(&second), "-o", s(&out), "-j", "1"]);
+    assert!(stderr.contains("1 to run"), "{stderr}");
+    let (stdout, _) = ok(&["sweep", "collect", s(&out)]);
+    assert!(stdout.contains("2 of 2 runs complete"), "{stdout}");
+    let csv = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
+    let runs: Vec<&str> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap())
+        .collect();
+    assert_eq!(runs, ["restitution=0.5_seed=1", "restitution=0.5_seed=2"]);
+
+    let index_before = std::fs::read_to_string(out.join("sweep.toml")).unwrap();
+    let e = fails(&["sweep", s(&other), "-o", s(&out), "-j", "1"]);
+    assert!(
+        e.contains("dem.restitution") && e.contains("dem.friction"),
+        "{e}"
+    );
+    assert!(e.contains("another directory"), "{e}");
+    assert_eq!(
+        std::fs::read_to_string(out.join("sweep.toml")).unwrap(),
+        index_before
+    );
+    assert!(!out.join("runs").join("friction=0.3").exists());
+}
+
 #[test]
 fn a_failed_run_is_reported_with_its_parameters_and_log_and_the_others_go_on() {
     let tmp = tempfile::tempdir().unwrap();

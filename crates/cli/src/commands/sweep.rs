@@ -159,13 +159,14 @@ fn default_output(spec: &Path) -> PathBuf {
 #[derive(Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SweepIndex {
-    /// The spec it was made from.
+    /// The spec that last ran into the directory.
     pub spec: PathBuf,
     /// The base scene.
     pub scene: PathBuf,
     /// The swept keys, in column order.
     pub keys: Vec<String>,
-    /// Run directory names under `runs/`.
+    /// Run directory names under `runs/`: every run any spec of this
+    /// scene and these keys made in the directory, in the order made.
     pub runs: Vec<String>,
 }
 
@@ -236,6 +237,7 @@ pub fn prepare(plan: &Plan, dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
         }
         out.push(run_dir);
     }
+    let index = merged_index(plan, dir)?;
     std::fs::create_dir_all(&runs_dir)
         .with_context(|| format!("creating {}", runs_dir.display()))?;
     for (r, run_dir) in plan.runs.iter().zip(&out) {
@@ -249,14 +251,46 @@ pub fn prepare(plan: &Plan, dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
         };
         write_atomic(&run_dir.join("run.toml"), &toml::to_string(&file)?)?;
     }
-    let index = SweepIndex {
+    write_atomic(&dir.join(INDEX_FILE), &toml::to_string(&index)?)?;
+    Ok(out)
+}
+
+/// The index this plan leaves in `dir`. A directory that already holds a
+/// sweep of the same base scene and keys (the same spec, or a copy of it
+/// with other values or more passes) keeps its runs, and the plan's new
+/// ones are added after them, so `sweep collect` still finds every run
+/// made there. A sweep of another scene or other keys is refused: its
+/// runs would not fit the index's columns.
+fn merged_index(plan: &Plan, dir: &Path) -> anyhow::Result<SweepIndex> {
+    let mut index = SweepIndex {
         spec: std::path::absolute(&plan.spec_path)?,
         scene: std::path::absolute(&plan.scene_path)?,
         keys: plan.keys.clone(),
         runs: plan.runs.iter().map(|r| r.name.clone()).collect(),
     };
-    write_atomic(&dir.join(INDEX_FILE), &toml::to_string(&index)?)?;
-    Ok(out)
+    if !dir.join(INDEX_FILE).exists() {
+        return Ok(index);
+    }
+    let old = SweepIndex::load(dir).context("the directory's index is kept, not overwritten")?;
+    if old.scene != index.scene || old.keys != index.keys {
+        bail!(
+            "{} holds a sweep of {} over [{}] (from {}); {} sweeps {} over [{}]; sweep into another directory",
+            dir.display(),
+            old.scene.display(),
+            old.keys.join(", "),
+            old.spec.display(),
+            plan.spec_path.display(),
+            index.scene.display(),
+            index.keys.join(", ")
+        );
+    }
+    let new_runs = std::mem::replace(&mut index.runs, old.runs);
+    for name in new_runs {
+        if !index.runs.contains(&name) {
+            index.runs.push(name);
+        }
+    }
+    Ok(index)
 }
 
 /// Where a run stands, read off its session.
