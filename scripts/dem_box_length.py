@@ -24,7 +24,8 @@ prints each session's strongest long wavelength (the mode with the most
 amplitude in the mean spectrum, 0.3 m and longer) over v^2/g, the modes
 within 70 % of its amplitude ("close behind"), the centroid (the box over
 the power-weighted mean n of those long modes, not held to L / n), the
-median smoothed rms, and the wheel's length-weighted flight
+median smoothed rms and its growth since the same window 100 passes
+before (near 0 on a saturated bed), and the wheel's length-weighted flight
 (scripts/dem_facts.py) with the wavelength over it: the paper's saturated
 wheel flies crest to crest (lambda / flight near 1). The speed scan and
 the heavy wheel (sweeps/dem-box-length-slow.toml and
@@ -62,6 +63,8 @@ G = 9.81
 LONG_M = 0.3
 # A mode with this fraction of the strongest one's amplitude is "close behind".
 CLOSE = 0.7
+# The "rms growth" column compares a window with the one this many passes before.
+GROWTH_LAG = 100
 
 
 def amplitude_spectrum(s):
@@ -167,6 +170,18 @@ def froude_fit(results, first, last):
             "froude": sorted(fr)}
 
 
+def rms_growth(r, first, last):
+    """How much the median smoothed rms over passes first..last exceeds
+    that of the same window GROWTH_LAG passes earlier (a fraction), or
+    None when the run has no such earlier window: a saturated bed reads
+    near 0, a growing one above."""
+    if first < GROWTH_LAG:
+        return None
+    now = np.median(r["rms_mm"][first: last + 1])
+    before = np.median(r["rms_mm"][first - GROWTH_LAG: last + 1 - GROWTH_LAG])
+    return float(now / before - 1)
+
+
 def covers(r, last):
     """Whether run r has passes up to `last`."""
     return len(r["rms_mm"]) > last
@@ -227,14 +242,17 @@ def main(argv):
     print(f"\nthe strongest wavelength of {LONG_M:g} m and longer, passes {a}-{b}"
           f" (close behind: modes within {CLOSE:.0%} of its amplitude)")
     print(f"{'session':<56} {'v2/g m':>6} {'Fr':>5} {'lambda m':>8} {'/(v2/g)':>7} {'amp mm':>6} "
-          f"{'centroid m':>10} {'rms mm':>6} {'rms/(v2/g)':>10} {'flight m':>8} {'lambda/flight':>13}   close behind")
+          f"{'centroid m':>10} {'rms mm':>6} {'rms/(v2/g)':>10} {'rms growth':>10} {'flight m':>8} "
+          f"{'lambda/flight':>13}   close behind")
     for r in results:
         lam, amp, lo, hi = long_modes(r, a, b)
         rms = np.median(r["rms_mm"][a: b + 1])
+        growth = rms_growth(r, a, b)
+        growth = f"{growth:+10.0%}" if growth is not None else f"{'-':>10}"
         flight = flight_summary(r["flights"], a, b)["flight_weighted_mm"] / 1000
         print(f"{label(r):<56} {r['v2g_m']:6.3f} {r['froude']:5.1f} {lam:8.2f} {lam / r['v2g_m']:7.2f} "
               f"{amp:6.1f} {centroid_m(r, a, b):10.2f} {rms:6.1f} {rms / 1000 / r['v2g_m']:10.4f}"
-              f" {flight:8.2f} {lam / flight:13.2f}"
+              f" {growth} {flight:8.2f} {lam / flight:13.2f}"
               f"   {lo:.2f}-{hi:.2f} m ({lo / r['v2g_m']:.2f}-{hi / r['v2g_m']:.2f})")
     rhos = sorted({round(float(r["rho_kg_m2"]), 2) for r in results})
     print("Fr = (v^2/g) / sqrt(m / rho): m the wheel's mass, rho the bed's 2D density "
