@@ -325,12 +325,14 @@ def draw(figure, results, first, last):
     v2g = {r["v2g_m"] for r in results}
     for L in sorted(v2g):
         ax_s.axvline(L, color="0.5", ls="--", lw=1)
-        ax_s.annotate(f"v\u00b2/g = {L:.2f} m", (L, 0.98), xycoords=("data", "axes fraction"),
-                      rotation=90, va="top", ha="right", fontsize=8, color="0.3")
+        # At the foot of the panel: the legend holds its top left, and the
+        # spectra there are far above the floor.
+        ax_s.annotate(f"v\u00b2/g = {L:.2f} m", (L, 0.02), xycoords=("data", "axes fraction"),
+                      rotation=90, va="bottom", ha="right", fontsize=8, color="0.3")
     ax_t.axvspan(first, last, color="0.9", zorder=0, label="passes of the spectrum")
     ax_t.set_xlabel("pass")
     ax_t.set_ylabel("bed rms, 40 mm smoothed (mm), 9-pass running median")
-    ax_t.set_title("growth, box by box", fontsize=10)
+    ax_t.set_title("growth, run by run", fontsize=10)
     ax_t.legend(fontsize=8)
     ax_s.set_xscale("log")
     ax_s.set_yscale("log")
@@ -346,7 +348,10 @@ def draw(figure, results, first, last):
     for ax in (ax_t, ax_s):
         ax.grid(alpha=0.3, which="both")
     g = results[0]
-    fig.suptitle(f"DEM, {g['grain_mm']:g} mm grains: the long undulation in two box lengths")
+    boxes = sorted({r["box_m"] for r in results})
+    where = (f"in the {boxes[0]:g} m box" if len(boxes) == 1
+             else "in boxes of " + ", ".join(f"{b:g}" for b in boxes) + " m")
+    fig.suptitle(f"DEM, {g['grain_mm']:g} mm grains: the long undulation {where}")
     fig.tight_layout()
     fig.savefig(figure, dpi=110)
 
