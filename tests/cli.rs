@@ -830,10 +830,15 @@ fn a_second_sweep_into_one_directory_adds_its_runs_to_the_index() {
         "first.toml",
         "seeds = [1]\n[grid]\ndem.restitution = [0.5]\n",
     );
-    let second = spec(
-        "second.toml",
-        "seeds = [2]\n[grid]\ndem.restitution = [0.5]\n",
-    );
+    // The same scene through another path: a copy of the spec kept in a
+    // subdirectory, as the extended runs' specs are.
+    std::fs::create_dir(tmp.path().join("copies")).unwrap();
+    let second = tmp.path().join("copies").join("second.toml");
+    std::fs::write(
+        &second,
+        "scene = \"../scene.toml\"\nseeds = [2]\n[grid]\ndem.restitution = [0.5]\n",
+    )
+    .unwrap();
     let other = spec("other.toml", "[grid]\ndem.friction = [0.3]\n");
     let out = tmp.path().join("out");
     ok(&["sweep", s(&first), "-o", s(&out), "-j", "1"]);

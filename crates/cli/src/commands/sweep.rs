@@ -272,7 +272,7 @@ fn merged_index(plan: &Plan, dir: &Path) -> anyhow::Result<SweepIndex> {
         return Ok(index);
     }
     let old = SweepIndex::load(dir).context("the directory's index is kept, not overwritten")?;
-    if old.scene != index.scene || old.keys != index.keys {
+    if !same_file(&old.scene, &index.scene) || old.keys != index.keys {
         bail!(
             "{} holds a sweep of {} over [{}] (from {}); {} sweeps {} over [{}]; sweep into another directory",
             dir.display(),
@@ -291,6 +291,16 @@ fn merged_index(plan: &Plan, dir: &Path) -> anyhow::Result<SweepIndex> {
         }
     }
     Ok(index)
+}
+
+/// Whether two paths name one file: `sweeps/../rig-config/x.toml` and
+/// `/abs/rig-config/x.toml` do. Paths that cannot be resolved (a file
+/// since removed) are compared as written.
+fn same_file(a: &Path, b: &Path) -> bool {
+    match (std::fs::canonicalize(a), std::fs::canonicalize(b)) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => a == b,
+    }
 }
 
 /// Where a run stands, read off its session.
