@@ -390,6 +390,7 @@ def draw_scan(figure, results, first, last):
     ax_t.legend(fontsize=7)
     markers = "osD^v"
     window = [r for r in order if covers(r, last)]
+    scan_labels = []
     for i, r in enumerate(order):
         if not covers(r, last):
             continue
@@ -405,12 +406,8 @@ def draw_scan(figure, results, first, last):
         ax.errorbar(x, lam, yerr=[[lam - lo], [hi - lam]], fmt=markers[heavy % 5],
                     color=colour, ms=8, capsize=4, mfc=colour if heavy == 0 else "white",
                     mew=1.5)
-        ax.annotate(f"{r['speed_m_s']:g} m/s, seed {r['seed']}, {amp:.0f} mm", (x, lam), fontsize=8,
-                    # Neighbouring runs' labels alternate above and below, as
-                    # two speeds can share a mode.
-                    xytext=(7 if longest else -7, -3 - 11 * k + (6 if i % 2 else -6)),
-                    textcoords="offset points",
-                    ha="left" if longest else "right")
+        scan_labels.append((x, lam, f"{r['speed_m_s']:g} m/s, seed {r['seed']}, {amp:.0f} mm",
+                            "left" if longest else "right"))
     # Colours are the runs of the left panel; markers the wheels.
     for j, w in enumerate(wheels):
         ax.plot([], [], markers[j % 5], color="0.3", mfc="0.3" if j == 0 else "white",
@@ -434,16 +431,60 @@ def draw_scan(figure, results, first, last):
                  f"wavelength")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="upper left")
-    draw_froude(ax_f, ax_a, order, wheels, first, last)
+    froude_labels = draw_froude(ax_f, ax_a, order, wheels, first, last)
     fig.tight_layout()
+    # Labels go on last, where the axes' final sizes tell what overlaps.
+    place_labels(ax, scan_labels)
+    for a_, labels in froude_labels.items():
+        place_labels(a_, labels)
     fig.savefig(figure, dpi=110)
+
+
+def place_labels(ax, labels, fontsize=8):
+    """Annotate each point (x, y, text, ha) beside it, moving a label up or
+    down, a line at a time, until its box clears the labels placed before
+    it and every point: runs that share a mode, or nearly a Froude number,
+    sit close together. Box sizes are estimated from the text's length."""
+    px = ax.figure.dpi / 72
+    line = 1.25 * fontsize * px
+    points = [ax.transData.transform((x, y)) for x, y, _, _ in labels]
+    left, right = ax.get_window_extent().x0, ax.get_window_extent().x1
+    placed = []
+
+    def clear(box):
+        x0, y0, x1, y1 = box
+        if any(x0 < bx1 and bx0 < x1 and y0 < by1 and by0 < y1 for bx0, by0, bx1, by1 in placed):
+            return False
+        return not any(x0 - 5 < u < x1 + 5 and y0 - 5 < v < y1 + 5 for u, v in points)
+
+    for (x, y, text, ha), (u, v) in sorted(zip(labels, points), key=lambda t: (t[1][0], -t[1][1])):
+        width = 0.58 * fontsize * px * len(text)
+        gap = 7 * px
+        x0 = u + gap if ha == "left" else u - gap - width
+        # A label that would leave the axes goes to the point's other side.
+        if x0 + width > right:
+            x0 = u - gap - width
+        elif x0 < left:
+            x0 = u + gap
+        for step in [0, -1, 1, -2, 2, -3, 3, -4, 4]:
+            dy = -0.4 * line + step * line
+            box = (x0, v + dy, x0 + width, v + dy + line)
+            if clear(box):
+                break
+        placed.append(box)
+        # A label moved off its point's line is tied to it by a thin line.
+        leader = dict(arrowstyle="-", lw=0.6, color="0.5", shrinkA=0, shrinkB=4) if step else None
+        ax.annotate(text, (x, y), fontsize=fontsize, xytext=((x0 - u) / px, dy / px),
+                    textcoords="offset points", ha="left", va="bottom", arrowprops=leader)
 
 
 def draw_froude(ax_f, ax_a, order, wheels, first, last):
     """The paper's collapse: lambda / (v^2/g) and the rms over v^2/g
     against Fr, run by run (the colours and markers of the panels above),
-    with the fit of froude_fit through the light wheel's runs."""
+    with the fit of froude_fit through the light wheel's runs. Returns the
+    points' labels by axes, for place_labels once the figure is laid out."""
     markers = "osD^v"
+    labels = {ax_f: [], ax_a: []}
     for i, r in enumerate(order):
         if not covers(r, last):
             continue
@@ -459,9 +500,8 @@ def draw_froude(ax_f, ax_a, order, wheels, first, last):
         med = float(np.median(rms))
         ax_a.errorbar(fr, med, yerr=[[med - rms.min()], [rms.max() - med]], **style)
         for a_, y in ((ax_f, lam / L), (ax_a, med)):
-            a_.annotate(f"{r['speed_m_s']:g} m/s, {r['wheel_g']:g} g, seed {r['seed']}", (fr, y),
-                        fontsize=8, xytext=(7, -3 - 11 * k + (6 if i % 2 else -6)),
-                        textcoords="offset points")
+            labels[a_].append((fr, y, f"{r['speed_m_s']:g} m/s, {r['wheel_g']:g} g, seed {r['seed']}",
+                               "left"))
     # The colours are the runs of the top left panel; the runs that end
     # before the window are drawn only there.
     order = [r for r in order if covers(r, last)]
@@ -500,6 +540,7 @@ def draw_froude(ax_f, ax_a, order, wheels, first, last):
         a_.set_xlim(0, fr_max)
         a_.set_xlabel("Fr = (v²/g) / √(m/ρ): m the wheel's mass, ρ the bed's 2D density")
         a_.grid(alpha=0.3)
+    return labels
 
 
 if __name__ == "__main__":
