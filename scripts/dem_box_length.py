@@ -400,7 +400,7 @@ def draw_scan(figure, results, first, last):
         # The boxes side by side at one speed, the longest box's labels to
         # the right and the others' to the left, so they do not overlap.
         longest = boxes.index(r["box_m"]) == len(boxes) - 1
-        # Seeds of one point side by side, their labels one under another.
+        # Seeds of one point side by side (place_labels keeps their labels apart).
         k = replicate(order, r)
         x = r["v2g_m"] + 0.012 * (boxes.index(r["box_m"]) - (len(boxes) - 1) / 2) + 0.015 * k
         ax.errorbar(x, lam, yerr=[[lam - lo], [hi - lam]], fmt=markers[heavy % 5],
@@ -443,39 +443,53 @@ def draw_scan(figure, results, first, last):
 def place_labels(ax, labels, fontsize=8):
     """Annotate each point (x, y, text, ha) beside it, moving a label up or
     down, a line at a time, until its box clears the labels placed before
-    it and every point: runs that share a mode, or nearly a Froude number,
-    sit close together. Box sizes are estimated from the text's length."""
+    it and every point and stays inside the axes: runs that share a mode,
+    or nearly a Froude number, sit close together. Where no slot within
+    eight lines is clear, the one with the fewest overlaps is taken. Box
+    sizes are estimated from the text's length. Returns the boxes placed
+    (display pixels: x0, y0, x1, y1), in the order of `labels`."""
     px = ax.figure.dpi / 72
     line = 1.25 * fontsize * px
+    # A box a little shorter than a line, so that labels one line apart
+    # do not count as overlapping by rounding.
+    height = 0.95 * line
     points = [ax.transData.transform((x, y)) for x, y, _, _ in labels]
-    left, right = ax.get_window_extent().x0, ax.get_window_extent().x1
-    placed = []
+    frame = ax.get_window_extent()
+    placed = [None] * len(labels)
 
-    def clear(box):
+    def overlaps(box):
         x0, y0, x1, y1 = box
-        if any(x0 < bx1 and bx0 < x1 and y0 < by1 and by0 < y1 for bx0, by0, bx1, by1 in placed):
-            return False
-        return not any(x0 - 5 < u < x1 + 5 and y0 - 5 < v < y1 + 5 for u, v in points)
+        n = sum(x0 < b[2] and b[0] < x1 and y0 < b[3] and b[1] < y1 for b in placed if b)
+        n += sum(x0 - 5 < u < x1 + 5 and y0 - 5 < v < y1 + 5 for u, v in points)
+        # Outside the axes counts as an overlap.
+        return n + (y0 < frame.y0) + (y1 > frame.y1)
 
-    for (x, y, text, ha), (u, v) in sorted(zip(labels, points), key=lambda t: (t[1][0], -t[1][1])):
+    order = sorted(range(len(labels)), key=lambda i: (points[i][0], -points[i][1]))
+    for i in order:
+        x, y, text, ha = labels[i]
+        u, v = points[i]
         width = 0.58 * fontsize * px * len(text)
         gap = 7 * px
         x0 = u + gap if ha == "left" else u - gap - width
         # A label that would leave the axes goes to the point's other side.
-        if x0 + width > right:
+        if x0 + width > frame.x1:
             x0 = u - gap - width
-        elif x0 < left:
+        elif x0 < frame.x0:
             x0 = u + gap
-        for step in [0, -1, 1, -2, 2, -3, 3, -4, 4]:
+        slots = []
+        for step in [0, -1, 1, -2, 2, -3, 3, -4, 4, -5, 5, -6, 6, -7, 7, -8, 8]:
             dy = -0.4 * line + step * line
-            box = (x0, v + dy, x0 + width, v + dy + line)
-            if clear(box):
+            box = (x0, v + dy, x0 + width, v + dy + height)
+            slots.append((overlaps(box), abs(step), step, dy, box))
+            if slots[-1][0] == 0:
                 break
-        placed.append(box)
+        _, _, step, dy, box = min(slots)
+        placed[i] = box
         # A label moved off its point's line is tied to it by a thin line.
         leader = dict(arrowstyle="-", lw=0.6, color="0.5", shrinkA=0, shrinkB=4) if step else None
         ax.annotate(text, (x, y), fontsize=fontsize, xytext=((x0 - u) / px, dy / px),
                     textcoords="offset points", ha="left", va="bottom", arrowprops=leader)
+    return placed
 
 
 def draw_froude(ax_f, ax_a, order, wheels, first, last):

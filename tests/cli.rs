@@ -839,20 +839,34 @@ fn a_second_sweep_into_one_directory_adds_its_runs_to_the_index() {
         "scene = \"../scene.toml\"\nseeds = [2]\n[grid]\ndem.restitution = [0.5]\n",
     )
     .unwrap();
+    // One run already there (seed 2) and one new (seed 3).
+    let third = spec(
+        "third.toml",
+        "seeds = [2, 3]\n[grid]\ndem.restitution = [0.5]\n",
+    );
     let other = spec("other.toml", "[grid]\ndem.friction = [0.3]\n");
     let out = tmp.path().join("out");
     ok(&["sweep", s(&first), "-o", s(&out), "-j", "1"]);
     let (_, stderr) = ok(&["sweep", s(&second), "-o", s(&out), "-j", "1"]);
-    assert!(stderr.contains("1 to run"), "{stderr}");
+    assert!(stderr.contains("0 already complete, 1 to run"), "{stderr}");
+    let (_, stderr) = ok(&["sweep", s(&third), "-o", s(&out), "-j", "1"]);
+    assert!(stderr.contains("1 already complete, 1 to run"), "{stderr}");
     let (stdout, _) = ok(&["sweep", "collect", s(&out)]);
-    assert!(stdout.contains("2 of 2 runs complete"), "{stdout}");
+    assert!(stdout.contains("3 of 3 runs complete"), "{stdout}");
     let csv = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
     let runs: Vec<&str> = csv
         .lines()
         .skip(1)
         .map(|l| l.split(',').next().unwrap())
         .collect();
-    assert_eq!(runs, ["restitution=0.5_seed=1", "restitution=0.5_seed=2"]);
+    assert_eq!(
+        runs,
+        [
+            "restitution=0.5_seed=1",
+            "restitution=0.5_seed=2",
+            "restitution=0.5_seed=3"
+        ]
+    );
 
     let index_before = std::fs::read_to_string(out.join("sweep.toml")).unwrap();
     let e = fails(&["sweep", s(&other), "-o", s(&out), "-j", "1"]);
@@ -866,6 +880,39 @@ fn a_second_sweep_into_one_directory_adds_its_runs_to_the_index() {
         index_before
     );
     assert!(!out.join("runs").join("friction=0.3").exists());
+
+    // Another scene over the same keys is refused by the index, before
+    // the run-by-run check (which would say "remove it" of a run that
+    // belongs to the first sweep).
+    let other_scene = tmp.path().join("other-scene.toml");
+    std::fs::copy(tmp.path().join("scene.toml"), &other_scene).unwrap();
+    let elsewhere = tmp.path().join("elsewhere.toml");
+    std::fs::write(
+        &elsewhere,
+        "scene = \"other-scene.toml\"\nseeds = [1]\n[grid]\ndem.restitution = [0.5]\n",
+    )
+    .unwrap();
+    let e = fails(&["sweep", s(&elsewhere), "-o", s(&out), "-j", "1"]);
+    assert!(
+        e.contains("holds a sweep of") && e.contains("other-scene.toml"),
+        "{e}"
+    );
+    assert_eq!(
+        std::fs::read_to_string(out.join("sweep.toml")).unwrap(),
+        index_before
+    );
+
+    // An index that does not read is left as it is, and said so.
+    std::fs::write(out.join("sweep.toml"), "runs = [").unwrap();
+    let e = fails(&["sweep", s(&first), "-o", s(&out), "-j", "1"]);
+    assert!(
+        e.contains("not a readable sweep index") && e.contains("left as it is"),
+        "{e}"
+    );
+    assert_eq!(
+        std::fs::read_to_string(out.join("sweep.toml")).unwrap(),
+        "runs = ["
+    );
 }
 
 #[test]

@@ -1,9 +1,10 @@
 """Checks of the measures the README's DEM results are read with
 (scripts/dem_facts.py, scripts/dem_box_length.py), on synthetic beds whose
 answer is known: a wavelength the box carries, a law a speed scan was built
-to follow, a bed that grows or has stopped growing.
+to follow, a bed that grows or has stopped growing; and the scan figure's
+labels on crowded points.
 
-usage: python3 tests/dem_scripts.py      (numpy and pandas; CI runs it)
+usage: python3 tests/dem_scripts.py      (numpy, pandas, matplotlib; CI runs it)
 
 Each check builds the per-run dictionary that dem_box_length.load makes
 from a session, from beds written here, and asserts what the script's
@@ -121,11 +122,41 @@ def a_growing_bed_reads_growth_and_a_saturated_one_none():
     check(box.covers(flat, 159) and not box.covers(flat, 160), "covers")
 
 
+def labels_of_crowded_points_neither_overlap_nor_leave_the_axes():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.set_xlim(0, 10)
+    ax.set_ylim(0, 10)
+    # Five runs at nearly one point (seeds, or two speeds on one mode), one
+    # at the right edge and one at the top edge.
+    labels = [(3 + 0.01 * k, 5 + 0.02 * k, f"2.5 m/s, 12.5 g, seed {k}", "left") for k in range(5)]
+    labels += [(9.9, 2.0, "3.5 m/s, 5 g, seed 1", "left"), (5.0, 9.95, "2 m/s, 5 g, seed 1", "left")]
+    ax.plot([l[0] for l in labels], [l[1] for l in labels], "o")
+    fig.tight_layout()
+    boxes = box.place_labels(ax, labels)
+    frame = ax.get_window_extent()
+    for i, a in enumerate(boxes):
+        check(frame.x0 <= a[0] and a[2] <= frame.x1 and frame.y0 <= a[1] and a[3] <= frame.y1,
+              f"label {labels[i][2]!r} leaves the axes: {a} against {frame.bounds}")
+        for j, b in enumerate(boxes[:i]):
+            apart = a[2] <= b[0] or b[2] <= a[0] or a[3] <= b[1] or b[3] <= a[1]
+            check(apart, f"labels {labels[i][2]!r} and {labels[j][2]!r} overlap")
+    # With more labels than the axes hold, every label is still placed.
+    many = [(5.0, 5.0, f"run {k}", "left") for k in range(40)]
+    check(len(box.place_labels(ax, many)) == 40, "every label placed when they cannot all clear")
+    plt.close(fig)
+
+
 CHECKS = [
     the_strongest_long_mode_and_its_amplitude_are_read_off_the_spectrum,
     a_scan_built_on_v2g_fits_v2g_and_one_built_on_v_fits_v,
     the_laws_are_fitted_to_the_lightest_wheel_in_the_longest_box_only,
     a_growing_bed_reads_growth_and_a_saturated_one_none,
+    labels_of_crowded_points_neither_overlap_nor_leave_the_axes,
 ]
 
 

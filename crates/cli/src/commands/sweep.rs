@@ -2,8 +2,10 @@
 //! pool of `washboard run` processes or emitted as a Slurm job array, and
 //! collected into one table with the cross-session analysis.
 //!
-//! A sweep directory holds `sweep.toml` (the spec, the scene and the runs'
-//! names) and one directory per run under `runs/`: its `scene.toml` (the
+//! A sweep directory holds `sweep.toml` (the spec that last ran there, the
+//! base scene, the swept keys and the names of every run made there; specs
+//! of one scene and keys may share a directory) and one directory per run
+//! under `runs/`: its `scene.toml` (the
 //! base scene with the run's values, reproducible alone), `run.toml` (its
 //! parameters and the options of `washboard run`), `log.txt` (the run's
 //! output) and `session/`. Whether a run is done is read off its
@@ -50,6 +52,10 @@ use super::sweep_spec::{Plan, RunOptions, describe};
 /// (`run --resume --passes M`, into the tables a run of M passes writes),
 /// a run without one (a reduced-model run) is redone. A failed run is reported with
 /// its parameters and log, the others go on, and the exit status is 1.
+/// Another spec of the same base scene and keys (a copy with other seeds
+/// or values) may sweep into the same OUTPUT: its runs join the index, and
+/// `sweep collect` finds them all; a spec of another scene or other keys is
+/// refused there.
 ///
 /// `--emit slurm DIR` prepares the same run directories in DIR and writes
 /// DIR/sweep.sbatch, a job array with one task per run, for `sbatch`.
@@ -171,6 +177,8 @@ pub struct SweepIndex {
 }
 
 pub const INDEX_FILE: &str = "sweep.toml";
+/// Held while a sweep prepares its directory.
+pub const LOCK_FILE: &str = "sweep.lock";
 pub const RUNS_DIR: &str = "runs";
 
 /// `run.toml` in a run directory.
@@ -215,9 +223,20 @@ fn write_atomic(path: &Path, text: &str) -> anyhow::Result<()> {
 }
 
 /// Creates (or checks) every run directory and the index, before anything
-/// runs. A run directory whose scene differs from what the spec makes now
-/// is refused: its session belongs to another sweep.
+/// runs. A directory holding a sweep of another scene or other keys is
+/// refused, and so is a run directory whose scene differs from what the
+/// spec makes now: its session belongs to another sweep. Two sweeps
+/// preparing one directory at once take turns (a lock on `sweep.lock`), so
+/// neither drops the other's runs from the index.
 pub fn prepare(plan: &Plan, dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let lock_path = dir.join(LOCK_FILE);
+    let lock =
+        File::create(&lock_path).with_context(|| format!("creating {}", lock_path.display()))?;
+    lock.lock()
+        .with_context(|| format!("locking {}", lock_path.display()))?;
+    // Checked first: of the refusals, it says the most.
+    let index = merged_index(plan, dir)?;
     let runs_dir = dir.join(RUNS_DIR);
     let mut out = Vec::with_capacity(plan.runs.len());
     for r in &plan.runs {
@@ -237,7 +256,6 @@ pub fn prepare(plan: &Plan, dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
         }
         out.push(run_dir);
     }
-    let index = merged_index(plan, dir)?;
     std::fs::create_dir_all(&runs_dir)
         .with_context(|| format!("creating {}", runs_dir.display()))?;
     for (r, run_dir) in plan.runs.iter().zip(&out) {
@@ -268,10 +286,19 @@ fn merged_index(plan: &Plan, dir: &Path) -> anyhow::Result<SweepIndex> {
         keys: plan.keys.clone(),
         runs: plan.runs.iter().map(|r| r.name.clone()).collect(),
     };
-    if !dir.join(INDEX_FILE).exists() {
+    let path = dir.join(INDEX_FILE);
+    if !path
+        .try_exists()
+        .with_context(|| format!("reading {}", path.display()))?
+    {
         return Ok(index);
     }
-    let old = SweepIndex::load(dir).context("the directory's index is kept, not overwritten")?;
+    let old = SweepIndex::load(dir).with_context(|| {
+        format!(
+            "{} is not a readable sweep index, and it is left as it is: repair or remove it, or sweep into another directory",
+            path.display()
+        )
+    })?;
     if !same_file(&old.scene, &index.scene) || old.keys != index.keys {
         bail!(
             "{} holds a sweep of {} over [{}] (from {}); {} sweeps {} over [{}]; sweep into another directory",
