@@ -265,7 +265,13 @@ fn clocks_unwrap_through_the_profilers_128_s_wrap_and_drift() {
         skipped <= gaps,
         "{skipped} unexplained jumps in {numbers:?}"
     );
-    assert!(skipped <= 2, "{numbers:?}");
+    // Starvation loses whole rotations, logged as gaps (one CI run under
+    // load lost 13 of 90 in 4 gaps); what this test is about is the clocks,
+    // so it asks for most rotations, and for some on both sides of the wrap.
+    let lost = *numbers.last().unwrap() as usize + 1 - numbers.len();
+    assert!(lost <= 18, "{lost} rotations lost: {numbers:?}");
+    assert!(numbers.iter().any(|&n| n < 77), "{numbers:?}");
+    assert!(numbers.iter().any(|&n| n > 80), "{numbers:?}");
     assert!(*numbers.last().unwrap() >= 89, "{numbers:?}");
     for r in &s.rotations {
         // The controller's clock runs 300 ppm fast: its periods are that
