@@ -271,7 +271,7 @@ fn clocks_unwrap_through_the_profilers_128_s_wrap_and_drift() {
     let lost = *numbers.last().unwrap() as usize + 1 - numbers.len();
     assert!(lost <= 18, "{lost} rotations lost: {numbers:?}");
     assert!(numbers.iter().any(|&n| n < 77), "{numbers:?}");
-    assert!(numbers.iter().any(|&n| n > 80), "{numbers:?}");
+    // After the wrap: the last rotation.
     assert!(*numbers.last().unwrap() >= 89, "{numbers:?}");
     for r in &s.rotations {
         // The controller's clock runs 300 ppm fast: its periods are that
