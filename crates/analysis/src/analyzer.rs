@@ -8,6 +8,7 @@
 //! fractional wavenumber, low-pass (Gaussian, no ringing) and inverse-FFT for
 //! crests, Fourier amplitude and patch envelope.
 
+use crate::background::{ContinuumScratch, fit_continuum, line_test};
 use crate::crests::detect_crests;
 use crate::drift::refine_xcorr;
 use crate::patch::{EnvelopeSettings, Patch, crest_gap_patch, envelope_patch};
@@ -61,6 +62,10 @@ pub struct RotationAnalyzer {
     real_scratch: Vec<f64>,
     env: Vec<f64>,
     cross: Vec<(usize, Complex64)>,
+    /// `ln k` for `k = 0..=N/2` (0 at `k = 0`), and the periodogram.
+    ln_k: Vec<f64>,
+    power: Vec<f64>,
+    continuum: ContinuumScratch,
     pub(crate) last: SpectrumState,
 }
 
@@ -103,6 +108,9 @@ impl RotationAnalyzer {
             real_scratch: Vec::new(),
             env: Vec::new(),
             cross: Vec::new(),
+            ln_k: Vec::new(),
+            power: Vec::new(),
+            continuum: ContinuumScratch::default(),
             last: SpectrumState::default(),
         }
     }
@@ -125,6 +133,10 @@ impl RotationAnalyzer {
         self.gains_d = vec![0.0; n / 2 + 1];
         self.zd = vec![0.0; n];
         self.spec_tmp = vec![Complex64::new(0.0, 0.0); n / 2 + 1];
+        self.ln_k = (0..=n / 2)
+            .map(|k| if k == 0 { 0.0 } else { (k as f64).ln() })
+            .collect();
+        self.power = vec![0.0; n / 2 + 1];
         self.r2c = Some(r2c);
         self.c2r = Some(c2r);
         self.n = n;
@@ -229,23 +241,66 @@ impl RotationAnalyzer {
         let n = st.n;
         let nf = n as f64;
         let c = p.circumference_m;
-        let (kpk, pmax) = (lo..=hi)
-            .map(|k| (k, st.bins[k].norm_sqr()))
-            .max_by(|a, b| a.1.total_cmp(&b.1))
-            .unwrap_or((lo, 0.0));
+        // The pattern test: the most significant band line against the
+        // bed's own continuum (`background`), or against the white floor
+        // when the spectrum is too short for a continuum fit.
+        for (p, b) in self.power.iter_mut().zip(st.bins.iter()) {
+            *p = b.norm_sqr();
+        }
+        let fit_hi = (n / 2).saturating_sub(1);
+        let k_fit = params.tilt_harmonics + 1;
+        let continuum = match params.pattern_background {
+            crate::PatternBackground::Continuum => fit_continuum(
+                &self.power,
+                &self.ln_k,
+                k_fit,
+                fit_hi,
+                None,
+                &mut self.continuum,
+            ),
+            crate::PatternBackground::WhiteFloor => None,
+        };
+        let line = continuum.as_ref().and_then(|c| {
+            line_test(
+                &self.power,
+                &self.ln_k,
+                c,
+                lo,
+                hi,
+                params.pattern_false_alarm,
+            )
+        });
+        let (kpk, score, ratio) = match line {
+            Some(l) => (l.dominant_bin, l.score, l.ratio),
+            None => {
+                let (k, pmax) = (lo..=hi)
+                    .map(|k| (k, self.power[k]))
+                    .max_by(|a, b| a.1.total_cmp(&b.1))
+                    .unwrap_or((lo, 0.0));
+                let t = pmax / (nf * st.noise_var);
+                (k, peak_tail_score(t, hi - lo + 1, st.noise_dof), t)
+            }
+        };
+        let pmax = self.power[kpk];
+        // The line's power over the white floor: what crest detection's
+        // noise budget is set by.
         let t = pmax / (nf * st.noise_var);
-        m.peak_power_ratio = finite_or_zero(t);
-        m.detection_score = peak_tail_score(t, hi - lo + 1, st.noise_dof);
+        m.peak_power_ratio = finite_or_zero(ratio);
+        m.detection_score = score;
+        m.background_ln_slope = continuum
+            .as_ref()
+            .map(|c| c.ln_power(self.ln_k[kpk] + 0.05) - c.ln_power(self.ln_k[kpk] - 0.05))
+            .map(|d| finite_or_zero(d / 0.1));
         // Amplitude of the strongest band line: |X_k| = A N / 2 for an
         // on-bin sinusoid of amplitude A (profile scaled by 1/scale). Off
         // bin, its power splits between two bins; adding the larger
         // neighbour's keeps the estimate within 0.9-1.0 A at any offset.
-        let neighbour = st.bins[kpk - 1].norm_sqr().max(st.bins[kpk + 1].norm_sqr());
+        let neighbour = self.power[kpk - 1].max(self.power[kpk + 1]);
         let line_amplitude_m = 2.0 * (pmax + neighbour).sqrt() / nf * scale;
+        m.line_amplitude_m = finite_or_zero(line_amplitude_m);
         if line_amplitude_m < params.min_pattern_amplitude_m {
-            // Below the amplitude floor the line is texture, not evidence
-            // of a pattern: for the onset detector too, whose null law
-            // (white noise) such a bed does not follow.
+            // Below a user's amplitude floor the line is not evidence of a
+            // pattern, for the onset detector either.
             m.detection_score = 0.0;
         }
         m.pattern = m.detection_score > -params.pattern_false_alarm.clamp(1e-300, 1.0).ln()
@@ -357,7 +412,13 @@ impl RotationAnalyzer {
             }
             let zdet: &[f64] = &self.zd;
             let hyst = params.crest_hysteresis_sigmas * noise_var_det.sqrt();
-            let crests = detect_crests(zdet, hyst, params.crest_min_relative_height);
+            let crests = detect_crests(
+                zdet,
+                hyst,
+                params.crest_min_relative_height,
+                params.crest_min_prominence_fraction,
+                Some(k_hat.round().max(1.0) as usize),
+            );
             // Heights on a sharper profile: the detection low-pass rounds
             // steep crests. Sharp (`crest_height_smoothing_m`) when the noise
             // allows, smoother when not: the sharper profile's noise

@@ -16,7 +16,14 @@
 //! 2. prune: while the smallest crest's height above the mean of its two
 //!    troughs is below `min_relative_height` times the largest, remove it
 //!    and merge its two troughs into the lower one (so the neighbours'
-//!    heights are recomputed against the right troughs).
+//!    heights are recomputed against the right troughs);
+//! 3. prune by prominence: while the least prominent crest (its height
+//!    above the *higher* of its two troughs, the topographic prominence)
+//!    is below `min_prominence_fraction` times the median height of the
+//!    `expected_count` highest crests (the spectral wavenumber says how
+//!    many a full track holds), remove it the same way. A shoulder on a ripple's flank is high above
+//!    the mean of its troughs (one of them is the ripple's deep trough) but
+//!    barely above the higher one: it is a bump on the flank, not a crest.
 
 /// One detected crest, positions in (fractional) samples.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -34,8 +41,15 @@ pub struct Crest {
 }
 
 /// Detect crests on a periodic signal `z`. `hysteresis` and heights are in
-/// the units of `z`. Returns crests in increasing position order.
-pub fn detect_crests(z: &[f64], hysteresis: f64, min_relative_height: f64) -> Vec<Crest> {
+/// the units of `z`; `expected_count` is the number of ripples a full
+/// track would hold, when known. Returns crests in increasing position order.
+pub fn detect_crests(
+    z: &[f64],
+    hysteresis: f64,
+    min_relative_height: f64,
+    min_prominence_fraction: f64,
+    expected_count: Option<usize>,
+) -> Vec<Crest> {
     let n = z.len();
     if n < 3 || !(hysteresis >= 0.0) {
         return Vec::new();
@@ -85,14 +99,15 @@ pub fn detect_crests(z: &[f64], hysteresis: f64, min_relative_height: f64) -> Ve
     }
     // troughs.len() == k now: crest i lies between troughs[i] and troughs[(i+1)%k].
     let height = |c: usize, tl: usize, tr: usize| z[c] - 0.5 * (z[tl] + z[tr]);
+    let prominence = |c: usize, tl: usize, tr: usize| z[c] - z[tl].max(z[tr]);
+    let mut hs: Vec<f64> = Vec::with_capacity(k);
     loop {
         let k = crests.len();
         if k == 0 {
             break;
         }
-        let hs: Vec<f64> = (0..k)
-            .map(|i| height(crests[i], troughs[i], troughs[(i + 1) % k]))
-            .collect();
+        hs.clear();
+        hs.extend((0..k).map(|i| height(crests[i], troughs[i], troughs[(i + 1) % k])));
         let max_h = hs.iter().copied().fold(f64::MIN, f64::max);
         let (imin, hmin) = hs
             .iter()
@@ -100,9 +115,25 @@ pub fn detect_crests(z: &[f64], hysteresis: f64, min_relative_height: f64) -> Ve
             .enumerate()
             .min_by(|a, b| a.1.total_cmp(&b.1))
             .unwrap_or((0, 0.0));
-        if !(hmin < min_relative_height * max_h) {
-            break;
-        }
+        let imin = if hmin < min_relative_height * max_h {
+            imin
+        } else {
+            let (ip, pmin) = (0..k)
+                .map(|i| (i, prominence(crests[i], troughs[i], troughs[(i + 1) % k])))
+                .min_by(|a, b| a.1.total_cmp(&b.1))
+                .unwrap_or((0, 0.0));
+            // The pattern's height: the median of the `expected_count`
+            // highest crests (all of them when not given), so that many
+            // small bumps on a rough bed cannot drag the reference down.
+            hs.sort_by(|a, b| b.total_cmp(a));
+            let top = expected_count.map_or(k, |e| e.clamp(1, k));
+            let median_h = hs[top / 2];
+            if k > 1 && pmin < min_prominence_fraction * median_h {
+                ip
+            } else {
+                break;
+            }
+        };
         // Remove crest imin; merge troughs imin and imin+1 into the lower.
         let j = (imin + 1) % k;
         let keep_left = z[troughs[imin]] <= z[troughs[j]];
@@ -174,7 +205,7 @@ mod tests {
             let z: Vec<f64> = (0..n)
                 .map(|i| (2.0 * PI * (k * i) as f64 / n as f64 + 0.3).sin())
                 .collect();
-            let c = detect_crests(&z, 0.5, 0.2);
+            let c = detect_crests(&z, 0.5, 0.2, 0.0, None);
             assert_eq!(c.len(), k, "k {k}");
             // sampling can miss the true extremum by half a sample of phase
             let tol = 2.0 * (1.0 - (PI * k as f64 / n as f64).cos()) + 1e-9;
@@ -194,11 +225,37 @@ mod tests {
                 *v += h * (-d * d / 50.0).exp();
             }
         }
-        assert_eq!(detect_crests(&z, 0.05, 0.0).len(), 4);
-        let c = detect_crests(&z, 0.05, 0.3);
+        assert_eq!(detect_crests(&z, 0.05, 0.0, 0.0, None).len(), 4);
+        let c = detect_crests(&z, 0.05, 0.3, 0.0, None);
         assert_eq!(c.len(), 3);
         assert!(c.iter().all(|c| (c.position - 250.0).abs() > 10.0));
-        assert!(detect_crests(&z, 2.0, 0.0).is_empty());
-        assert!(detect_crests(&[], 0.1, 0.1).is_empty());
+        assert!(detect_crests(&z, 2.0, 0.0, 0.0, None).is_empty());
+        assert!(detect_crests(&[], 0.1, 0.1, 0.3, None).is_empty());
+    }
+
+    #[test]
+    fn a_shoulder_on_a_flank_is_not_a_crest() {
+        // Five sinusoidal ripples of height 2 and a shoulder on the falling
+        // flank of one. Its height above the mean of its troughs is about
+        // 1, so only prominence can prune it.
+        let n = 1000;
+        let mut z: Vec<f64> = (0..n)
+            .map(|i| (2.0 * PI * 5.0 * i as f64 / n as f64).cos())
+            .collect();
+        // A Gaussian bump of 0.4 (sigma 2.8 samples) on the falling flank,
+        // where the slope is -0.031 per sample: steep enough to make a
+        // local maximum, whose prominence is about 0.3.
+        for (i, v) in z.iter_mut().enumerate() {
+            let d = (i as f64 - 50.0) / 4.0;
+            *v += 0.4 * (-d * d).exp();
+        }
+        assert_eq!(
+            detect_crests(&z, 0.01, 0.25, 0.0, Some(5)).len(),
+            6,
+            "the bump is an extremum"
+        );
+        let c = detect_crests(&z, 0.01, 0.25, 0.3, Some(5));
+        assert_eq!(c.len(), 5);
+        assert!(c.iter().all(|c| (c.position - 50.0).abs() > 15.0));
     }
 }

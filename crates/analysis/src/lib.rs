@@ -16,8 +16,8 @@
 //!
 //! | metric | fast method | robust method |
 //! | --- | --- | --- |
-//! | pattern present | largest ripple-band bin against the noise floor, false-alarm probability `pattern_false_alarm` per rotation ([`spectrum::peak_tail_score`]) | — |
-//! | count / wavenumber | real FFT + interpolated peak ([`PeakEstimator`]: maximum likelihood by default, Quinn 2, Candan) → `fft_wavenumber` | circular crest detection with hysteresis and prominence pruning ([`crests`]) → `ripple_count` |
+//! | pattern present | most significant ripple-band bin against the bed's own continuum (a robust log-log polynomial fit to the periodogram, [`background`]), false-alarm probability `pattern_false_alarm` per rotation on white and red (1/k^0..1/k^3) backgrounds alike | — |
+//! | count / wavenumber | real FFT + interpolated peak ([`PeakEstimator`]: maximum likelihood by default, Quinn 2, Candan) → `fft_wavenumber` | circular crest detection with hysteresis, relative-height and prominence pruning ([`crests`]) → `ripple_count` |
 //! | amplitude | amplitude of the dominant Fourier component (`fourier_amplitude_m`, a sinusoid's semi-amplitude) | mean crest height above the two adjacent troughs (`amplitude_m`, peak-to-trough) |
 //! | wavelength | `C / fft_wavenumber` | `C / ripple_count`, local crest spacing |
 //! | patch | windowed energy of the band-passed profile ([`patch`]) | gaps between crests |
@@ -67,6 +67,7 @@
 // invalid input is rejected without panicking.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod background;
 pub mod bench;
 pub mod bounds;
 pub mod crests;
@@ -84,7 +85,7 @@ pub use analyzer::RotationAnalyzer;
 pub use drift::{CrestMatching, SubsampleMethod, drift_tracking};
 pub use events::{CoarseningEvent, CoarseningKind};
 pub use patch::Patch;
-pub use session::{Onset, RotationRecord, SessionAnalysis, analyze_session};
+pub use session::{Growth, Onset, RotationRecord, SessionAnalysis, analyze_session};
 pub use spectrum::PeakEstimator;
 pub use sweep::{CriticalSpeed, fit_critical_speed, froude_number, scaled_wavelength};
 
@@ -130,17 +131,17 @@ pub struct AnalysisParams {
     pub max_wavelength_m: f64,
     /// Fewest samples per wavelength searched. Default `4.0`.
     pub min_samples_per_wavelength: f64,
-    /// Probability that a white-noise profile is declared a pattern, per
+    /// What a ripple line is tested against. Default
+    /// [`PatternBackground::Continuum`].
+    pub pattern_background: PatternBackground,
+    /// Probability that a featureless profile is declared a pattern, per
     /// rotation. Default `1e-4` (a 500-rotation noise session flags one
     /// rotation with probability ~5%).
     pub pattern_false_alarm: f64,
     /// A pattern also needs its strongest ripple-band line to reach this
-    /// amplitude, metres. Default `0.0`: the noise test alone decides,
-    /// which is right for the profiler's white measurement noise. A DEM
-    /// surface's grain-scale texture is not white (smooth at high
-    /// wavenumbers, so the noise floor is underestimated), and `washboard
-    /// analyze` sets this to half a mean grain diameter on DEM sessions:
-    /// a bump smaller than half a grain is texture, not a ripple.
+    /// amplitude, metres. Default `0.0`: the line test against the bed's
+    /// own continuum ([`background`]) decides alone, on every source. A
+    /// user who knows a smallest ripple worth reporting may set it.
     pub min_pattern_amplitude_m: f64,
     /// Peak estimator for `fft_wavenumber`. Default
     /// [`PeakEstimator::MaximumLikelihood`].
@@ -168,6 +169,14 @@ pub struct AnalysisParams {
     /// Crests lower than this fraction of the highest are pruned.
     /// Default `0.25`.
     pub crest_min_relative_height: f64,
+    /// A crest counts only when its prominence (height above the higher
+    /// of its two troughs) is at least this fraction of the median crest
+    /// height (peak to trough). Default `0.35`: a shoulder on a ripple's
+    /// flank up to 20 % of the ripple's height, plus the background's
+    /// wiggle on it, stays below; a ripple dying in a merge is dropped
+    /// when it is about a third of its neighbours' height, close to where
+    /// the relative-height rule above dropped it before.
+    pub crest_min_prominence_fraction: f64,
     /// Envelope window for patch detection, in dominant wavelengths.
     /// Default `1.0`.
     pub patch_window_wavelengths: f64,
@@ -198,6 +207,14 @@ pub struct AnalysisParams {
     /// A new crest count is an event only when held this many patterned
     /// rotations. Default `2`.
     pub coarsening_persistence: u32,
+    /// A session of two rotations or more is a washboard only when its
+    /// strongest band line grew by this factor from the first to the last
+    /// ([`SessionAnalysis::washboard`]). Default `2.0`: a bed's texture
+    /// changes by tens of percent between rotations, while a washboard
+    /// grows from a flat bed by an order of magnitude (2 mm to 12-40 mm on
+    /// measured beds); a recording that starts on an already rippled bed
+    /// needs this set to 0.
+    pub growth_min_ratio: f64,
 }
 
 impl Default for AnalysisParams {
@@ -207,6 +224,7 @@ impl Default for AnalysisParams {
             min_wavelength_m: 0.02,
             max_wavelength_m: 0.6,
             min_samples_per_wavelength: 4.0,
+            pattern_background: PatternBackground::Continuum,
             pattern_false_alarm: 1e-4,
             min_pattern_amplitude_m: 0.0,
             peak_estimator: PeakEstimator::MaximumLikelihood,
@@ -216,6 +234,7 @@ impl Default for AnalysisParams {
             crest_height_smoothing_m: 0.003,
             crest_hysteresis_sigmas: 4.0,
             crest_min_relative_height: 0.25,
+            crest_min_prominence_fraction: 0.45,
             patch_window_wavelengths: 1.0,
             patch_threshold_fraction: 0.25,
             patch_noise_factor: 4.0,
@@ -226,8 +245,22 @@ impl Default for AnalysisParams {
             onset_false_alarm_per_rotation: 1e-4,
             onset_cusum_reference: 2.0,
             coarsening_persistence: 2,
+            growth_min_ratio: 2.0,
         }
     }
+}
+
+/// The null hypothesis of the pattern test.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum PatternBackground {
+    /// The bed's own continuum, fitted to its periodogram
+    /// ([`background`]): right for measured beds, whose texture is red.
+    #[default]
+    Continuum,
+    /// White noise at the floor estimated from the wavenumbers above the
+    /// ripple band: right only when the bed is flat to within the
+    /// profiler's white noise. Kept to chart where it fails.
+    WhiteFloor,
 }
 
 /// Metrics of one rotation. Metres and cycles per circumference.
@@ -238,12 +271,19 @@ pub struct RotationMetrics {
     /// A ripple pattern stands above the noise floor (false-alarm
     /// probability `pattern_false_alarm` per rotation).
     pub pattern: bool,
-    /// Detection score `-ln P0(max band bin >= observed)`, Exp(1) under noise; 0 if unusable
-    /// or when the strongest band line is below `min_pattern_amplitude_m`
-    /// (so the onset detector, which sums these scores, ignores texture too).
+    /// Detection score `-ln P0(max band bin >= observed)`, Exp(1) under a
+    /// featureless background whatever its spectral slope; 0 if unusable
+    /// or when the strongest band line is below `min_pattern_amplitude_m`.
     pub detection_score: f64,
-    /// Largest band-bin power over the noise power per bin.
+    /// The most significant band bin's power over the bed's continuum
+    /// there (over the white floor when no continuum could be fitted).
     pub peak_power_ratio: f64,
+    /// Amplitude of the most significant band line (semi-amplitude,
+    /// metres), pattern or not: what the session's growth compares.
+    pub line_amplitude_m: f64,
+    /// Local log-log slope of the fitted continuum at that bin (`0` white,
+    /// `-2` a random-walk-like bed); `None` without a continuum fit.
+    pub background_ln_slope: Option<f64>,
     /// Ripple-band DFT bins searched, inclusive, when any.
     pub band: Option<(u32, u32)>,
     /// Number of crests (robust method) when a pattern is present.

@@ -56,6 +56,28 @@ pub struct SessionAnalysis {
     pub onset: Option<Onset>,
     /// Coarsening table.
     pub coarsening: Vec<CoarseningEvent>,
+    /// How the strongest band line changed from the first usable rotation
+    /// to the last, when the session has two or more.
+    pub growth: Option<Growth>,
+    /// The session's verdict: a washboard is a line above the bed's
+    /// background in the last rotation that also grew over the session
+    /// (by `growth_min_ratio`, where there are two rotations or more to
+    /// compare): a bed that does not grow is not a washboard, however
+    /// rough. `None` for a session without a usable rotation.
+    pub washboard: Option<bool>,
+}
+
+/// Growth of the strongest band line over a session.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Growth {
+    /// First and last usable rotation.
+    pub first_rotation: u32,
+    pub last_rotation: u32,
+    /// Their strongest band line's amplitude, metres (semi-amplitude).
+    pub first_line_amplitude_m: f64,
+    pub last_line_amplitude_m: f64,
+    /// `last / first` (infinite from an exactly flat first rotation).
+    pub ratio: f64,
 }
 
 /// Median absolute deviation of the pair displacements from their median.
@@ -214,5 +236,37 @@ pub fn analyze_session(
         params.coarsening_persistence,
         params.tracking_gate_wavelengths,
     );
+    let usable: Vec<&RotationRecord> = out
+        .rotations
+        .iter()
+        .filter(|r| r.metrics.input_ok)
+        .collect();
+    if let (Some(first), Some(last)) = (usable.first(), usable.last())
+        && usable.len() >= 2
+    {
+        let (a, b) = (
+            first.metrics.line_amplitude_m,
+            last.metrics.line_amplitude_m,
+        );
+        out.growth = Some(Growth {
+            first_rotation: first.rotation,
+            last_rotation: last.rotation,
+            first_line_amplitude_m: a,
+            last_line_amplitude_m: b,
+            ratio: if a > 0.0 {
+                b / a
+            } else if b > 0.0 {
+                f64::INFINITY
+            } else {
+                1.0
+            },
+        });
+    }
+    out.washboard = usable.last().map(|last| {
+        last.metrics.pattern
+            && out
+                .growth
+                .is_none_or(|g| g.ratio >= params.growth_min_ratio)
+    });
     out
 }

@@ -460,9 +460,93 @@ pub fn generate_session(cfg: &SessionConfig) -> Vec<SyntheticRotation> {
     out
 }
 
+/// A bed's red background: Gaussian, periodic, power spectrum `k^slope`
+/// for `k = 1..N/2` (`slope` 0 is white, -2 a random walk's, -3 smoother
+/// still), scaled to exactly `rms_m`. Deterministic from the seed. This is
+/// the texture of a real bed below onset (grains, footprints, the
+/// unevenness of a filled track), which a white-noise test takes for a
+/// pattern.
+pub fn red_background(n_samples: usize, rms_m: f64, slope: f64, seed: u64) -> Vec<f64> {
+    let n = n_samples;
+    if n < 4 || !(rms_m > 0.0) || !slope.is_finite() {
+        return vec![0.0; n];
+    }
+    let mut rng = SplitMix64::new(seed);
+    let mut planner = realfft::RealFftPlanner::<f64>::new();
+    let c2r = planner.plan_fft_inverse(n);
+    let mut spec = c2r.make_input_vec();
+    for (k, b) in spec.iter_mut().enumerate() {
+        if k == 0 || 2 * k >= n {
+            continue;
+        }
+        let a = (k as f64).powf(0.5 * slope);
+        *b = realfft::num_complex::Complex64::new(a * rng.gaussian(), a * rng.gaussian());
+    }
+    let mut out = c2r.make_output_vec();
+    if c2r.process(&mut spec, &mut out).is_err() {
+        return vec![0.0; n];
+    }
+    let ms = out.iter().map(|v| v * v).sum::<f64>() / n as f64;
+    let f = if ms > 0.0 { rms_m / ms.sqrt() } else { 0.0 };
+    out.iter_mut().for_each(|v| *v *= f);
+    out
+}
+
+/// A shoulder: a Gaussian bump of `height_m` (standard deviation
+/// `width_m`) added on the stoss flank of every second crest of `truth`,
+/// `offset_fraction` of the crest spacing upstream of the crest. Returns
+/// how many were added. The crest count is unchanged: a shoulder is part
+/// of its ripple.
+pub fn add_shoulders(
+    heights_m: &mut [f64],
+    truth: &RotationTruth,
+    circumference_m: f64,
+    height_m: f64,
+    width_m: f64,
+    offset_fraction: f64,
+) -> usize {
+    let n = heights_m.len();
+    let k = truth.crest_positions_m.len();
+    if n == 0 || k == 0 || !(width_m > 0.0) || !(circumference_m > 0.0) {
+        return 0;
+    }
+    let dx = circumference_m / n as f64;
+    let spacing = circumference_m / k as f64;
+    let mut added = 0;
+    for &crest in truth.crest_positions_m.iter().step_by(2) {
+        let x0 = crest - offset_fraction * spacing;
+        let reach = (5.0 * width_m / dx).ceil() as i64;
+        let i0 = (x0 / dx).round() as i64;
+        for i in i0 - reach..=i0 + reach {
+            let d = (i as f64 * dx - x0) / width_m;
+            heights_m[i.rem_euclid(n as i64) as usize] += height_m * (-0.5 * d * d).exp();
+        }
+        added += 1;
+    }
+    added
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn red_background_has_its_slope_and_rms() {
+        let n = 4096;
+        let h = red_background(n, 0.002, -2.0, 5);
+        let rms = (h.iter().map(|v| v * v).sum::<f64>() / n as f64).sqrt();
+        assert!((rms - 0.002).abs() < 1e-12, "{rms}");
+        // log-log slope of the periodogram, averaged over octaves 8-512
+        let mut planner = realfft::RealFftPlanner::<f64>::new();
+        let r2c = planner.plan_fft_forward(n);
+        let mut x = h.clone();
+        let mut spec = r2c.make_output_vec();
+        r2c.process(&mut x, &mut spec).unwrap_or(());
+        let band =
+            |a: usize, b: usize| (a..b).map(|k| spec[k].norm_sqr()).sum::<f64>() / (b - a) as f64;
+        let slope = (band(512, 1024) / band(8, 16)).ln() / (64f64).ln();
+        assert!((slope + 2.0).abs() < 0.2, "{slope}");
+    }
 
     #[test]
     fn gaussian_moments() {

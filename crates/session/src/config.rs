@@ -513,6 +513,16 @@ pub struct DemConfig {
     pub seed: u64,
 }
 
+impl DemConfig {
+    /// The mean grain diameter the engine runs with: `grain_diameter_m`
+    /// times `coarse_factor` (level 3 of the hierarchy coarsens the grains
+    /// but keeps the wheel tied to `grain_diameter_m`). Every measure on
+    /// the scale of a grain (texture, the shortest ripple) uses this one.
+    pub fn grain_diameter_as_run_m(&self) -> f64 {
+        self.grain_diameter_m * self.coarse_factor
+    }
+}
+
 fn default_grain_diameter() -> f64 {
     0.008
 }

@@ -291,26 +291,26 @@ pub(crate) fn compute(
     (summary, analysis)
 }
 
-/// The analysis settings for one session. A DEM bed's surface is bumpy on
-/// the scale of its grains, which is texture, not ripples: the shortest
-/// wavelength searched is raised to six mean grain diameters, and a
-/// pattern must reach half a mean diameter in amplitude (the texture is not
-/// white noise, so the noise test alone would call a flat bed rippled).
+/// The analysis settings for one session. A DEM bed is bumpy on the scale
+/// of its grains: the shortest wavelength searched is six diameters of the
+/// grains as run (`coarse_factor` included), since a ripple shorter than
+/// that is not resolved by the grains that make it. The pattern itself is
+/// decided against the bed's own continuum, as on every other source.
 fn params_for(session: &Session, params: &AnalysisParams) -> AnalysisParams {
     let mut p = params.clone();
-    if session.meta.source.kind == washboard_session::SourceKind::Dem {
-        let d = session
-            .meta
-            .source
-            .description
-            .get("dem")
-            .and_then(|dem| dem.get("grain_diameter_m"))
-            .and_then(toml::Value::as_float)
-            .unwrap_or(0.008);
+    if session.meta.source.kind == washboard_session::SourceKind::Dem
+        && let Some(d) = dem_grain_as_run_m(session)
+    {
         p.min_wavelength_m = p.min_wavelength_m.max(6.0 * d);
-        p.min_pattern_amplitude_m = p.min_pattern_amplitude_m.max(0.5 * d);
     }
     p
+}
+
+/// The grain diameter a DEM session ran with, from its scene copy.
+fn dem_grain_as_run_m(session: &Session) -> Option<f64> {
+    let dem = session.meta.source.description.get("dem")?;
+    let dem: washboard_session::config::DemConfig = dem.clone().try_into().ok()?;
+    Some(dem.grain_diameter_as_run_m())
 }
 
 /// Adds the grid's origin to every position the analysis reports.

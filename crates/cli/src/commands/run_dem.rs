@@ -24,7 +24,7 @@ pub(super) fn engine_params(dem: &DemConfig) -> DemParams {
     let r8 = 4.0e-3;
     DemParams {
         grain: GrainParams {
-            diameter_m: dem.grain_diameter_m * dem.coarse_factor,
+            diameter_m: dem.grain_diameter_as_run_m(),
             size_spread: dem.polydispersity,
             areal_density_kg_m2: dem.grain_mass_at_8mm_kg / (std::f64::consts::PI * r8 * r8),
         },
