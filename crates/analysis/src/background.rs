@@ -19,27 +19,37 @@
 //!    floor), fitted by weighted least squares to the log of each group's
 //!    mean power. A group mean of `L` bins is `S Gamma(L)/L` under the
 //!    null, so its log has mean `ln S + psi(L) - ln L` (corrected) and
-//!    variance `psi'(L)` (the weight);
-//!    Groups far above the fit are dropped one at a time ([`CLIP_SIGMAS`]);
+//!    variance `psi'(L)` (the weight). Groups far above the fit are
+//!    dropped one at a time, by their studentized deleted residual
+//!    ([`CLIP_SIGMAS`]), the lowest octave excepted;
 //! 3. bins more than `exp(`[`MASK_LN_RATIO`]`)` times above the fit, and
-//!    their neighbours, are lines, not continuum: they are masked and the
-//!    fit repeated ([`MASK_ROUNDS`] rounds), so a strong ripple line and its
-//!    harmonics do not lift the background they are tested against;
-//! 4. each band bin's ratio `t_k = P_k / S(k)` is Exp(1) under the null
+//!    two neighbours each side, are lines, not continuum: they are masked
+//!    and the fit repeated ([`MASK_ROUNDS`] rounds), so a strong ripple
+//!    line and its harmonics do not lift the background they are tested
+//!    against;
+//! 4. at each band bin the fit's `ln S` is combined (inverse-variance
+//!    weights) with a second estimate, the mean power of the bins below it
+//!    (`k/3 .. 0.75 k`), where that lies lower: a texture's power does not
+//!    rise with wavenumber, while a pattern's own harmonics and the smear
+//!    of uneven ripples do, above its line, and lift a smooth fit under it;
+//! 5. each band bin's ratio `t_k = P_k / S(k)` is Exp(1) under the null
 //!    when `S` is known. `S` is estimated: its log has the regression
-//!    variance `v_k` (from the fit's covariance) plus a floor
-//!    [`MISFIT_LN_VAR`] for the polynomial's misfit to a real continuum; a
-//!    log-normal error of variance `v` is treated as a Gamma error with
-//!    `nu = 1/v` degrees of freedom, so `P(t_k >= t) = (1 + t/nu)^-nu`.
-//!    The detection score is `-ln P(max_k >= t)` over the band's `m` bins,
-//!    taken as independent: Exp(1) under the null, as before, so the
-//!    per-rotation false-alarm probability and the CUSUM onset detector
-//!    keep their stated rates on red beds too;
-//!    At each bin the fit is combined with a second estimate, the mean
-//!    power of the bins below it (`k/3 .. 0.75 k`): a texture's power
-//!    does not rise with wavenumber, while a pattern's harmonics and the
-//!    smear of uneven ripples do, above its line, and lift a smooth fit
-//!    under it;
+//!    variance (from the fit's covariance) plus a floor [`MISFIT_LN_VAR`]
+//!    for the polynomial's misfit to a real continuum; a log error of
+//!    variance `v` is treated as a Gamma error with `nu = 1/v` degrees of
+//!    freedom, so `P(t_k >= t) = (1 + t/nu)^-nu`. Each bin is also tested
+//!    with its two neighbours summed (Gamma(3) under the null,
+//!    [`ln_tail_gamma3`]): the line of a few uneven ripples is broader than
+//!    a bin. The detection score is `-ln P(max >= observed)` over the
+//!    band's `m` bins (the two widths overlap and count as one test),
+//!    taken as independent:
+//!    Exp(1) under the null, as for white noise, so the per-rotation
+//!    false-alarm probability and the CUSUM onset detector keep their
+//!    stated rates on red beds too;
+//! 6. the pattern's fundamental is the strongest line (largest power) among
+//!    the bins significant on their own: on a steep red bed a ripple's
+//!    harmonic can stand further above the falling continuum than its
+//!    fundamental does.
 //!
 //! The continuum is a property of the bed, not of the source: lab,
 //! imported, DEM and reduced-model sessions go through the same test and
@@ -47,11 +57,12 @@
 
 use nalgebra::{SMatrix, SVector};
 
-/// Polynomial degree of `ln S` in `ln k`. Four: a straight line (a power
-/// law) cannot follow a red texture bending into a white floor, degree
-/// two or three leave a systematic error of 0.2-0.4 in `ln S` at such a
-/// knee (measured on 1/k^3 + white spectra), and higher degrees start to
-/// follow broad ripple peaks.
+/// Polynomial degree of `ln S` in `ln k`. Three: a straight line (a power
+/// law) cannot follow a red texture bending into a white floor, and
+/// degree two leaves false patterns at such a knee (7.5 % of flat 1/k^3
+/// beds of 0.5 mm rms); degree four follows the broad peak of a few
+/// uneven ripples and, at the fit's low end, is too uncertain to detect
+/// nine ripples on a 4.46 m track reliably.
 pub const DEGREE: usize = 3;
 const NCOEF: usize = DEGREE + 1;
 /// Target number of log-spaced groups over the fit range.
@@ -68,8 +79,8 @@ pub const CLIP_SIGMAS: f64 = 2.5;
 /// Rounds of fit and mask after the first fit.
 pub const MASK_ROUNDS: usize = 2;
 /// Floor on the variance of `ln S`: a smooth polynomial is not the true
-/// continuum. `0.02` is a 14 % systematic error; it costs a line about 15 %
-/// of its detection threshold at the default false-alarm rate.
+/// continuum. `0.01` is a 10 % systematic error; it raises a line's
+/// detection threshold by about 8 % at the default false-alarm rate.
 pub const MISFIT_LN_VAR: f64 = 0.01;
 
 /// A fitted continuum.
@@ -342,7 +353,7 @@ pub fn line_test(
     hi: usize,
     p_fa: f64,
 ) -> Option<LineTest> {
-    if hi < lo || hi >= power.len() || hi >= ln_k.len() {
+    if hi < lo || lo == 0 || hi + 1 >= power.len() || hi >= ln_k.len() {
         return None;
     }
     let m_bins = hi - lo + 1;
@@ -389,7 +400,13 @@ pub fn line_test(
             continue;
         }
         let nu = 1.0 / var;
-        let ln_q = -nu * (t.max(0.0) / nu).ln_1p();
+        // One bin, and three (a line of a few uneven ripples is broader
+        // than a bin). The two overlap (the three hold the one), so the
+        // family is counted as the band's bins, not twice; the null test
+        // below checks the resulting rate.
+        let ln_q1 = -nu * (t.max(0.0) / nu).ln_1p();
+        let t3 = (power[k - 1] + power[k] + power[k + 1]) / ln_s.exp();
+        let ln_q = ln_q1.min(ln_tail_gamma3(t3, nu));
         if best.is_none_or(|b| ln_q < b.2) {
             best = Some((k, t, ln_q));
         }
@@ -405,6 +422,23 @@ pub fn line_test(
         score: max_tail_score(ln_q, m_bins),
         dominant_bin: dominant.unwrap_or(bin),
     })
+}
+
+/// `ln P(G / W >= t)` for `G ~ Gamma(3, 1)` (three bins of a known
+/// continuum summed) and `W ~ Gamma(nu, nu)` (the continuum's estimation
+/// error): `E_W[e^{-tW} (1 + tW + t^2 W^2 / 2)]` in closed form, with
+/// `E[W^j e^{-tW}] = (nu)_j / nu^j (nu / (nu + t))^(nu + j)`.
+pub fn ln_tail_gamma3(t: f64, nu: f64) -> f64 {
+    if !(t > 0.0) {
+        return 0.0;
+    }
+    if !(nu.is_finite() && nu > 0.0) {
+        return -t + (1.0 + t + 0.5 * t * t).ln();
+    }
+    let r = nu / (nu + t);
+    let base = -nu * (t / nu).ln_1p();
+    let poly = 1.0 + t * r + 0.5 * t * t * (nu + 1.0) / nu * r * r;
+    base + poly.ln()
 }
 
 /// `-ln(1 - (1 - q)^m)` from `ln q`: the probability that the largest of
@@ -520,6 +554,29 @@ mod tests {
             (2..=36).contains(&over),
             "{over} of 400 above the 5 % level"
         );
+    }
+
+    #[test]
+    fn gamma3_tail_matches_its_limits() {
+        // known continuum: e^-t (1 + t + t^2/2)
+        let t: f64 = 7.0;
+        let exact = -t + (1.0 + t + 0.5 * t * t).ln();
+        assert!((ln_tail_gamma3(t, 1e12) - exact).abs() < 1e-6);
+        // an uncertain continuum makes the same sum less significant
+        assert!(ln_tail_gamma3(t, 5.0) > exact);
+        // Monte Carlo at nu = 20: P(G3 / W >= 12)
+        let mut rng = SplitMix64::new(9);
+        let (n, nu) = (200_000, 20.0);
+        let hits = (0..n)
+            .filter(|_| {
+                let g: f64 = (0..3).map(|_| -rng.uniform().ln()).sum();
+                let w: f64 = (0..20).map(|_| -rng.uniform().ln()).sum::<f64>() / nu;
+                g / w >= 12.0
+            })
+            .count();
+        let p = hits as f64 / n as f64;
+        let want = ln_tail_gamma3(12.0, nu).exp();
+        assert!((p / want - 1.0).abs() < 0.1, "{p} vs {want}");
     }
 
     #[test]

@@ -10,11 +10,12 @@
 
 use crate::bounds::{crb_shift_var_sinusoid_m2, crb_wavenumber_var, noise_sigma_for_snr_per_bin};
 use crate::synthetic::{
-    RippleConfig, SessionConfig, Shape, SplitMix64, generate_rotation, generate_session,
+    MeasuredBed, RippleConfig, SessionConfig, Shape, SplitMix64, generate_measured_bed,
+    generate_rotation, generate_session,
 };
 use crate::{
-    AnalysisParams, PeakEstimator, Profile, RotationAnalyzer, SubsampleMethod, analyze_session,
-    drift_tracking,
+    AnalysisParams, PatternBackground, PeakEstimator, Profile, RotationAnalyzer, SubsampleMethod,
+    analyze_session, drift_tracking,
 };
 use realfft::RealFftPlanner;
 use std::f64::consts::PI;
@@ -444,6 +445,55 @@ pub fn run(cfg: &BenchConfig) -> Vec<BenchRow> {
             "washboard 20, drift 1.5 mm",
         ));
     }
+
+    // The pattern test on measured-looking beds: red texture (1/k^2,
+    // 1 mm rms) on a 4.46 m track, flat. The error is the fraction of
+    // beds called a pattern: the old white-floor test beside the
+    // continuum test, each timed on the same profiles.
+    let bed = MeasuredBed {
+        n_samples: n,
+        ..MeasuredBed::default()
+    };
+    let beds: Vec<Vec<f64>> = (0..trials.min(64))
+        .map(|i| generate_measured_bed(&bed, cfg.seed + 100 + i as u64).0)
+        .collect();
+    for (method, background) in [
+        (
+            "pattern vs continuum (default)",
+            PatternBackground::Continuum,
+        ),
+        ("pattern vs white floor", PatternBackground::WhiteFloor),
+    ] {
+        let p = AnalysisParams {
+            pattern_background: background,
+            crest_methods: false,
+            ..AnalysisParams::default()
+        };
+        let mut an = RotationAnalyzer::new();
+        let t = time_us(reps, |i| {
+            black_box(an.analyze(
+                &Profile::new(&beds[i % beds.len()], bed.circumference_m),
+                &p,
+            ));
+        });
+        let false_patterns = beds
+            .iter()
+            .filter(|h| {
+                an.analyze(&Profile::new(h, bed.circumference_m), &p)
+                    .pattern
+            })
+            .count();
+        rows.push(row(
+            "pattern",
+            method,
+            "fast",
+            t,
+            false_patterns as f64 / beds.len() as f64,
+            "false-pattern fraction",
+            None,
+            "flat bed, 1/k^2 texture 1 mm rms",
+        ));
+    }
     rows
 }
 
@@ -689,6 +739,137 @@ pub fn failure_map(cfg: &BenchConfig) -> Vec<FailureRow> {
             r,
             rms(&kerr) / crb,
             1.5,
+        ));
+    }
+    rows.extend(measured_bed_rows(n, trials, cfg.seed));
+    rows
+}
+
+/// Fractions of `trials` beds called a pattern and counted exactly, by the
+/// given settings.
+fn measured_bed_scores(
+    bed: &MeasuredBed,
+    params: &AnalysisParams,
+    trials: usize,
+    seed: u64,
+) -> (f64, f64) {
+    let mut an = RotationAnalyzer::new();
+    let (mut patterns, mut exact) = (0usize, 0usize);
+    for i in 0..trials {
+        let (h, count) = generate_measured_bed(bed, seed.wrapping_add(i as u64 * 7919));
+        let m = an.analyze(&Profile::new(&h, bed.circumference_m), params);
+        patterns += usize::from(m.pattern);
+        exact += usize::from(m.pattern && m.ripple_count == Some(count));
+    }
+    let t = trials.max(1) as f64;
+    (patterns as f64 / t, exact as f64 / t)
+}
+
+/// The axes of measured beds ([`MeasuredBed`]: 4.46 m track, red texture,
+/// run-out, profiler noise), old method beside new: the background's
+/// spectral slope (flat beds of 1 mm rms: false patterns; 20 ripples of
+/// crest height 3x the rms: wrong counts), its rms over the crest height
+/// (slope -2), and the shoulder height over the crest height (1/k^2
+/// texture at a tenth of the crest height).
+fn measured_bed_rows(n: usize, trials: usize, seed: u64) -> Vec<FailureRow> {
+    let mut rows = Vec::new();
+    let new = AnalysisParams::default();
+    let white = AnalysisParams {
+        pattern_background: PatternBackground::WhiteFloor,
+        ..AnalysisParams::default()
+    };
+    let no_prominence = AnalysisParams {
+        crest_min_prominence_fraction: 0.0,
+        ..AnalysisParams::default()
+    };
+    let base = MeasuredBed {
+        n_samples: n,
+        ..MeasuredBed::default()
+    };
+    for slope in [0.0, -0.5, -1.0, -1.5, -2.0, -2.5, -3.0] {
+        let flat = MeasuredBed {
+            background_slope: slope,
+            ..base.clone()
+        };
+        let (fa_new, _) = measured_bed_scores(&flat, &new, trials, seed);
+        let (fa_old, _) = measured_bed_scores(&flat, &white, trials, seed);
+        rows.push(frow(
+            "pattern false alarm (continuum)",
+            "background_slope",
+            slope,
+            fa_new,
+            0.05,
+        ));
+        rows.push(frow(
+            "pattern false alarm (white floor)",
+            "background_slope",
+            slope,
+            fa_old,
+            0.05,
+        ));
+        let rippled = MeasuredBed {
+            ripples: Some((20.0, 3.0 * base.background_rms_m)),
+            ..flat
+        };
+        let (_, ex_new) = measured_bed_scores(&rippled, &new, trials, seed);
+        let (_, ex_old) = measured_bed_scores(&rippled, &white, trials, seed);
+        rows.push(frow(
+            "count crests (continuum)",
+            "background_slope",
+            slope,
+            1.0 - ex_new,
+            0.05,
+        ));
+        rows.push(frow(
+            "count crests (white floor)",
+            "background_slope",
+            slope,
+            1.0 - ex_old,
+            0.05,
+        ));
+    }
+    for ratio in [0.05, 0.1, 0.2, 0.33, 0.5, 0.75, 1.0] {
+        let bed = MeasuredBed {
+            ripples: Some((20.0, base.background_rms_m / ratio)),
+            ..base.clone()
+        };
+        let (found, exact) = measured_bed_scores(&bed, &new, trials, seed);
+        rows.push(frow(
+            "pattern missed (continuum)",
+            "background_over_height",
+            ratio,
+            1.0 - found,
+            0.05,
+        ));
+        rows.push(frow(
+            "count crests (continuum)",
+            "background_over_height",
+            ratio,
+            1.0 - exact,
+            0.05,
+        ));
+    }
+    for shoulder in [0.0, 0.1, 0.2, 0.3, 0.4, 0.5] {
+        let bed = MeasuredBed {
+            ripples: Some((20.0, 10.0 * base.background_rms_m)),
+            shoulder_fraction: shoulder,
+            ..base.clone()
+        };
+        let (_, ex_new) = measured_bed_scores(&bed, &new, trials, seed);
+        let (_, ex_old) = measured_bed_scores(&bed, &no_prominence, trials, seed);
+        rows.push(frow(
+            "count crests (prominence)",
+            "shoulder_over_height",
+            shoulder,
+            1.0 - ex_new,
+            0.05,
+        ));
+        rows.push(frow(
+            "count crests (height only)",
+            "shoulder_over_height",
+            shoulder,
+            1.0 - ex_old,
+            0.05,
         ));
     }
     rows

@@ -47,12 +47,23 @@
 //!   13 dB per bin, no alarm before it starts; false alarms on pure noise
 //!   at the stated rate (+-40%, measured +8%);
 //! - critical speed: two-sigma intervals cover the truth in 85-99% of
-//!   synthetic sweeps.
+//!   synthetic sweeps;
+//! - measured-looking beds ([`synthetic::MeasuredBed`], `tests/red_beds.rs`:
+//!   4096 samples on a 4.46 m track, red texture of slope 0 to -3 and rms
+//!   0.5-3 mm, run-out, profiler noise): flat beds called a pattern in
+//!   none of 480 (target <= 5 %); ripples of semi-amplitude 3x the texture
+//!   rms (crest height 6x), with shoulders up to 20 % of the crest height,
+//!   detected and counted exactly in >= 97 % of every cell. At crest height
+//!   3x the rms, twenty ripples are always detected but counted exactly in
+//!   89 % on 1/k beds, and nine uneven ripples detected in 69-100 %.
 //!
 //! The failure map ([`bench::failure_map`]) shows where each method stops
 //! meeting these: below ~12 dB per bin (threshold effect) for wavenumber
 //! and drift, below ~25 dB per bin (N = 4096) or above ~12% spacing jitter
-//! for crest counts, and by design for the FFT "count" of a patch.
+//! for crest counts, and by design for the FFT "count" of a patch. Its
+//! measured-bed axes (background slope, background rms over crest height,
+//! shoulder over crest height) put the old white-floor test and the
+//! height-only crest count beside the methods that replace them.
 //!
 //! Amplitude conventions: `amplitude_m` is a crest's height above the mean
 //! of its two troughs (for a sinusoid `2A`); `fourier_amplitude_m` is the

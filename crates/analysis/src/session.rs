@@ -60,7 +60,8 @@ pub struct SessionAnalysis {
     /// to the last, when the session has two or more.
     pub growth: Option<Growth>,
     /// The session's verdict: a washboard is a line above the bed's
-    /// background in the last rotation that also grew over the session
+    /// background in at least half of the last quarter of the rotations,
+    /// that also grew over the session
     /// (by `growth_min_ratio`, where there are two rotations or more to
     /// compare): a bed that does not grow is not a washboard, however
     /// rough. `None` for a session without a usable rotation.
@@ -262,8 +263,16 @@ pub fn analyze_session(
             },
         });
     }
-    out.washboard = usable.last().map(|last| {
-        last.metrics.pattern
+    // The verdict weighs the last quarter of the usable rotations (at
+    // least one): a pattern in most of them, not only in the last, since a
+    // single rotation of a few uneven ripples can fall below the line test.
+    out.washboard = (!usable.is_empty()).then(|| {
+        let tail = usable.len().div_ceil(4).max(1);
+        let patterned = usable[usable.len() - tail..]
+            .iter()
+            .filter(|r| r.metrics.pattern)
+            .count();
+        2 * patterned >= tail
             && out
                 .growth
                 .is_none_or(|g| g.ratio >= params.growth_min_ratio)

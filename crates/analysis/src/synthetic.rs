@@ -526,6 +526,88 @@ pub fn add_shoulders(
     added
 }
 
+/// A bed as it is measured: red texture, run-out, white profiler noise,
+/// and optionally washboard ripples with shoulders. Every default is on
+/// its field.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MeasuredBed {
+    /// Samples per profile. Default 4096.
+    pub n_samples: usize,
+    /// Track length, metres. Default 4.46 (a 1.42 m diameter table).
+    pub circumference_m: f64,
+    /// Rms of the red texture, metres. Default 0.001.
+    pub background_rms_m: f64,
+    /// Spectral exponent of the texture (power ~ k^slope). Default -2.
+    pub background_slope: f64,
+    /// White profiler noise per sample, metres. Default 5e-5.
+    pub profiler_noise_m: f64,
+    /// Ripples on the track and their crest height (peak to trough),
+    /// metres; `None` for a flat bed. Default `None`.
+    pub ripples: Option<(f64, f64)>,
+    /// Shoulder height on every second ripple's stoss flank, a fraction of
+    /// the crest height. Default 0.
+    pub shoulder_fraction: f64,
+    /// Spacing jitter and height spread of the ripples (fractions).
+    /// Default 0.05 and 0.1.
+    pub spacing_jitter: f64,
+    pub amplitude_spread: f64,
+}
+
+impl Default for MeasuredBed {
+    fn default() -> Self {
+        Self {
+            n_samples: 4096,
+            circumference_m: 4.46,
+            background_rms_m: 0.001,
+            background_slope: -2.0,
+            profiler_noise_m: 5e-5,
+            ripples: None,
+            shoulder_fraction: 0.0,
+            spacing_jitter: 0.05,
+            amplitude_spread: 0.1,
+        }
+    }
+}
+
+/// One profile of a [`MeasuredBed`] and its true ripple count (0 when
+/// flat). Deterministic from the seed.
+pub fn generate_measured_bed(bed: &MeasuredBed, seed: u64) -> (Vec<f64>, u32) {
+    let (k, height) = bed.ripples.unwrap_or((1.0, 0.0));
+    let cfg = RippleConfig {
+        n_samples: bed.n_samples,
+        circumference_m: bed.circumference_m,
+        wavenumber: k,
+        amplitude_m: height,
+        noise_sigma_m: bed.profiler_noise_m,
+        spacing_jitter: bed.spacing_jitter,
+        amplitude_spread: bed.amplitude_spread,
+        ..RippleConfig::default()
+    };
+    let (mut h, truth) = generate_rotation(&cfg, seed);
+    let count = if height > 0.0 { truth.count } else { 0 };
+    if height > 0.0 && bed.shoulder_fraction > 0.0 {
+        let lambda = bed.circumference_m / k.max(1.0);
+        add_shoulders(
+            &mut h,
+            &truth,
+            bed.circumference_m,
+            bed.shoulder_fraction * height,
+            0.04 * lambda,
+            0.3,
+        );
+    }
+    let bg = red_background(
+        bed.n_samples,
+        bed.background_rms_m,
+        bed.background_slope,
+        sub_seed(seed, 77),
+    );
+    for (v, b) in h.iter_mut().zip(bg) {
+        *v += b;
+    }
+    (h, count)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

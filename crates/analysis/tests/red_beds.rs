@@ -9,9 +9,7 @@
 //!   these tests can tell the two apart).
 #![allow(clippy::unwrap_used)]
 
-use washboard_analysis::synthetic::{
-    RippleConfig, add_shoulders, generate_rotation, red_background, sub_seed,
-};
+use washboard_analysis::synthetic::{MeasuredBed, generate_measured_bed};
 use washboard_analysis::{AnalysisParams, PatternBackground, Profile, RotationAnalyzer};
 
 const N: usize = 4096;
@@ -22,23 +20,14 @@ const RMS_M: [f64; 3] = [0.0005, 0.001, 0.003];
 
 /// A flat bed: red texture, run-out, 50 um of white profiler noise.
 fn flat_bed(rms_m: f64, slope: f64, seed: u64) -> Vec<f64> {
-    let cfg = RippleConfig {
+    let bed = MeasuredBed {
         n_samples: N,
         circumference_m: C_M,
-        amplitude_m: 0.0,
-        noise_sigma_m: 5e-5,
-        tilt_m: 0.002,
-        tilt2_m: 0.0005,
-        ..RippleConfig::default()
+        background_rms_m: rms_m,
+        background_slope: slope,
+        ..MeasuredBed::default()
     };
-    let (mut h, _) = generate_rotation(&cfg, seed);
-    for (v, b) in h
-        .iter_mut()
-        .zip(red_background(N, rms_m, slope, sub_seed(seed, 99)))
-    {
-        *v += b;
-    }
-    h
+    generate_measured_bed(&bed, seed).0
 }
 
 fn false_pattern_rate(test: PatternBackground, slope: f64, rms_m: f64, trials: u64) -> f64 {
@@ -77,44 +66,27 @@ fn the_white_floor_test_calls_red_beds_rippled() {
     assert!(rate >= 0.9, "white-floor false pattern rate {rate}");
 }
 
-/// Washboard ripples of crest height `amplitude_m` on a red bed, with a
-/// shoulder of `shoulder` x the amplitude on every second ripple's stoss
+/// Washboard ripples of crest height `height_m` on a red bed, with a
+/// shoulder of `shoulder` x the height on every second ripple's stoss
 /// flank. Returns the profile and the true count.
 fn rippled_bed(
     k: f64,
-    amplitude_m: f64,
+    height_m: f64,
     rms_m: f64,
     slope: f64,
     shoulder: f64,
     seed: u64,
 ) -> (Vec<f64>, u32) {
-    let cfg = RippleConfig {
+    let bed = MeasuredBed {
         n_samples: N,
         circumference_m: C_M,
-        wavenumber: k,
-        amplitude_m,
-        noise_sigma_m: 5e-5,
-        spacing_jitter: 0.05,
-        amplitude_spread: 0.1,
-        ..RippleConfig::default()
+        background_rms_m: rms_m,
+        background_slope: slope,
+        ripples: Some((k, height_m)),
+        shoulder_fraction: shoulder,
+        ..MeasuredBed::default()
     };
-    let (mut h, truth) = generate_rotation(&cfg, seed);
-    let lambda = C_M / k;
-    add_shoulders(
-        &mut h,
-        &truth,
-        C_M,
-        shoulder * amplitude_m,
-        0.04 * lambda,
-        0.3,
-    );
-    for (v, b) in h
-        .iter_mut()
-        .zip(red_background(N, rms_m, slope, sub_seed(seed, 77)))
-    {
-        *v += b;
-    }
-    (h, truth.count)
+    generate_measured_bed(&bed, seed)
 }
 
 /// Detection and exact-count rates over beds of every slope and rms in

@@ -408,3 +408,42 @@ fn session_metrics_match_single_rotation() {
     assert!(s.rotations[1].drift_tracking_m_per_rotation.unwrap().abs() < 1e-9);
     let _ = noise_sigma_for_snr_per_bin(1.0, 4, 0.0);
 }
+
+/// A session is a washboard when its line stands out and also grew: the
+/// same ripples present from the first rotation at full height are a
+/// pattern in every rotation but not a washboard the session saw grow
+/// (unless the growth requirement is lifted), while the same ripples
+/// growing from a tenth of their height are one.
+#[test]
+fn a_washboard_is_a_pattern_that_grew() {
+    let base = SessionConfig {
+        ripple: RippleConfig::default(),
+        rotations: 24,
+        drift_m_per_rotation: 0.001,
+        growth: None,
+        merges: vec![],
+        period_s: 1.6,
+        seed: 11,
+    };
+    let (_, steady) = run(&base, &AnalysisParams::default());
+    assert!(steady.rotations.iter().all(|r| r.metrics.pattern));
+    let g = steady.growth.unwrap();
+    assert!((g.ratio - 1.0).abs() < 0.2, "{g:?}");
+    assert_eq!(steady.washboard, Some(false));
+    let lifted = AnalysisParams {
+        growth_min_ratio: 0.0,
+        ..AnalysisParams::default()
+    };
+    assert_eq!(run(&base, &lifted).1.washboard, Some(true));
+    let growing = SessionConfig {
+        growth: Some(Growth {
+            start_rotation: 0,
+            initial_fraction: 0.1,
+            rate_per_rotation: 0.15,
+        }),
+        ..base
+    };
+    let (_, grew) = run(&growing, &AnalysisParams::default());
+    assert!(grew.growth.unwrap().ratio > 5.0, "{:?}", grew.growth);
+    assert_eq!(grew.washboard, Some(true));
+}

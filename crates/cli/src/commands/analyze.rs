@@ -96,6 +96,12 @@ pub(crate) struct SessionSummary {
     pub(crate) bed_density_kg_m2: Option<f64>,
     pub(crate) saturated_amplitude_m: Option<f64>,
     pub(crate) saturated_wavelength_m: Option<f64>,
+    /// The session's verdict: a line above the bed's own background in the
+    /// last rotation that also grew over the session (see the analysis
+    /// crate's `SessionAnalysis::washboard`).
+    pub(crate) washboard: Option<bool>,
+    /// The strongest band line's growth, last rotation over first.
+    pub(crate) growth_ratio: Option<f64>,
     pub(crate) onset: Option<OnsetSummary>,
     pub(crate) events: Vec<EventRow>,
 }
@@ -245,11 +251,13 @@ pub(crate) fn compute(
         (!values.is_empty()).then(|| values.iter().sum::<f64>() / values.len() as f64)
     };
     // No pattern in a rotation counts as zero amplitude: below v_c the
-    // saturated amplitude is zero, not undefined.
+    // saturated amplitude is zero, not undefined. Nor has a session that
+    // never grew a washboard: its lines are the bed's texture.
+    let grew = analysis.washboard != Some(false);
     let saturated_amplitude_m = mean(
         tail.iter()
             .map(|r| {
-                if r.metrics.pattern {
+                if r.metrics.pattern && grew {
                     r.metrics.amplitude_m.unwrap_or(0.0)
                 } else {
                     0.0
@@ -280,6 +288,8 @@ pub(crate) fn compute(
         bed_density_kg_m2: bed_density_kg_m2(session),
         saturated_amplitude_m,
         saturated_wavelength_m,
+        washboard: analysis.washboard,
+        growth_ratio: analysis.growth.map(|g| g.ratio).filter(|r| r.is_finite()),
         onset: analysis.onset.as_ref().map(|o| OnsetSummary {
             rotation: o.rotation,
             alarm_rotation: o.alarm_rotation,
@@ -455,10 +465,12 @@ fn mm(v: Option<f64>) -> String {
 
 fn print_table(summaries: &[SessionSummary]) {
     println!(
-        "{:<32} {:>9} {:>7} {:>7} {:>9} {:>8} {:>10} {:>7} {:>7}",
+        "{:<32} {:>9} {:>7} {:>9} {:>7} {:>7} {:>9} {:>8} {:>10} {:>7} {:>7}",
         "session",
         "rotations",
         "pattern",
+        "washboard",
+        "growth",
         "ripples",
         "lambda mm",
         "amp mm",
@@ -472,12 +484,14 @@ fn print_table(summaries: &[SessionSummary]) {
             .as_ref()
             .map_or("-".into(), |o| o.rotation.to_string());
         let merges = s.events.iter().filter(|e| e.kind == "merge").count();
+        let yes_no = |v: Option<bool>| v.map_or("-", |p| if p { "yes" } else { "no" });
         println!(
-            "{:<32} {:>9} {:>7} {:>7} {:>9} {:>8} {:>10} {:>7} {:>7}",
+            "{:<32} {:>9} {:>7} {:>9} {:>7} {:>7} {:>9} {:>8} {:>10} {:>7} {:>7}",
             truncate(&s.session, 32),
             s.rotations,
-            s.pattern
-                .map_or("-".into(), |p| if p { "yes" } else { "no" }.to_string()),
+            yes_no(s.pattern),
+            yes_no(s.washboard),
+            s.growth_ratio.map_or("-".into(), |g| format!("x{g:.1}")),
             s.ripple_count.map_or("-".into(), |n| n.to_string()),
             mm(s.wavelength_m),
             mm(s.amplitude_m),
