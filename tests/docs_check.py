@@ -18,7 +18,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 README_MAX_LINES = 250
-# The README's first code block, exactly (the commands CI and the lead
+# The README's first code block, exactly (the commands CI and users
 # rely on; change them here and in README.md together).
 README_COMMANDS = [
     "cargo run --release -- run rig-config/emulated.toml -o demo-session --rotations 40 --speedup 8 --force && cargo run --release -- analyze demo-session",
