@@ -649,7 +649,7 @@ fn run_recording(
         rotation_hz: Some(table.rotation_hz),
         wheel_mass_kg: rig.wheel.as_ref().map(|w| w.mass_kg),
         wheel_diameter_m: rig.wheel.as_ref().map(|w| w.diameter_m),
-        gravity_m_s2: None,
+        ..RunParameters::default()
     };
     let mut writer = SessionWriter::create(out, source, run)?;
     let created_offset_s = epoch.elapsed().as_secs_f64();

@@ -44,6 +44,16 @@ pub enum Error {
         message: String,
     },
 
+    /// A row of a spreadsheet (`.xlsx`, `.xls`, `.ods`) that cannot be
+    /// used; rows are numbered as the spreadsheet program shows them.
+    #[error("{path}: sheet `{sheet}`, row {row}: {message}")]
+    BadSheetRow {
+        path: PathBuf,
+        sheet: String,
+        row: usize,
+        message: String,
+    },
+
     /// An input file or an option that is wrong as a whole.
     #[error("{path}: {message}")]
     Invalid { path: PathBuf, message: String },

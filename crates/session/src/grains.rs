@@ -60,18 +60,9 @@ pub fn read_grain_table(path: &Path) -> Result<Vec<GrainRow>> {
         find("mass_kg"),
         find("fixed"),
     );
-    let unit = table.unit;
     let mut out = Vec::with_capacity(table.rows.len());
     for (line, cells) in &table.rows {
-        let bad = |message: String| Error::BadRow {
-            path: path.to_path_buf(),
-            line: *line,
-            message: if unit == "row" {
-                format!("row {line}: {message}")
-            } else {
-                message
-            },
-        };
+        let bad = |message: String| table.place.error(path, *line, message);
         if cells.len() != header.len() {
             return Err(bad(format!(
                 "has {} fields, expected {}",

@@ -1,11 +1,21 @@
 //! Profiles recorded elsewhere, turned into a session.
 //!
-//! Reads comma-, tab- or whitespace-separated text and Parquet. Columns are
-//! chosen by name or 0-based index; positions may be lengths (m, mm) or
-//! angles (deg, rad), heights m or mm. A file without a rotation column is
-//! one rotation; several such files are successive rotations. The import
-//! is all or nothing: the session is built in a temporary directory beside
-//! the target and renamed into place only when complete.
+//! Reads comma-, tab- or whitespace-separated text, Parquet and one sheet
+//! of a spreadsheet (`.xlsx`, `.xls`, `.ods`). Columns are chosen by name
+//! or 0-based index; positions may be lengths (m, mm) or angles (deg,
+//! rad), heights m or mm. A file without a rotation column is one
+//! rotation; several such files are successive rotations.
+//!
+//! Real profilers are not tidy, so each rotation is put on the track the
+//! way the analysis needs it: positions must run one way (or are sorted
+//! on request); positions from one circumference past the first on (a
+//! profiler overshooting its trigger) are dropped; uneven steps (an
+//! encoder-triggered profiler) are resampled onto an even grid. Each such
+//! change is a warning, on the terminal and in the event log. How the run
+//! was made (speed, wheel, bed density) goes into the run parameters.
+//!
+//! The import is all or nothing: the session is built in a temporary
+//! directory beside the target and renamed into place only when complete.
 
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -80,7 +90,9 @@ pub enum HeightUnit {
 
 /// How to read the files. Defaults: columns `rotation` (if present),
 /// `x_m`, `height_m`; positions and heights in metres; circumference
-/// inferred from evenly spaced positions; files numbered 0, 1, 2, ...
+/// inferred from the positions; files numbered 0, 1, 2, ...; the first
+/// sheet of a spreadsheet; positions that turn back refused; nothing
+/// known about the run.
 #[derive(Debug, Clone)]
 pub struct ImportOptions {
     /// `None`: use a column named `rotation` if there is one, else each
@@ -93,6 +105,14 @@ pub struct ImportOptions {
     pub circumference_m: Option<f64>,
     /// Rotation numbers of files that have no rotation column, one per file.
     pub rotations: Option<Vec<u32>>,
+    /// The sheet of spreadsheet files: a sheet's name, else a 0-based
+    /// index. `None`: the first sheet.
+    pub sheet: Option<String>,
+    /// Sort each rotation's positions instead of refusing positions that
+    /// turn back.
+    pub sort: bool,
+    /// How the run was made, for the session's run parameters.
+    pub conditions: RunConditions,
 }
 
 impl Default for ImportOptions {
@@ -105,7 +125,214 @@ impl Default for ImportOptions {
             height_unit: HeightUnit::M,
             circumference_m: None,
             rotations: None,
+            sheet: None,
+            sort: false,
+            conditions: RunConditions::default(),
         }
+    }
+}
+
+/// The wheel width a 3D bed density is multiplied by when no width is
+/// given: the paper's wheel, 20 mm.
+pub const DEFAULT_WHEEL_WIDTH_M: f64 = 0.02;
+
+/// How a run was made, where its files cannot say. Stored in the
+/// session's run parameters, the fields a recorded run fills, so that
+/// `analyze` and its sweep read them the same way. Defaults: nothing
+/// known. A 3D bed density becomes the 2D one (kg/m^2) times the wheel
+/// width, [`DEFAULT_WHEEL_WIDTH_M`] unless given; a rotation rate without
+/// a speed gives the speed as rate times circumference.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct RunConditions {
+    pub speed_m_s: Option<f64>,
+    pub rotation_hz: Option<f64>,
+    pub wheel_mass_kg: Option<f64>,
+    pub wheel_diameter_m: Option<f64>,
+    pub wheel_width_m: Option<f64>,
+    pub bed_density_kg_m2: Option<f64>,
+    pub bed_density_kg_m3: Option<f64>,
+    /// Anything else, kept as given in `[run.meta]`.
+    pub meta: Vec<MetaEntry>,
+}
+
+/// One `KEY=VALUE` of `--meta`. The value is stored as an integer, a
+/// float or a boolean where it reads as one, else as text.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MetaEntry {
+    pub key: String,
+    pub value: toml::Value,
+}
+
+impl FromStr for MetaEntry {
+    type Err = String;
+
+    fn from_str(s: &str) -> std::result::Result<Self, Self::Err> {
+        let Some((key, value)) = s.split_once('=') else {
+            return Err(format!("`{s}` is not KEY=VALUE"));
+        };
+        let (key, value) = (key.trim(), value.trim());
+        if key.is_empty() {
+            return Err(format!("`{s}` has an empty key"));
+        }
+        let value = if let Ok(i) = value.parse::<i64>() {
+            toml::Value::Integer(i)
+        } else if let Some(f) = value.parse::<f64>().ok().filter(|f| f.is_finite()) {
+            toml::Value::Float(f)
+        } else if let Ok(b) = value.parse::<bool>() {
+            toml::Value::Boolean(b)
+        } else {
+            toml::Value::String(value.to_string())
+        };
+        Ok(MetaEntry {
+            key: key.to_string(),
+            value,
+        })
+    }
+}
+
+/// Run parameters with a flag of their own, which `--meta` must not
+/// shadow: the flag, or `None` for those an import cannot set.
+const RUN_FIELDS: [(&str, Option<&str>); 10] = [
+    ("circumference_m", Some("--circumference-m")),
+    ("speed_m_s", Some("--speed-m-s")),
+    ("rotation_hz", Some("--rotation-hz")),
+    ("wheel_mass_kg", Some("--wheel-mass-kg")),
+    ("wheel_diameter_m", Some("--wheel-diameter-m")),
+    ("wheel_width_m", Some("--wheel-width-m")),
+    ("bed_density_kg_m2", Some("--bed-density-kg-m2")),
+    ("bed_density_kg_m3", Some("--bed-density-kg-m3")),
+    ("gravity_m_s2", None),
+    ("meta", None),
+];
+
+impl RunConditions {
+    /// The run parameters of a track of `circumference_m` under these
+    /// conditions; what was derived is said in `notes`. Errors name the
+    /// flag and are reported against `path` (the first input file).
+    fn run_parameters(
+        &self,
+        circumference_m: f64,
+        path: &Path,
+        notes: &mut Vec<Note>,
+    ) -> Result<RunParameters> {
+        let positive = |v: Option<f64>, flag: &str| match v {
+            Some(x) if !(x.is_finite() && x > 0.0) => Err(Error::invalid(
+                path,
+                format!("{flag} {x} must be a finite number > 0"),
+            )),
+            _ => Ok(v),
+        };
+        let mut speed_m_s = positive(self.speed_m_s, "--speed-m-s")?;
+        let rotation_hz = positive(self.rotation_hz, "--rotation-hz")?;
+        let wheel_mass_kg = positive(self.wheel_mass_kg, "--wheel-mass-kg")?;
+        let wheel_diameter_m = positive(self.wheel_diameter_m, "--wheel-diameter-m")?;
+        let wheel_width_m = positive(self.wheel_width_m, "--wheel-width-m")?;
+        let kg_m2 = positive(self.bed_density_kg_m2, "--bed-density-kg-m2")?;
+        let kg_m3 = positive(self.bed_density_kg_m3, "--bed-density-kg-m3")?;
+        let bed_density_kg_m2 = match (kg_m2, kg_m3) {
+            (Some(_), Some(_)) => {
+                return Err(Error::invalid(
+                    path,
+                    "give the bed density once: --bed-density-kg-m2 (2D, per area of the side view) or --bed-density-kg-m3 (3D)",
+                ));
+            }
+            (Some(r), None) => Some(r),
+            (None, Some(r3)) => {
+                let width_m = wheel_width_m.unwrap_or(DEFAULT_WHEEL_WIDTH_M);
+                let r = r3 * width_m;
+                notes.push(Note::info(format!(
+                    "2D bed density {r:.4} kg/m^2 = {r3} kg/m^3 times the wheel width {:.1} mm{}",
+                    width_m * 1e3,
+                    if wheel_width_m.is_none() {
+                        " (the paper's; give --wheel-width-m to set it)"
+                    } else {
+                        ""
+                    }
+                )));
+                Some(r)
+            }
+            (None, None) => None,
+        };
+        if speed_m_s.is_none()
+            && let Some(f) = rotation_hz
+        {
+            let v = f * circumference_m;
+            notes.push(Note::info(format!(
+                "speed {v:.4} m/s = {f} rotations per second times the circumference {circumference_m:.6} m"
+            )));
+            speed_m_s = Some(v);
+        }
+        let mut meta = std::collections::BTreeMap::new();
+        for entry in &self.meta {
+            if let Some((_, flag)) = RUN_FIELDS.iter().find(|(k, _)| *k == entry.key) {
+                return Err(Error::invalid(
+                    path,
+                    match flag {
+                        Some(flag) => format!(
+                            "--meta {}: a run parameter of its own; give it with {flag}",
+                            entry.key
+                        ),
+                        None => format!(
+                            "--meta {}: the name of a run parameter; choose another key",
+                            entry.key
+                        ),
+                    },
+                ));
+            }
+            if meta
+                .insert(entry.key.clone(), entry.value.clone())
+                .is_some()
+            {
+                return Err(Error::invalid(
+                    path,
+                    format!("--meta {} is given twice", entry.key),
+                ));
+            }
+        }
+        Ok(RunParameters {
+            circumference_m,
+            speed_m_s,
+            rotation_hz,
+            wheel_mass_kg,
+            wheel_diameter_m,
+            gravity_m_s2: None,
+            wheel_width_m,
+            bed_density_kg_m2,
+            bed_density_kg_m3: kg_m3,
+            meta,
+        })
+    }
+}
+
+/// Something the import decided on its own (an inferred circumference,
+/// resampled positions, a dropped overlap): said to the user and kept in
+/// the session's event log.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Note {
+    /// [`EventKind::Info`] or [`EventKind::Warning`].
+    pub kind: EventKind,
+    /// The rotation it concerns, where it is one.
+    pub rotation: Option<u32>,
+    pub message: String,
+}
+
+impl Note {
+    fn info(message: String) -> Self {
+        Note {
+            kind: EventKind::Info,
+            rotation: None,
+            message,
+        }
+    }
+}
+
+impl fmt::Display for Note {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let label = match self.kind {
+            EventKind::Warning => "warning",
+            _ => "note",
+        };
+        write!(f, "{label}: {}", self.message)
     }
 }
 
@@ -114,9 +341,10 @@ impl Default for ImportOptions {
 pub struct Imported {
     pub rotations: Vec<Rotation>,
     pub circumference_m: f64,
-    /// What the import decided on its own (an inferred circumference),
-    /// said to the user and kept in the event log.
-    pub notes: Vec<String>,
+    /// The run parameters the session gets.
+    pub run: RunParameters,
+    /// What the import decided on its own, in the order it happened.
+    pub notes: Vec<Note>,
 }
 
 /// One sample read from a file, with where it came from.
@@ -131,8 +359,48 @@ struct FileSamples {
     path: PathBuf,
     /// Whether the file had a rotation column.
     has_rotation: bool,
+    place: Place,
     samples: Vec<Sample>,
 }
+
+/// A position (the file's unit, then metres), a height and its line.
+#[derive(Debug, Clone, Copy)]
+struct Point {
+    x: f64,
+    h: f64,
+    line: usize,
+}
+
+/// How a rotation's positions were put in increasing order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Order {
+    AsGiven,
+    Reversed,
+    Sorted,
+}
+
+/// A rotation's samples in increasing position, in the file's unit.
+struct Ordered {
+    number: u32,
+    file: usize,
+    points: Vec<Point>,
+    order: Order,
+}
+
+/// What building a rotation changed.
+#[derive(Debug, Clone, Copy, Default)]
+struct Fixes {
+    /// Metres past one circumference from the first position, and the
+    /// number of samples dropped there.
+    overlap: Option<(f64, usize)>,
+    /// Smallest and largest step (m), and the even grid's size.
+    resampled: Option<(f64, f64, usize)>,
+}
+
+/// A rotation may run this far (as a fraction of the circumference) past
+/// one circumference from its first position; more is not an overlap but
+/// a second rotation or a wrong circumference.
+pub const MAX_OVERLAP_FRACTION: f64 = 0.05;
 
 /// Reads every file and builds the rotations, checking everything.
 pub fn read_files(files: &[PathBuf], opts: &ImportOptions) -> Result<Imported> {
@@ -151,6 +419,14 @@ pub fn read_files(files: &[PathBuf], opts: &ImportOptions) -> Result<Imported> {
         return Err(Error::invalid(
             first,
             "positions given as angles need --circumference-m: the track length cannot be inferred from angles",
+        ));
+    }
+    if let Some(sheet) = &opts.sheet
+        && !files.iter().any(|f| crate::sheet::has_sheet_extension(f))
+    {
+        return Err(Error::invalid(
+            first,
+            format!("--sheet {sheet}: none of the files is a spreadsheet (.xlsx, .xlsm, .xlsb, .xls, .ods)"),
         ));
     }
     let read: Vec<FileSamples> = files
@@ -208,107 +484,397 @@ pub fn read_files(files: &[PathBuf], opts: &ImportOptions) -> Result<Imported> {
     for pair in groups.windows(2) {
         let ((a, _, _), (b, fb, members)) = (&pair[0], &pair[1]);
         if b <= a {
-            return Err(Error::BadRow {
-                path: read[*fb].path.clone(),
-                line: members[0].line,
-                message: format!(
+            let file = &read[*fb];
+            return Err(file.place.error(
+                &file.path,
+                members[0].line,
+                format!(
                     "rotation {b} comes after rotation {a}: rotations must be in increasing order, each in one block"
                 ),
-            });
+            ));
         }
     }
+    let ordered: Vec<Ordered> = groups
+        .iter()
+        .map(|(n, fi, members)| order_positions(*n, *fi, &read[*fi], members, opts.sort))
+        .collect::<Result<_>>()?;
 
     let mut notes = Vec::new();
     let circumference_m = match opts.circumference_m {
         Some(c) => c,
         None => {
-            let (c, n, dx) = infer_circumference(&groups, &read)?;
-            let (c, dx) = (
-                inferred_in_m(c, opts.x_unit),
-                inferred_in_m(dx, opts.x_unit),
-            );
-            notes.push(format!(
-                "circumference {c:.6} m inferred from {n} evenly spaced positions {:.4} mm apart (give --circumference-m to set it)",
-                dx * 1e3
-            ));
+            let inferred = infer_circumference(&ordered, &read)?;
+            let m = |v: f64| inferred_in_m(v, opts.x_unit);
+            let c = m(inferred.circumference);
+            notes.push(Note::info(if inferred.even {
+                format!(
+                    "circumference {c:.6} m inferred from {} evenly spaced positions {:.4} mm apart (give --circumference-m to set it)",
+                    inferred.samples,
+                    m(inferred.median_step) * 1e3
+                )
+            } else {
+                format!(
+                    "circumference {c:.6} m inferred from rotation {}: the span of its {} positions plus their median step {:.4} mm (give --circumference-m to set it)",
+                    inferred.rotation,
+                    inferred.samples,
+                    m(inferred.median_step) * 1e3
+                )
+            }));
             c
         }
     };
 
-    let rotations = groups
-        .iter()
-        .map(|(n, fi, members)| build_rotation(*n, &read[*fi].path, members, opts, circumference_m))
-        .collect::<Result<Vec<_>>>()?;
+    let mut rotations = Vec::with_capacity(ordered.len());
+    let mut fixes = Vec::with_capacity(ordered.len());
+    for o in &ordered {
+        let file = &read[o.file];
+        let (r, f) = build_rotation(o, file, opts.x_unit, circumference_m)?;
+        rotations.push(r);
+        fixes.push(f);
+    }
+    notes.extend(fix_notes(&ordered, &fixes, &read, circumference_m));
+    let run = opts
+        .conditions
+        .run_parameters(circumference_m, first, &mut notes)?;
     Ok(Imported {
         rotations,
         circumference_m,
+        run,
         notes,
     })
 }
 
-fn build_rotation(
+/// A rotation's samples in increasing position: as given when they
+/// increase, reversed when they all decrease, sorted when `sort` is set;
+/// anything else is refused at the line where the positions turn back.
+fn order_positions(
     number: u32,
-    path: &Path,
+    file_index: usize,
+    file: &FileSamples,
     members: &[&Sample],
-    opts: &ImportOptions,
-    circumference_m: f64,
-) -> Result<Rotation> {
-    let mut points: Vec<(f64, f64, usize)> = members
+    sort: bool,
+) -> Result<Ordered> {
+    let mut points: Vec<Point> = members
         .iter()
-        .map(|s| (opts.x_unit.to_m(s.x, circumference_m), s.height_m, s.line))
+        .map(|s| Point {
+            x: s.x,
+            h: s.height_m,
+            line: s.line,
+        })
         .collect();
-    let min = points.iter().map(|p| p.0).fold(f64::INFINITY, f64::min);
-    let (max, max_line) = points
-        .iter()
-        .map(|p| (p.0, p.2))
-        .fold((f64::NEG_INFINITY, 0), |a, b| if b.0 > a.0 { b } else { a });
-    // Positions may start anywhere on the track, but a rotation covers at
-    // most one circumference: more would put two samples on one spot.
-    if max - min >= circumference_m * (1.0 - 1e-9) && members.len() > 1 {
-        return Err(Error::BadRow {
-            path: path.to_path_buf(),
-            line: max_line,
-            message: format!(
-                "rotation {number}: positions span {:.6} m, at least one circumference ({circumference_m:.6} m)",
-                max - min
-            ),
-        });
-    }
-    for p in &mut points {
-        p.0 = p.0.rem_euclid(circumference_m);
-    }
-    points.sort_by(|a, b| a.0.total_cmp(&b.0));
-    if let Some(w) = points.windows(2).find(|w| w[0].0 == w[1].0) {
-        return Err(Error::BadRow {
-            path: path.to_path_buf(),
-            line: w[1].2,
-            message: format!(
-                "rotation {number}: position {} m repeats the one on line {}",
-                w[1].0, w[0].2
-            ),
-        });
-    }
-    Ok(Rotation {
-        rotation: number,
-        profile: BedProfile {
-            x_m: points.iter().map(|p| p.0).collect(),
-            height_m: points.iter().map(|p| p.1).collect(),
-        },
-        ..Rotation::default()
+    let increasing = points.windows(2).all(|w| w[1].x > w[0].x);
+    let order = if increasing {
+        Order::AsGiven
+    } else if points.windows(2).all(|w| w[1].x < w[0].x) {
+        points.reverse();
+        Order::Reversed
+    } else if sort {
+        // Stable, so repeated positions keep their order and are named
+        // with both lines below.
+        points.sort_by(|a, b| a.x.total_cmp(&b.x));
+        Order::Sorted
+    } else {
+        let up = points[1].x > points[0].x;
+        let noun = file.place.noun();
+        let bad = points
+            .windows(2)
+            .find(|w| w[1].x == w[0].x || (w[1].x > w[0].x) != up)
+            .unwrap_or(&points[0..2]);
+        let message = if bad[1].x == bad[0].x {
+            format!(
+                "rotation {number}: position {} repeats the one on {noun} {}",
+                bad[1].x, bad[0].line
+            )
+        } else {
+            format!(
+                "rotation {number}: position {} after {} on {noun} {} turns back: positions must run one way along a rotation (give --sort to sort them)",
+                bad[1].x, bad[0].x, bad[0].line
+            )
+        };
+        return Err(file.place.error(&file.path, bad[1].line, message));
+    };
+    Ok(Ordered {
+        number,
+        file: file_index,
+        points,
+        order,
     })
 }
 
-/// The circumference implied by evenly spaced positions: N samples a
-/// spacing dx apart cover N dx. Every rotation must agree.
-fn infer_circumference(
-    groups: &[(u32, usize, Vec<&Sample>)],
+/// Positions on the track, wrapped into one circumference and in
+/// increasing order, with the overlap past one circumference dropped and
+/// uneven steps resampled onto an even grid.
+fn build_rotation(
+    o: &Ordered,
+    file: &FileSamples,
+    x_unit: PositionUnit,
+    circumference_m: f64,
+) -> Result<(Rotation, Fixes)> {
+    let c = circumference_m;
+    let number = o.number;
+    let mut points: Vec<Point> = o
+        .points
+        .iter()
+        .map(|p| Point {
+            x: x_unit.to_m(p.x, c),
+            ..*p
+        })
+        .collect();
+    let mut fixes = Fixes::default();
+    // A profiler that runs on past its trigger writes the start of the
+    // track again: the samples from one circumference after the first on
+    // are the overlap. (The tolerance keeps a last sample a rounding error
+    // short of it.)
+    let (x_first, x_last) = (points[0].x, points[points.len() - 1].x);
+    let limit = x_first + c * (1.0 - 1e-9);
+    if let Some(keep) = points.iter().position(|p| p.x >= limit) {
+        let past_m = (x_last - x_first - c).max(0.0);
+        if past_m > MAX_OVERLAP_FRACTION * c {
+            return Err(file.place.error(
+                &file.path,
+                points[points.len() - 1].line,
+                format!(
+                    "rotation {number}: positions span {:.6} m, {:.1} mm more than one circumference ({c:.6} m): more than {:.0} % of a circumference is not an overlap; is this several rotations (give a rotation column) or the wrong --circumference-m?",
+                    x_last - x_first,
+                    past_m * 1e3,
+                    MAX_OVERLAP_FRACTION * 100.0
+                ),
+            ));
+        }
+        fixes.overlap = Some((past_m, points.len() - keep));
+        points.truncate(keep);
+    }
+    for p in &mut points {
+        p.x = p.x.rem_euclid(c);
+        // rem_euclid of a tiny negative number rounds to c itself.
+        if p.x >= c {
+            p.x = 0.0;
+        }
+    }
+    points.sort_by(|a, b| a.x.total_cmp(&b.x));
+    if let Some(w) = points.windows(2).find(|w| w[0].x == w[1].x) {
+        return Err(file.place.error(
+            &file.path,
+            w[1].line,
+            format!(
+                "rotation {number}: position {} m repeats the one on {} {}",
+                w[1].x,
+                file.place.noun(),
+                w[0].line
+            ),
+        ));
+    }
+    let n = points.len();
+    let x_m: Vec<f64> = points.iter().map(|p| p.x).collect();
+    let h: Vec<f64> = points.iter().map(|p| p.h).collect();
+    let profile = match even_steps(&x_m, c) {
+        Ok(()) => BedProfile {
+            x_m,
+            height_m: h,
+        },
+        Err((min, max)) => {
+            fixes.resampled = Some((min, max, n));
+            BedProfile {
+                x_m: (0..n).map(|i| i as f64 * c / n as f64).collect(),
+                height_m: resample_periodic(&x_m, &h, c, n),
+            }
+        }
+    };
+    Ok((
+        Rotation {
+            rotation: number,
+            profile,
+            ..Rotation::default()
+        },
+        fixes,
+    ))
+}
+
+/// Whether increasing positions in `[0, c)` step evenly round the track,
+/// the step from the last back to the first included; if not, the
+/// smallest and largest step.
+fn even_steps(x_m: &[f64], c: f64) -> std::result::Result<(), (f64, f64)> {
+    let n = x_m.len();
+    if n < 2 {
+        return Ok(());
+    }
+    let dx = c / n as f64;
+    let steps = x_m
+        .windows(2)
+        .map(|w| w[1] - w[0])
+        .chain(std::iter::once(x_m[0] + c - x_m[n - 1]));
+    let (mut min, mut max) = (f64::INFINITY, f64::NEG_INFINITY);
+    for s in steps {
+        min = min.min(s);
+        max = max.max(s);
+    }
+    // Positions printed with a few digits are not exactly even.
+    let tolerance = 1e-3 * dx;
+    if (min - dx).abs() <= tolerance && (max - dx).abs() <= tolerance {
+        Ok(())
+    } else {
+        Err((min, max))
+    }
+}
+
+/// Heights at `x_i = i c / n` by linear interpolation between the
+/// samples at increasing positions `x_m` in `[0, c)`, periodically: a
+/// grid point before the first sample or after the last lies between the
+/// last and the first one round the track.
+pub fn resample_periodic(x_m: &[f64], height_m: &[f64], c: f64, n: usize) -> Vec<f64> {
+    let m = x_m.len().min(height_m.len());
+    if m == 0 {
+        return vec![0.0; n];
+    }
+    let mut j = 0usize;
+    (0..n)
+        .map(|i| {
+            let x = i as f64 * c / n as f64;
+            while j + 1 < m && x_m[j + 1] <= x {
+                j += 1;
+            }
+            // The samples either side of x, the right one round the track
+            // when x is past the last sample or before the first.
+            let (lo, hi, x_lo, x_hi, xq) = if x < x_m[0] {
+                (m - 1, 0, x_m[m - 1] - c, x_m[0], x)
+            } else if j + 1 < m {
+                (j, j + 1, x_m[j], x_m[j + 1], x)
+            } else {
+                (m - 1, 0, x_m[m - 1], x_m[0] + c, x)
+            };
+            let f = if x_hi > x_lo {
+                ((xq - x_lo) / (x_hi - x_lo)).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            height_m[lo] + (height_m[hi] - height_m[lo]) * f
+        })
+        .collect()
+}
+
+/// The warnings and notes on what building the rotations changed, one of
+/// each kind per file.
+fn fix_notes(
+    ordered: &[Ordered],
+    fixes: &[Fixes],
     read: &[FileSamples],
-) -> Result<(f64, usize, f64)> {
-    let mut found: Option<(f64, usize, f64)> = None;
-    for (n, fi, members) in groups {
-        let path = &read[*fi].path;
-        let mut xs: Vec<(f64, usize)> = members.iter().map(|s| (s.x, s.line)).collect();
-        xs.sort_by(|a, b| a.0.total_cmp(&b.0));
+    circumference_m: f64,
+) -> Vec<Note> {
+    let mut notes = Vec::new();
+    for (fi, file) in read.iter().enumerate() {
+        let of_file: Vec<(&Ordered, &Fixes)> = ordered
+            .iter()
+            .zip(fixes)
+            .filter(|(o, _)| o.file == fi)
+            .collect();
+        let path = file.path.display();
+        let which = |numbers: &[u32]| match numbers {
+            [one] => format!("rotation {one}"),
+            [first, .., last] => format!("{} rotations ({first} to {last})", numbers.len()),
+            [] => String::new(),
+        };
+        let single = |numbers: &[u32]| (numbers.len() == 1).then(|| numbers[0]);
+        let mut note = |kind, numbers: &[u32], message: String| {
+            notes.push(Note {
+                kind,
+                rotation: single(numbers),
+                message,
+            });
+        };
+        for (order, what) in [
+            (Order::Reversed, "positions decrease along the file; read in reverse"),
+            (Order::Sorted, "positions sorted into increasing order (--sort)"),
+        ] {
+            let numbers: Vec<u32> = of_file
+                .iter()
+                .filter(|(o, _)| o.order == order)
+                .map(|(o, _)| o.number)
+                .collect();
+            if !numbers.is_empty() {
+                note(
+                    EventKind::Info,
+                    &numbers,
+                    format!("{path}: {}: {what}", which(&numbers)),
+                );
+            }
+        }
+        let overlaps: Vec<(u32, f64, usize)> = of_file
+            .iter()
+            .filter_map(|(o, f)| f.overlap.map(|(m, k)| (o.number, m, k)))
+            .collect();
+        if !overlaps.is_empty() {
+            let numbers: Vec<u32> = overlaps.iter().map(|o| o.0).collect();
+            let max_mm = overlaps.iter().map(|o| o.1).fold(0.0, f64::max) * 1e3;
+            let samples: usize = overlaps.iter().map(|o| o.2).sum();
+            let amount = if overlaps.len() == 1 {
+                format!("by {max_mm:.3} mm ({samples} samples)")
+            } else {
+                format!("by up to {max_mm:.3} mm ({samples} samples in all)")
+            };
+            note(
+                EventKind::Warning,
+                &numbers,
+                format!(
+                    "{path}: {}: positions run past one circumference ({:.3} mm) from the first one {amount}; that overlap repeats the start of the track and is dropped",
+                    which(&numbers),
+                    circumference_m * 1e3
+                ),
+            );
+        }
+        let resampled: Vec<(u32, f64, f64, usize)> = of_file
+            .iter()
+            .filter_map(|(o, f)| f.resampled.map(|(lo, hi, n)| (o.number, lo, hi, n)))
+            .collect();
+        if !resampled.is_empty() {
+            let numbers: Vec<u32> = resampled.iter().map(|r| r.0).collect();
+            let min = resampled.iter().map(|r| r.1).fold(f64::INFINITY, f64::min);
+            let max = resampled.iter().map(|r| r.2).fold(f64::NEG_INFINITY, f64::max);
+            let (n_lo, n_hi) = resampled
+                .iter()
+                .fold((usize::MAX, 0), |(lo, hi), r| (lo.min(r.3), hi.max(r.3)));
+            let grid = if n_lo == n_hi {
+                format!(
+                    "{n_lo} even positions {:.4} mm apart",
+                    circumference_m / n_lo as f64 * 1e3
+                )
+            } else {
+                format!("{n_lo} to {n_hi} even positions (as many as samples)")
+            };
+            note(
+                EventKind::Warning,
+                &numbers,
+                format!(
+                    "{path}: {}: position steps are uneven (smallest {:.4} mm, largest {:.4} mm); heights resampled by periodic linear interpolation onto {grid}",
+                    which(&numbers),
+                    min * 1e3,
+                    max * 1e3
+                ),
+            );
+        }
+    }
+    notes
+}
+
+/// What the positions of the rotations imply for the circumference.
+struct Inferred {
+    /// In the file's unit.
+    circumference: f64,
+    median_step: f64,
+    samples: usize,
+    rotation: u32,
+    even: bool,
+}
+
+/// The circumference implied by increasing positions: their span plus
+/// their median step (N evenly spaced samples cover N steps; the median
+/// is the step of an encoder that skips or doubles now and then). Every
+/// rotation must agree to within half a step.
+fn infer_circumference(ordered: &[Ordered], read: &[FileSamples]) -> Result<Inferred> {
+    let mut found: Option<Inferred> = None;
+    for o in ordered {
+        let path = &read[o.file].path;
+        let n = o.number;
+        let xs = &o.points;
         if xs.len() < 3 {
             return Err(Error::invalid(
                 path,
@@ -318,35 +884,56 @@ fn infer_circumference(
                 ),
             ));
         }
-        let span = xs[xs.len() - 1].0 - xs[0].0;
-        let dx = span / (xs.len() - 1) as f64;
-        // Positions printed with a few digits are not exactly even.
-        let tolerance = 1e-3 * dx;
-        if let Some(w) = xs
-            .windows(2)
-            .find(|w| ((w[1].0 - w[0].0) - dx).abs() > tolerance)
-        {
-            return Err(Error::BadRow {
-                path: path.clone(),
-                line: w[1].1,
-                message: format!(
-                    "positions are not evenly spaced (step {} instead of {dx}), so the circumference cannot be inferred; give --circumference-m",
-                    w[1].0 - w[0].0
+        let mut steps: Vec<f64> = xs.windows(2).map(|w| w[1].x - w[0].x).collect();
+        steps.sort_by(f64::total_cmp);
+        let k = steps.len();
+        let median = if k % 2 == 1 {
+            steps[k / 2]
+        } else {
+            0.5 * (steps[k / 2 - 1] + steps[k / 2])
+        };
+        let span = xs[xs.len() - 1].x - xs[0].x;
+        let c = span + median;
+        if !(median > 0.0 && c.is_finite()) {
+            return Err(Error::invalid(
+                path,
+                format!(
+                    "rotation {n}: positions give no circumference (span {span}, median step {median}); give --circumference-m"
                 ),
-            });
+            ));
         }
-        let c_native = dx * xs.len() as f64;
-        match found {
-            None => found = Some((c_native, xs.len(), dx)),
-            Some((c, _, _)) if (c - c_native).abs() > 1e-6 * c => {
-                return Err(Error::invalid(
-                    path,
-                    format!(
-                        "rotation {n} implies a circumference of {c_native} but an earlier one {c}; give --circumference-m"
-                    ),
-                ));
+        // Positions printed with a few digits are not exactly even.
+        let even = (steps[0] - median).abs() <= 1e-3 * median
+            && (steps[k - 1] - median).abs() <= 1e-3 * median;
+        match &found {
+            None => {
+                found = Some(Inferred {
+                    circumference: c,
+                    median_step: median,
+                    samples: xs.len(),
+                    rotation: n,
+                    even,
+                });
             }
-            Some(_) => {}
+            Some(f) => {
+                let tolerance = if f.even && even {
+                    1e-6 * f.circumference
+                } else {
+                    0.5 * f.median_step
+                };
+                if (f.circumference - c).abs() > tolerance {
+                    return Err(Error::invalid(
+                        path,
+                        format!(
+                            "rotation {n} implies a circumference of {c} but rotation {} one of {}; give --circumference-m",
+                            f.rotation, f.circumference
+                        ),
+                    ));
+                }
+                if let Some(f) = found.as_mut() {
+                    f.even &= even;
+                }
+            }
         }
     }
     // The positions are in the file's unit; only lengths are inferred.
@@ -362,12 +949,22 @@ fn inferred_in_m(value: f64, unit: PositionUnit) -> f64 {
 }
 
 fn read_file(path: &Path, opts: &ImportOptions) -> Result<FileSamples> {
-    read_raw_table(path)?.samples(path, opts)
+    read_table(path, opts.sheet.as_deref())?.samples(path, opts)
 }
 
-/// Reads a delimited text or Parquet file into text cells.
+/// Reads a delimited text, Parquet or spreadsheet file (its first sheet)
+/// into text cells.
 pub(crate) fn read_raw_table(path: &Path) -> Result<RawTable> {
+    read_table(path, None)
+}
+
+/// Reads a file into text cells; `sheet` chooses the sheet of a
+/// spreadsheet and is ignored for other files.
+fn read_table(path: &Path, sheet: Option<&str>) -> Result<RawTable> {
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    if crate::sheet::is_sheet(path, &bytes) {
+        return crate::sheet::sheet_table(path, bytes, sheet);
+    }
     let is_parquet = bytes.starts_with(b"PAR1")
         || path
             .extension()
@@ -380,7 +977,7 @@ pub(crate) fn read_raw_table(path: &Path) -> Result<RawTable> {
             Error::invalid(
                 path,
                 format!(
-                    "is not UTF-8 text (byte {}); is it a Parquet file?",
+                    "is not UTF-8 text (byte {}); is it a Parquet file, or a spreadsheet without its .xlsx, .xls or .ods name?",
                     e.utf8_error().valid_up_to()
                 ),
             )
@@ -395,8 +992,52 @@ pub(crate) struct RawTable {
     pub(crate) header: Option<Vec<String>>,
     /// (1-based line or row number, cells)
     pub(crate) rows: Vec<(usize, Vec<String>)>,
-    /// "line" for text, "row" for Parquet.
-    pub(crate) unit: &'static str,
+    /// What the numbers in `rows` count.
+    pub(crate) place: Place,
+}
+
+/// What a row number counts, which decides how a bad row is named.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub(crate) enum Place {
+    /// Lines of a text file (comments and blank lines included).
+    Line,
+    /// Rows of a Parquet table, from 1.
+    Row,
+    /// Rows of the named sheet, as the spreadsheet program shows them.
+    Sheet(String),
+}
+
+impl Place {
+    /// The word for one of the numbers in messages.
+    pub(crate) fn noun(&self) -> &'static str {
+        match self {
+            Place::Line => "line",
+            Place::Row | Place::Sheet(_) => "row",
+        }
+    }
+
+    /// The error for a bad row `line` of `path`.
+    pub(crate) fn error(&self, path: &Path, line: usize, message: impl Into<String>) -> Error {
+        let message = message.into();
+        match self {
+            Place::Line => Error::BadRow {
+                path: path.to_path_buf(),
+                line,
+                message,
+            },
+            Place::Row => Error::BadRow {
+                path: path.to_path_buf(),
+                line,
+                message: format!("row {line}: {message}"),
+            },
+            Place::Sheet(sheet) => Error::BadSheetRow {
+                path: path.to_path_buf(),
+                sheet: sheet.clone(),
+                row: line,
+                message,
+            },
+        }
+    }
 }
 
 #[derive(Clone, Copy)]
@@ -456,7 +1097,7 @@ fn text_table(path: &Path, text: &str) -> Result<RawTable> {
     Ok(RawTable {
         header,
         rows,
-        unit: "line",
+        place: Place::Line,
     })
 }
 
@@ -519,7 +1160,7 @@ fn parquet_table(path: &Path) -> Result<RawTable> {
     Ok(RawTable {
         header: Some(header),
         rows,
-        unit: "row",
+        place: Place::Row,
     })
 }
 
@@ -572,16 +1213,7 @@ impl RawTable {
                 .and_then(|hd| hd.iter().position(|n| n == "rotation")),
         };
         let width = self.header.as_ref().map(Vec::len);
-        let unit = self.unit;
-        let bad = |line: usize, message: String| Error::BadRow {
-            path: path.to_path_buf(),
-            line,
-            message: if unit == "row" {
-                format!("row {line}: {message}")
-            } else {
-                message
-            },
-        };
+        let bad = |line: usize, message: String| self.place.error(path, line, message);
         let column_name = |i: usize| match &self.header {
             Some(hd) => format!("`{}`", hd[i]),
             None => format!("#{i}"),
@@ -642,6 +1274,7 @@ impl RawTable {
         Ok(FileSamples {
             path: path.to_path_buf(),
             has_rotation: rotation.is_some(),
+            place: self.place.clone(),
             samples,
         })
     }
@@ -708,6 +1341,12 @@ fn write_staged(
     if let Some(c) = &opts.rotation_col {
         description.insert("rotation_col".into(), col(c));
     }
+    if let Some(sheet) = &opts.sheet {
+        description.insert("sheet".into(), sheet.clone().into());
+    }
+    if opts.sort {
+        description.insert("sort".into(), true.into());
+    }
     description.insert("x_col".into(), col(&opts.x_col));
     description.insert("height_col".into(), col(&opts.height_col));
     description.insert(
@@ -723,16 +1362,459 @@ fn write_staged(
         name: names.join(", "),
         description,
     };
-    let run = RunParameters {
-        circumference_m: imported.circumference_m,
-        ..RunParameters::default()
-    };
-    let mut writer = SessionWriter::create(staging, source, run)?;
+    let mut writer = SessionWriter::create(staging, source, imported.run.clone())?;
     for note in &imported.notes {
-        writer.log(Event::now(EventKind::Info, note.clone()))?;
+        let event = Event::now(note.kind, note.message.clone());
+        writer.log(match note.rotation {
+            Some(r) => event.at_rotation(r),
+            None => event,
+        })?;
     }
     for r in &imported.rotations {
         writer.append(r)?;
     }
     writer.finish(Status::Complete)
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+
+    fn fixture(name: &str) -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../fixtures/import")
+            .join(name)
+    }
+
+    /// Writes `rows` ("x,h" per line) under a `position_mm,height_mm`
+    /// header and returns the file.
+    fn csv(dir: &Path, name: &str, rows: &[(f64, f64)]) -> PathBuf {
+        let mut text = String::from("position_mm,height_mm\n");
+        for (x, h) in rows {
+            text.push_str(&format!("{x},{h}\n"));
+        }
+        let path = dir.join(name);
+        std::fs::write(&path, text).unwrap();
+        path
+    }
+
+    fn mm_options(circumference_m: Option<f64>) -> ImportOptions {
+        ImportOptions {
+            x_col: ColumnRef::Name("position_mm".into()),
+            height_col: ColumnRef::Name("height_mm".into()),
+            x_unit: PositionUnit::Mm,
+            height_unit: HeightUnit::Mm,
+            circumference_m,
+            ..ImportOptions::default()
+        }
+    }
+
+    /// Positions of an encoder whose steps alternate 0.26 and 0.39 mm,
+    /// `pairs` of them from 0, in hundredths of a mm made exact.
+    fn alternating_mm(pairs: usize) -> Vec<f64> {
+        (0..pairs)
+            .flat_map(|k| [65 * k, 65 * k + 26])
+            .map(|h| h as f64 / 100.0)
+            .collect()
+    }
+
+    #[test]
+    fn alternating_steps_are_resampled_reproducing_a_linear_profile() {
+        let tmp = tempfile::tempdir().unwrap();
+        // 100 pairs of steps: 200 samples on a 65 mm track, the last at
+        // 64.61 mm, 0.39 mm short of the first one round the track.
+        let height_mm = |x: f64| 2.0 + 0.1 * x;
+        let rows: Vec<(f64, f64)> = alternating_mm(100)
+            .into_iter()
+            .map(|x| (x, height_mm(x)))
+            .collect();
+        let f = csv(tmp.path(), "enc.csv", &rows);
+        let imported = read_files(&[f], &mm_options(Some(0.065))).unwrap();
+        let p = &imported.rotations[0].profile;
+        assert_eq!(p.x_m.len(), 200, "as many even positions as samples");
+        for (i, (&x, &h)) in p.x_m.iter().zip(&p.height_m).enumerate() {
+            let x_mm = i as f64 * 0.325;
+            assert!((x - x_mm * 1e-3).abs() < 1e-15, "grid x_{i} = {x}");
+            let want_mm = if x_mm <= 64.61 {
+                height_mm(x_mm)
+            } else {
+                // Between the last sample and the first one round the
+                // track (at 65 mm, height 2 mm).
+                let f = (x_mm - 64.61) / 0.39;
+                height_mm(64.61) + (height_mm(0.0) - height_mm(64.61)) * f
+            };
+            assert!(
+                (h - want_mm * 1e-3).abs() < 1e-12,
+                "height at {x_mm} mm: {h} m, want {want_mm} mm"
+            );
+        }
+        let warning = imported
+            .notes
+            .iter()
+            .find(|n| n.message.contains("uneven"))
+            .unwrap();
+        assert_eq!(warning.kind, EventKind::Warning);
+        assert_eq!(warning.rotation, Some(0));
+        assert!(
+            warning.message.contains("smallest 0.2600 mm, largest 0.3900 mm")
+                && warning.message.contains("200 even positions 0.3250 mm apart")
+                && warning.message.contains("enc.csv"),
+            "{}",
+            warning.message
+        );
+    }
+
+    #[test]
+    fn evenly_spaced_positions_are_kept_as_they_are() {
+        let tmp = tempfile::tempdir().unwrap();
+        let rows: Vec<(f64, f64)> = (0..50).map(|i| (0.25 + i as f64, i as f64)).collect();
+        let f = csv(tmp.path(), "even.csv", &rows);
+        let imported = read_files(&[f], &mm_options(Some(0.05))).unwrap();
+        let p = &imported.rotations[0].profile;
+        assert!((p.x_m[3] - 3.25e-3).abs() < 1e-15);
+        assert!((p.height_m[3] - 3e-3).abs() < 1e-15);
+        assert!(imported.notes.is_empty(), "{:?}", imported.notes);
+    }
+
+    #[test]
+    fn the_circumference_is_the_span_plus_the_median_step() {
+        let tmp = tempfile::tempdir().unwrap();
+        // Steps of 1 mm with two skipped samples (steps of 2 mm): span
+        // 50 mm, median step 1 mm, so 51 mm (a mean step would give
+        // 50 + 50/48).
+        let rows: Vec<(f64, f64)> = (0..=50)
+            .filter(|i| *i != 10 && *i != 20)
+            .map(|i| (i as f64, 0.0))
+            .collect();
+        let f = csv(tmp.path(), "gaps.csv", &rows);
+        let imported = read_files(&[f], &mm_options(None)).unwrap();
+        assert!((imported.circumference_m - 0.051).abs() < 1e-15);
+        let note = &imported.notes[0];
+        assert_eq!(note.kind, EventKind::Info);
+        assert!(
+            note.message.contains("0.051000 m")
+                && note.message.contains("median step 1.0000 mm"),
+            "{}",
+            note.message
+        );
+        // Alternating steps: an odd number of samples has as many steps
+        // of each kind, and the median is their mean.
+        let rows: Vec<(f64, f64)> = alternating_mm(50)
+            .into_iter()
+            .chain([32.5])
+            .map(|x| (x, 0.0))
+            .collect();
+        let f = csv(tmp.path(), "alt.csv", &rows);
+        let imported = read_files(&[f], &mm_options(None)).unwrap();
+        assert!((imported.circumference_m - 0.032825).abs() < 1e-12);
+        // Evenly spaced positions say so, as before.
+        let rows: Vec<(f64, f64)> = (0..40).map(|i| (i as f64 * 0.5, 0.0)).collect();
+        let f = csv(tmp.path(), "even.csv", &rows);
+        let imported = read_files(&[f], &mm_options(None)).unwrap();
+        assert!((imported.circumference_m - 0.02).abs() < 1e-15);
+        assert!(
+            imported.notes[0]
+                .message
+                .contains("from 40 evenly spaced positions 0.5000 mm apart"),
+            "{:?}",
+            imported.notes
+        );
+    }
+
+    #[test]
+    fn an_overlap_past_one_circumference_is_dropped_with_a_warning_saying_how_much() {
+        let tmp = tempfile::tempdir().unwrap();
+        // 0, 0.5, ..., 100.5 mm on a 100 mm track: 100 and 100.5 mm are
+        // the start seen again.
+        let rows: Vec<(f64, f64)> = (0..=201).map(|i| (i as f64 * 0.5, i as f64)).collect();
+        let f = csv(tmp.path(), "over.csv", &rows);
+        let out = tmp.path().join("s");
+        let (_, imported) = import(&[f.clone()], &mm_options(Some(0.1)), &out, false).unwrap();
+        let p = &imported.rotations[0].profile;
+        assert_eq!(p.x_m.len(), 200);
+        assert!((p.x_m[199] - 0.0995).abs() < 1e-15, "the rest kept as it is");
+        assert!((p.height_m[199] - 0.199).abs() < 1e-15);
+        assert_eq!(imported.notes.len(), 1, "evenly spaced: not resampled");
+        let message = &imported.notes[0].message;
+        assert!(
+            message.contains("by 0.500 mm (2 samples)") && message.contains("over.csv"),
+            "{message}"
+        );
+        // In the session's event log, as a warning about rotation 0.
+        let session = crate::store::Session::open(&out).unwrap();
+        let event = session
+            .meta
+            .events
+            .iter()
+            .find(|e| e.message.contains("past one circumference"))
+            .unwrap();
+        assert_eq!(event.kind, EventKind::Warning);
+        assert_eq!(event.rotation, Some(0));
+
+        // Far past one circumference is not an overlap: refused at the
+        // last line (202 rows after the header: line 203 holds 100.5 mm).
+        let e = read_files(&[f], &mm_options(Some(0.09))).unwrap_err();
+        match &e {
+            Error::BadRow { line, message, .. } => {
+                assert_eq!(*line, 203);
+                assert!(message.contains("more than 5 %"), "{message}");
+            }
+            other => panic!("{other}"),
+        }
+    }
+
+    #[test]
+    fn positions_that_turn_back_are_refused_with_their_line_unless_sorted() {
+        let tmp = tempfile::tempdir().unwrap();
+        let mut rows: Vec<(f64, f64)> = (0..20).map(|i| (i as f64, i as f64)).collect();
+        rows.swap(4, 5); // data rows 5 and 6: lines 6 and 7
+        let f = csv(tmp.path(), "swapped.csv", &rows);
+        let e = read_files(&[f.clone()], &mm_options(Some(0.02))).unwrap_err();
+        let text = e.to_string();
+        match &e {
+            Error::BadRow { path, line, .. } => {
+                assert_eq!(path, &f);
+                assert_eq!(*line, 7, "4 after 5 turns back: {text}");
+            }
+            other => panic!("{other}"),
+        }
+        assert!(text.contains("--sort") && text.contains("swapped.csv:7:"), "{text}");
+
+        let opts = ImportOptions {
+            sort: true,
+            ..mm_options(Some(0.02))
+        };
+        let imported = read_files(&[f], &opts).unwrap();
+        let p = &imported.rotations[0].profile;
+        assert!((p.x_m[4] - 0.004).abs() < 1e-15);
+        assert!(
+            (p.height_m[4] - 0.004).abs() < 1e-15,
+            "heights travel with their positions"
+        );
+        assert!(imported.notes.iter().any(|n| n.message.contains("sorted")));
+
+        // Repeated positions are refused even when sorting.
+        rows[5].0 = rows[6].0;
+        let f = csv(tmp.path(), "repeat.csv", &rows);
+        let e = read_files(&[f], &opts).unwrap_err().to_string();
+        assert!(e.contains("repeats"), "{e}");
+
+        // Positions that all decrease are read in reverse.
+        let rows: Vec<(f64, f64)> = (0..20).rev().map(|i| (i as f64, i as f64)).collect();
+        let f = csv(tmp.path(), "backwards.csv", &rows);
+        let imported = read_files(&[f], &mm_options(Some(0.02))).unwrap();
+        assert!((imported.rotations[0].profile.height_m[19] - 0.019).abs() < 1e-15);
+    }
+
+    fn sheet_options(sheet: &str) -> ImportOptions {
+        ImportOptions {
+            x_col: ColumnRef::Name("x_mm".into()),
+            height_col: ColumnRef::Name("height_mm".into()),
+            sheet: Some(sheet.into()),
+            ..mm_options(Some(0.2))
+        }
+    }
+
+    #[test]
+    fn an_xlsx_sheet_is_read_by_name_or_index() {
+        // fixtures/make_speed_scan.py: sheet `profile`, header on row 3 in
+        // columns B and C, x_mm = 10 i, height_mm = 0.5 i.
+        let book = fixture("sheets.xlsx");
+        let by_name = read_files(&[book.clone()], &sheet_options("profile")).unwrap();
+        let p = &by_name.rotations[0].profile;
+        assert_eq!(p.x_m.len(), 20);
+        assert!((p.x_m[3] - 0.03).abs() < 1e-15);
+        assert!((p.height_m[3] - 1.5e-3).abs() < 1e-15);
+        // Sheet 1 is `profile`; column A is index 0, so B and C are 1, 2.
+        let by_index = ImportOptions {
+            x_col: ColumnRef::Index(1),
+            height_col: ColumnRef::Index(2),
+            ..sheet_options("1")
+        };
+        let again = read_files(&[book.clone()], &by_index).unwrap();
+        assert_eq!(again.rotations, by_name.rotations);
+        // The first sheet is the default, and has no such columns.
+        let first = ImportOptions {
+            sheet: None,
+            ..sheet_options("")
+        };
+        let e = read_files(&[book], &first).unwrap_err().to_string();
+        assert!(e.contains("no column `x_mm`"), "{e}");
+    }
+
+    #[test]
+    fn a_missing_sheet_is_refused_naming_the_sheets_there_are() {
+        let book = fixture("sheets.xlsx");
+        let e = read_files(&[book.clone()], &sheet_options("nope"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("sheets.xlsx")
+                && e.contains("no sheet `nope`")
+                && e.contains("`notes`, `profile`, `bad`"),
+            "{e}"
+        );
+        let e = read_files(&[book], &sheet_options("3"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("--sheet 3: the file has 3 sheets"), "{e}");
+        // --sheet on text files only is a mistake worth saying.
+        let e = read_files(&[fixture("ripples.csv")], &sheet_options("profile"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("none of the files is a spreadsheet"), "{e}");
+    }
+
+    #[test]
+    fn a_bad_cell_names_its_sheet_and_row() {
+        let e = read_files(&[fixture("sheets.xlsx")], &sheet_options("bad")).unwrap_err();
+        match &e {
+            Error::BadSheetRow {
+                sheet, row, message, ..
+            } => {
+                assert_eq!(sheet, "bad");
+                assert_eq!(*row, 7);
+                assert!(message.contains("n/a") && message.contains("height_mm"), "{message}");
+            }
+            other => panic!("{other}"),
+        }
+        assert!(
+            e.to_string().contains("sheets.xlsx: sheet `bad`, row 7:"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn the_xlsx_twin_of_a_csv_profile_imports_identically() {
+        let opts = ImportOptions {
+            x_col: ColumnRef::Name("position_mm".into()),
+            height_col: ColumnRef::Name("height_mm".into()),
+            ..mm_options(Some(2.0 * std::f64::consts::PI * 0.48))
+        };
+        let a = read_files(&[fixture("speed-scan/v1.75-p80.csv")], &opts).unwrap();
+        let b = read_files(&[fixture("speed-scan/v1.75-p80.xlsx")], &opts).unwrap();
+        assert_eq!(a.rotations, b.rotations);
+        assert!(a.rotations[0].profile.x_m.len() > 9000);
+        // The same warnings, but for the file's name.
+        let strip = |i: &Imported| -> Vec<String> {
+            i.notes
+                .iter()
+                .map(|n| n.message.split_once(": ").unwrap().1.to_string())
+                .collect()
+        };
+        assert_eq!(strip(&a), strip(&b));
+        assert_eq!(a.notes.len(), 2, "{:?}", a.notes);
+    }
+
+    #[test]
+    fn damaged_spreadsheets_are_errors_not_panics() {
+        let tmp = tempfile::tempdir().unwrap();
+        let bytes = std::fs::read(fixture("sheets.xlsx")).unwrap();
+        let mut cases: Vec<(String, Vec<u8>)> = [0, 1, 4, 30, 100, 1000, bytes.len() / 2, bytes.len() - 1]
+            .iter()
+            .map(|&n| (format!("cut{n}.xlsx"), bytes[..n.min(bytes.len())].to_vec()))
+            .collect();
+        for ext in ["xlsx", "xls", "ods", "xlsb"] {
+            cases.push((format!("noise.{ext}"), (0..4096u32).map(|i| (i * 7919 % 251) as u8).collect()));
+        }
+        let mut flipped = bytes.clone();
+        for i in (200..flipped.len()).step_by(97) {
+            flipped[i] ^= 0x5a;
+        }
+        cases.push(("flipped.xlsx".into(), flipped));
+        for (name, data) in cases {
+            let path = tmp.path().join(&name);
+            std::fs::write(&path, data).unwrap();
+            let e = read_files(&[path], &sheet_options("profile")).unwrap_err();
+            assert!(e.to_string().contains(&name), "{name}: {e}");
+        }
+    }
+
+    #[test]
+    fn run_conditions_round_trip_through_session_toml() {
+        let tmp = tempfile::tempdir().unwrap();
+        let out = tmp.path().join("s");
+        let opts = ImportOptions {
+            conditions: RunConditions {
+                speed_m_s: Some(1.75),
+                wheel_mass_kg: Some(0.45),
+                wheel_diameter_m: Some(0.1),
+                bed_density_kg_m3: Some(1500.0),
+                meta: ["sand=Leighton Buzzard", "humidity_percent=42.5", "passes=80", "dry=true"]
+                    .iter()
+                    .map(|s| s.parse().unwrap())
+                    .collect(),
+                ..RunConditions::default()
+            },
+            ..ImportOptions::default()
+        };
+        let (_, imported) = import(&[fixture("ripples.csv")], &opts, &out, false).unwrap();
+        let run = crate::store::Session::open(&out).unwrap().meta.run;
+        assert_eq!(run, imported.run);
+        assert_eq!(run.speed_m_s, Some(1.75));
+        assert_eq!(run.wheel_mass_kg, Some(0.45));
+        assert_eq!(run.wheel_diameter_m, Some(0.1));
+        assert_eq!(run.bed_density_kg_m3, Some(1500.0));
+        // 1500 kg/m^3 under the paper's 20 mm wheel.
+        assert!((run.bed_density_kg_m2.unwrap() - 30.0).abs() < 1e-12);
+        assert!(imported.notes.iter().any(|n| n.message.contains("the paper's")));
+        assert_eq!(run.meta["sand"], toml::Value::String("Leighton Buzzard".into()));
+        assert_eq!(run.meta["humidity_percent"], toml::Value::Float(42.5));
+        assert_eq!(run.meta["passes"], toml::Value::Integer(80));
+        assert_eq!(run.meta["dry"], toml::Value::Boolean(true));
+        let text = std::fs::read_to_string(out.join("session.toml")).unwrap();
+        assert!(text.contains("speed_m_s = 1.75") && text.contains("[run.meta]"), "{text}");
+
+        // A rotation rate alone gives the speed.
+        let rate = ImportOptions {
+            conditions: RunConditions {
+                rotation_hz: Some(0.5),
+                ..RunConditions::default()
+            },
+            ..ImportOptions::default()
+        };
+        let imported = read_files(&[fixture("ripples.csv")], &rate).unwrap();
+        let c = imported.circumference_m;
+        assert!((imported.run.speed_m_s.unwrap() - 0.5 * c).abs() < 1e-12);
+    }
+
+    #[test]
+    fn bad_run_conditions_are_refused_by_flag() {
+        let refuse = |conditions: RunConditions, want: &str| {
+            let opts = ImportOptions {
+                conditions,
+                ..ImportOptions::default()
+            };
+            let e = read_files(&[fixture("ripples.csv")], &opts)
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains(want), "{e}");
+        };
+        refuse(
+            RunConditions {
+                speed_m_s: Some(-1.0),
+                ..RunConditions::default()
+            },
+            "--speed-m-s -1 must be a finite number > 0",
+        );
+        refuse(
+            RunConditions {
+                bed_density_kg_m2: Some(30.0),
+                bed_density_kg_m3: Some(1500.0),
+                ..RunConditions::default()
+            },
+            "give the bed density once",
+        );
+        let meta = |items: &[&str]| RunConditions {
+            meta: items.iter().map(|s| s.parse().unwrap()).collect(),
+            ..RunConditions::default()
+        };
+        refuse(meta(&["speed_m_s=2"]), "give it with --speed-m-s");
+        refuse(meta(&["a=1", "a=2"]), "--meta a is given twice");
+        assert!("novalue".parse::<MetaEntry>().is_err());
+        assert!("=3".parse::<MetaEntry>().is_err());
+        let e: MetaEntry = "note = a=b ".parse().unwrap();
+        assert_eq!((e.key.as_str(), e.value), ("note", toml::Value::String("a=b".into())));
+    }
 }

@@ -19,6 +19,7 @@ pub mod import;
 pub mod journal;
 pub mod meta;
 pub mod rotation;
+mod sheet;
 pub mod store;
 pub mod summary;
 pub mod tables;

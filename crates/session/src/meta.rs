@@ -98,6 +98,20 @@ pub struct RunParameters {
     /// Gravity, where it is not 9.81 (DEM scenes may set it).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gravity_m_s2: Option<f64>,
+    /// Wheel width across the track.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wheel_width_m: Option<f64>,
+    /// The paper's 2D bed density: the bed's mass per unit area of its
+    /// side view (3D density times wheel width). The Froude number uses it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bed_density_kg_m2: Option<f64>,
+    /// The bed's 3D (bulk) density, where it was given as such.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bed_density_kg_m3: Option<f64>,
+    /// Anything else known about the run, as it was given (an import's
+    /// `--meta KEY=VALUE`): kept, never interpreted.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub meta: BTreeMap<String, toml::Value>,
 }
 
 /// Kinds of entries in the event log.

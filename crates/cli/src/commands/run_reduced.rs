@@ -118,7 +118,7 @@ pub fn run(
         rotation_hz: rig.table.as_ref().map(|t| t.rotation_hz),
         wheel_mass_kg: Some(params.wheel_mass_kg),
         wheel_diameter_m: Some(params.wheel_diameter_m),
-        gravity_m_s2: None,
+        ..RunParameters::default()
     };
     let mut writer = SessionWriter::create(out, source, run)?;
     writer.log(Event::now(

@@ -825,8 +825,7 @@ mod tests {
             speed_m_s: None,
             rotation_hz: None,
             wheel_mass_kg: None,
-            wheel_diameter_m: None,
-            gravity_m_s2: None,
+            ..RunParameters::default()
         };
         let mut w = SessionWriter::create(&run_dir.join("session"), source, run).unwrap();
         for n in 0..3 {

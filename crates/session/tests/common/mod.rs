@@ -65,7 +65,7 @@ pub fn run() -> RunParameters {
         rotation_hz: Some(0.6),
         wheel_mass_kg: Some(0.45),
         wheel_diameter_m: Some(0.1),
-        gravity_m_s2: None,
+        ..RunParameters::default()
     }
 }
 
