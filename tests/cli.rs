@@ -477,6 +477,266 @@ fn sigkill_of_the_recorder_loses_no_complete_rotation() {
     }
 }
 
+/// The paper rig's track, as `--circumference-m` takes it.
+fn paper_track_m() -> String {
+    format!("{}", 2.0 * std::f64::consts::PI * 0.48)
+}
+
+/// The arguments that import one speed of fixtures/import/speed-scan/
+/// (fixtures/make_speed_scan.py): its profiles after 5 and 80 passes,
+/// positions and heights in mm, with the run's conditions.
+fn speed_scan_import(speed_m_s: f64, out: &Path) -> Vec<String> {
+    let file = |passes: u32| format!("fixtures/import/speed-scan/v{speed_m_s:.2}-p{passes:02}.csv");
+    [
+        "import".to_string(),
+        file(5),
+        file(80),
+        "--rotations".into(),
+        "5,80".into(),
+        "--x-col".into(),
+        "position_mm".into(),
+        "--height-col".into(),
+        "height_mm".into(),
+        "--x-unit".into(),
+        "mm".into(),
+        "--height-unit".into(),
+        "mm".into(),
+        "--circumference-m".into(),
+        paper_track_m(),
+        "--speed-m-s".into(),
+        format!("{speed_m_s}"),
+        "--wheel-mass-kg".into(),
+        "0.45".into(),
+        "--bed-density-kg-m3".into(),
+        "1500".into(),
+        "--meta".into(),
+        "sand=fixture".into(),
+        "-o".into(),
+        s(out).to_string(),
+    ]
+    .into()
+}
+
+#[test]
+fn an_imported_speed_scan_gives_the_critical_speed_within_a_grid_step() {
+    // fixtures/make_speed_scan.py: flat beds with a red 1 mm rms
+    // background below v_c = 1.4 m/s, ripples growing above it, profiled
+    // with uneven encoder steps and an overlap at the end.
+    let tmp = tempfile::tempdir().unwrap();
+    let speeds: Vec<f64> = (0..8).map(|i| 0.5 + 0.25 * f64::from(i)).collect();
+    let mut sessions = Vec::new();
+    for &v in &speeds {
+        let out = tmp.path().join(format!("v{v:.2}"));
+        let args = speed_scan_import(v, &out);
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        let (_, stderr) = ok(&args);
+        assert!(
+            stderr.contains("warning:")
+                && stderr.contains("smallest 0.2600 mm, largest 0.3900 mm")
+                && stderr.contains("past one circumference")
+                && stderr.contains("(2 samples)"),
+            "{stderr}"
+        );
+        let run = Session::open(&out).unwrap().meta.run;
+        assert_eq!(run.speed_m_s, Some(v));
+        sessions.push(out);
+    }
+    let sweep = tmp.path().join("sweep");
+    let mut args = vec!["analyze"];
+    args.extend(sessions.iter().map(|p| s(p)));
+    args.extend(["--sweep-dir", s(&sweep)]);
+    ok(&args);
+    let result: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(sweep.join("sweep.json")).unwrap()).unwrap();
+    let rows = result["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 8);
+    for (row, v) in rows.iter().zip(&speeds) {
+        assert_eq!(row["speed_m_s"].as_f64(), Some(*v), "{row}");
+        assert_eq!(row["wheel_mass_kg"].as_f64(), Some(0.45), "{row}");
+        assert!(row["froude"].as_f64().is_some(), "{row}");
+    }
+    let vc = result["critical_speed_m_s"]
+        .as_f64()
+        .unwrap_or_else(|| panic!("no critical speed: {result}"));
+    assert!(
+        (vc - 1.4).abs() <= 0.25,
+        "v_c = {vc} m/s, the fixtures' is 1.4 m/s: {result}"
+    );
+}
+
+#[test]
+#[ignore = "needs the background-aware pattern test"]
+fn the_flat_red_beds_of_the_imported_scan_show_no_pattern() {
+    // Below v_c the fixtures' beds are only their own red (1/k^2)
+    // roughness, 1 mm rms: no ripples, so a saturated amplitude of zero;
+    // above it the ripples are 10 to 30 mm high.
+    let tmp = tempfile::tempdir().unwrap();
+    let mut sessions = Vec::new();
+    for v in [0.5, 1.25, 1.5, 2.25] {
+        let out = tmp.path().join(format!("v{v:.2}"));
+        let args = speed_scan_import(v, &out);
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        ok(&args);
+        sessions.push(out);
+    }
+    let mut args = vec!["analyze", "--json"];
+    args.extend(sessions.iter().map(|p| s(p)));
+    let sweep = tmp.path().join("sweep");
+    args.extend(["--sweep-dir", s(&sweep)]);
+    let (json, _) = ok(&args);
+    let summaries: serde_json::Value = serde_json::from_str(&json).unwrap();
+    for (i, flat) in [(0, true), (1, true), (2, false), (3, false)] {
+        let a = summaries[i]["saturated_amplitude_m"].as_f64().unwrap();
+        if flat {
+            assert_eq!(a, 0.0, "{}", summaries[i]);
+        } else {
+            assert!(a > 0.005, "{}", summaries[i]);
+        }
+    }
+}
+
+#[test]
+fn imported_run_conditions_reach_the_sweep() {
+    // Two speeds are enough to see speed, wheel mass and the bed's own
+    // density (1500 kg/m^3 under the paper's 20 mm wheel: 30 kg/m^2) in
+    // the sweep rows, whatever the pattern test makes of the beds.
+    let tmp = tempfile::tempdir().unwrap();
+    let mut sessions = Vec::new();
+    for v in [0.5, 2.25] {
+        let out = tmp.path().join(format!("v{v:.2}"));
+        let args = speed_scan_import(v, &out);
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        ok(&args);
+        let text = std::fs::read_to_string(out.join("session.toml")).unwrap();
+        assert!(
+            text.contains("wheel_mass_kg = 0.45")
+                && text.contains("bed_density_kg_m3 = 1500.0")
+                && text.contains("sand = \"fixture\""),
+            "{text}"
+        );
+        sessions.push(out);
+    }
+    let sweep = tmp.path().join("sweep");
+    let (json, _) = ok(&[
+        "analyze",
+        s(&sessions[0]),
+        s(&sessions[1]),
+        "--json",
+        "--sweep-dir",
+        s(&sweep),
+        // The sessions' own density wins over this one.
+        "--bed-density-kg-m2",
+        "99",
+    ]);
+    let summaries: serde_json::Value = serde_json::from_str(&json).unwrap();
+    assert_eq!(summaries[1]["speed_m_s"].as_f64(), Some(2.25));
+    assert!((summaries[1]["bed_density_kg_m2"].as_f64().unwrap() - 30.0).abs() < 1e-9);
+    let result: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(sweep.join("sweep.json")).unwrap()).unwrap();
+    let row = &result["rows"][1];
+    // The Froude number of these conditions as the analysis defines it:
+    // what a recorded run with them gets.
+    let (v, rho, m) = (2.25f64, 30.0f64, 0.45f64);
+    let want = washboard_analysis::froude_number(v, 9.81, rho, m).unwrap();
+    assert!(
+        (row["froude"].as_f64().unwrap() - want).abs() < 1e-9,
+        "{row}"
+    );
+}
+
+#[test]
+fn an_xlsx_profile_imports_like_its_csv_and_bad_sheets_are_named() {
+    let tmp = tempfile::tempdir().unwrap();
+    let common = [
+        "--x-col",
+        "position_mm",
+        "--height-col",
+        "height_mm",
+        "--x-unit",
+        "mm",
+        "--height-unit",
+        "mm",
+        "--circumference-m",
+    ];
+    let track = paper_track_m();
+    let import = |file: &str, extra: &[&str], out: &Path| {
+        let mut args = vec!["import", file];
+        args.extend(common);
+        args.push(&track);
+        args.extend(extra);
+        args.extend(["-o", s(out)]);
+        ok(&args)
+    };
+    let (csv, xlsx, sheet) = (
+        tmp.path().join("csv"),
+        tmp.path().join("xlsx"),
+        tmp.path().join("sheet"),
+    );
+    import("fixtures/import/speed-scan/v1.75-p80.csv", &[], &csv);
+    import("fixtures/import/speed-scan/v1.75-p80.xlsx", &[], &xlsx);
+    import(
+        "fixtures/import/speed-scan/v1.75-p80.xlsx",
+        &["--sheet", "profile"],
+        &sheet,
+    );
+    let a = Session::open(&csv).unwrap();
+    assert_eq!(a.rotations, Session::open(&xlsx).unwrap().rotations);
+    assert_eq!(a.rotations, Session::open(&sheet).unwrap().rotations);
+    let e = fails(&[
+        "import",
+        "fixtures/import/speed-scan/v1.75-p80.xlsx",
+        "--sheet",
+        "profiles",
+        "-o",
+        s(&tmp.path().join("x")),
+    ]);
+    assert!(
+        e.contains("v1.75-p80.xlsx") && e.contains("no sheet `profiles`") && e.contains("`run`"),
+        "{e}"
+    );
+    let e = fails(&[
+        "import",
+        "fixtures/import/sheets.xlsx",
+        "--sheet",
+        "bad",
+        "--x-col",
+        "x_mm",
+        "--height-col",
+        "height_mm",
+        "--circumference-m",
+        "0.2",
+        "-o",
+        s(&tmp.path().join("y")),
+    ]);
+    assert!(e.contains("sheets.xlsx: sheet `bad`, row 7:"), "{e}");
+    assert!(!tmp.path().join("y").exists());
+}
+
+#[test]
+fn import_help_explains_resampling_overlap_sorting_sheets_and_run_conditions() {
+    let (help, _) = ok(&["import", "--help"]);
+    // Wrapping depends on the terminal; words do not.
+    let help = help.split_whitespace().collect::<Vec<_>>().join(" ");
+    for want in [
+        "--sheet",
+        "--sort",
+        "periodic linear interpolation",
+        "median step",
+        "one circumference past the first",
+        "in mm and how many samples",
+        "unless --sort",
+        "--speed-m-s",
+        "--wheel-mass-kg",
+        "--bed-density-kg-m3",
+        "--bed-density-kg-m2",
+        "--meta <KEY=VALUE>",
+        ".xlsx",
+        ".ods",
+    ] {
+        assert!(help.contains(want), "`{want}` missing from:\n{help}");
+    }
+}
+
 #[test]
 fn analyze_reports_the_fixture_truth_and_writes_its_tables() {
     let tmp = tempfile::tempdir().unwrap();

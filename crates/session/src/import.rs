@@ -426,7 +426,9 @@ pub fn read_files(files: &[PathBuf], opts: &ImportOptions) -> Result<Imported> {
     {
         return Err(Error::invalid(
             first,
-            format!("--sheet {sheet}: none of the files is a spreadsheet (.xlsx, .xlsm, .xlsb, .xls, .ods)"),
+            format!(
+                "--sheet {sheet}: none of the files is a spreadsheet (.xlsx, .xlsm, .xlsb, .xls, .ods)"
+            ),
         ));
     }
     let read: Vec<FileSamples> = files
@@ -668,10 +670,7 @@ fn build_rotation(
     let x_m: Vec<f64> = points.iter().map(|p| p.x).collect();
     let h: Vec<f64> = points.iter().map(|p| p.h).collect();
     let profile = match even_steps(&x_m, c) {
-        Ok(()) => BedProfile {
-            x_m,
-            height_m: h,
-        },
+        Ok(()) => BedProfile { x_m, height_m: h },
         Err((min, max)) => {
             fixes.resampled = Some((min, max, n));
             BedProfile {
@@ -782,8 +781,14 @@ fn fix_notes(
             });
         };
         for (order, what) in [
-            (Order::Reversed, "positions decrease along the file; read in reverse"),
-            (Order::Sorted, "positions sorted into increasing order (--sort)"),
+            (
+                Order::Reversed,
+                "positions decrease along the file; read in reverse",
+            ),
+            (
+                Order::Sorted,
+                "positions sorted into increasing order (--sort)",
+            ),
         ] {
             let numbers: Vec<u32> = of_file
                 .iter()
@@ -828,7 +833,10 @@ fn fix_notes(
         if !resampled.is_empty() {
             let numbers: Vec<u32> = resampled.iter().map(|r| r.0).collect();
             let min = resampled.iter().map(|r| r.1).fold(f64::INFINITY, f64::min);
-            let max = resampled.iter().map(|r| r.2).fold(f64::NEG_INFINITY, f64::max);
+            let max = resampled
+                .iter()
+                .map(|r| r.2)
+                .fold(f64::NEG_INFINITY, f64::max);
             let (n_lo, n_hi) = resampled
                 .iter()
                 .fold((usize::MAX, 0), |(lo, hi), r| (lo.min(r.3), hi.max(r.3)));
@@ -1457,8 +1465,12 @@ mod tests {
         assert_eq!(warning.kind, EventKind::Warning);
         assert_eq!(warning.rotation, Some(0));
         assert!(
-            warning.message.contains("smallest 0.2600 mm, largest 0.3900 mm")
-                && warning.message.contains("200 even positions 0.3250 mm apart")
+            warning
+                .message
+                .contains("smallest 0.2600 mm, largest 0.3900 mm")
+                && warning
+                    .message
+                    .contains("200 even positions 0.3250 mm apart")
                 && warning.message.contains("enc.csv"),
             "{}",
             warning.message
@@ -1493,8 +1505,7 @@ mod tests {
         let note = &imported.notes[0];
         assert_eq!(note.kind, EventKind::Info);
         assert!(
-            note.message.contains("0.051000 m")
-                && note.message.contains("median step 1.0000 mm"),
+            note.message.contains("0.051000 m") && note.message.contains("median step 1.0000 mm"),
             "{}",
             note.message
         );
@@ -1533,7 +1544,10 @@ mod tests {
         let (_, imported) = import(&[f.clone()], &mm_options(Some(0.1)), &out, false).unwrap();
         let p = &imported.rotations[0].profile;
         assert_eq!(p.x_m.len(), 200);
-        assert!((p.x_m[199] - 0.0995).abs() < 1e-15, "the rest kept as it is");
+        assert!(
+            (p.x_m[199] - 0.0995).abs() < 1e-15,
+            "the rest kept as it is"
+        );
         assert!((p.height_m[199] - 0.199).abs() < 1e-15);
         assert_eq!(imported.notes.len(), 1, "evenly spaced: not resampled");
         let message = &imported.notes[0].message;
@@ -1579,7 +1593,10 @@ mod tests {
             }
             other => panic!("{other}"),
         }
-        assert!(text.contains("--sort") && text.contains("swapped.csv:7:"), "{text}");
+        assert!(
+            text.contains("--sort") && text.contains("swapped.csv:7:"),
+            "{text}"
+        );
 
         let opts = ImportOptions {
             sort: true,
@@ -1671,11 +1688,17 @@ mod tests {
         let e = read_files(&[fixture("sheets.xlsx")], &sheet_options("bad")).unwrap_err();
         match &e {
             Error::BadSheetRow {
-                sheet, row, message, ..
+                sheet,
+                row,
+                message,
+                ..
             } => {
                 assert_eq!(sheet, "bad");
                 assert_eq!(*row, 7);
-                assert!(message.contains("n/a") && message.contains("height_mm"), "{message}");
+                assert!(
+                    message.contains("n/a") && message.contains("height_mm"),
+                    "{message}"
+                );
             }
             other => panic!("{other}"),
         }
@@ -1711,12 +1734,16 @@ mod tests {
     fn damaged_spreadsheets_are_errors_not_panics() {
         let tmp = tempfile::tempdir().unwrap();
         let bytes = std::fs::read(fixture("sheets.xlsx")).unwrap();
-        let mut cases: Vec<(String, Vec<u8>)> = [0, 1, 4, 30, 100, 1000, bytes.len() / 2, bytes.len() - 1]
-            .iter()
-            .map(|&n| (format!("cut{n}.xlsx"), bytes[..n.min(bytes.len())].to_vec()))
-            .collect();
+        let mut cases: Vec<(String, Vec<u8>)> =
+            [0, 1, 4, 30, 100, 1000, bytes.len() / 2, bytes.len() - 1]
+                .iter()
+                .map(|&n| (format!("cut{n}.xlsx"), bytes[..n.min(bytes.len())].to_vec()))
+                .collect();
         for ext in ["xlsx", "xls", "ods", "xlsb"] {
-            cases.push((format!("noise.{ext}"), (0..4096u32).map(|i| (i * 7919 % 251) as u8).collect()));
+            cases.push((
+                format!("noise.{ext}"),
+                (0..4096u32).map(|i| (i * 7919 % 251) as u8).collect(),
+            ));
         }
         let mut flipped = bytes.clone();
         for i in (200..flipped.len()).step_by(97) {
@@ -1741,10 +1768,15 @@ mod tests {
                 wheel_mass_kg: Some(0.45),
                 wheel_diameter_m: Some(0.1),
                 bed_density_kg_m3: Some(1500.0),
-                meta: ["sand=Leighton Buzzard", "humidity_percent=42.5", "passes=80", "dry=true"]
-                    .iter()
-                    .map(|s| s.parse().unwrap())
-                    .collect(),
+                meta: [
+                    "sand=Leighton Buzzard",
+                    "humidity_percent=42.5",
+                    "passes=80",
+                    "dry=true",
+                ]
+                .iter()
+                .map(|s| s.parse().unwrap())
+                .collect(),
                 ..RunConditions::default()
             },
             ..ImportOptions::default()
@@ -1758,13 +1790,24 @@ mod tests {
         assert_eq!(run.bed_density_kg_m3, Some(1500.0));
         // 1500 kg/m^3 under the paper's 20 mm wheel.
         assert!((run.bed_density_kg_m2.unwrap() - 30.0).abs() < 1e-12);
-        assert!(imported.notes.iter().any(|n| n.message.contains("the paper's")));
-        assert_eq!(run.meta["sand"], toml::Value::String("Leighton Buzzard".into()));
+        assert!(
+            imported
+                .notes
+                .iter()
+                .any(|n| n.message.contains("the paper's"))
+        );
+        assert_eq!(
+            run.meta["sand"],
+            toml::Value::String("Leighton Buzzard".into())
+        );
         assert_eq!(run.meta["humidity_percent"], toml::Value::Float(42.5));
         assert_eq!(run.meta["passes"], toml::Value::Integer(80));
         assert_eq!(run.meta["dry"], toml::Value::Boolean(true));
         let text = std::fs::read_to_string(out.join("session.toml")).unwrap();
-        assert!(text.contains("speed_m_s = 1.75") && text.contains("[run.meta]"), "{text}");
+        assert!(
+            text.contains("speed_m_s = 1.75") && text.contains("[run.meta]"),
+            "{text}"
+        );
 
         // A rotation rate alone gives the speed.
         let rate = ImportOptions {
@@ -1815,6 +1858,9 @@ mod tests {
         assert!("novalue".parse::<MetaEntry>().is_err());
         assert!("=3".parse::<MetaEntry>().is_err());
         let e: MetaEntry = "note = a=b ".parse().unwrap();
-        assert_eq!((e.key.as_str(), e.value), ("note", toml::Value::String("a=b".into())));
+        assert_eq!(
+            (e.key.as_str(), e.value),
+            ("note", toml::Value::String("a=b".into()))
+        );
     }
 }

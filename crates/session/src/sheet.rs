@@ -59,10 +59,18 @@ fn open(path: &Path, bytes: Vec<u8>) -> Result<Sheets<Cursor<Vec<u8>>>> {
         Error::invalid(path, format!("cannot be read as {kind}: {e}"))
     };
     Ok(match extension(path).as_str() {
-        _ if ole => Sheets::Xls(Xls::new(cursor).map_err(|e| fail("an Excel 97-2003 (.xls) workbook", &e))?),
-        "xlsb" => Sheets::Xlsb(Xlsb::new(cursor).map_err(|e| fail("an Excel binary (.xlsb) workbook", &e))?),
-        "ods" => Sheets::Ods(Ods::new(cursor).map_err(|e| fail("an OpenDocument (.ods) spreadsheet", &e))?),
-        "xls" => Sheets::Xls(Xls::new(cursor).map_err(|e| fail("an Excel 97-2003 (.xls) workbook", &e))?),
+        _ if ole => {
+            Sheets::Xls(Xls::new(cursor).map_err(|e| fail("an Excel 97-2003 (.xls) workbook", &e))?)
+        }
+        "xlsb" => Sheets::Xlsb(
+            Xlsb::new(cursor).map_err(|e| fail("an Excel binary (.xlsb) workbook", &e))?,
+        ),
+        "ods" => Sheets::Ods(
+            Ods::new(cursor).map_err(|e| fail("an OpenDocument (.ods) spreadsheet", &e))?,
+        ),
+        "xls" => {
+            Sheets::Xls(Xls::new(cursor).map_err(|e| fail("an Excel 97-2003 (.xls) workbook", &e))?)
+        }
         _ => Sheets::Xlsx(Xlsx::new(cursor).map_err(|e| fail("an Excel (.xlsx) workbook", &e))?),
     })
 }

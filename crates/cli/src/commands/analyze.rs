@@ -523,8 +523,13 @@ struct SweepResult {
 /// session gives: a reduced scene states it; a DEM session's is weighed
 /// from its first grain snapshot, the grains' mass over the track length
 /// times the bed's mean height after the first pass, so the packing is in
-/// it. None for other sessions, which take `--bed-density-kg-m2`.
+/// it. A session whose run parameters give one (an import's
+/// `--bed-density-kg-m2` or `-kg-m3`) has that. None for other sessions,
+/// which take `--bed-density-kg-m2`.
 pub(crate) fn bed_density_kg_m2(session: &Session) -> Option<f64> {
+    if let Some(rho) = session.meta.run.bed_density_kg_m2 {
+        return Some(rho);
+    }
     let description = &session.meta.source.description;
     if let Some(rho) = description
         .get("reduced")
@@ -712,7 +717,7 @@ mod tests {
             rotation_hz: None,
             wheel_mass_kg: Some(wheel.0),
             wheel_diameter_m: wheel.1,
-            gravity_m_s2: None,
+            ..RunParameters::default()
         };
         let mut w = SessionWriter::create(dir, source, run).unwrap();
         if let Some(s) = snapshot {
