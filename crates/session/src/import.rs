@@ -1541,7 +1541,13 @@ mod tests {
         let rows: Vec<(f64, f64)> = (0..=201).map(|i| (i as f64 * 0.5, i as f64)).collect();
         let f = csv(tmp.path(), "over.csv", &rows);
         let out = tmp.path().join("s");
-        let (_, imported) = import(&[f.clone()], &mm_options(Some(0.1)), &out, false).unwrap();
+        let (_, imported) = import(
+            std::slice::from_ref(&f),
+            &mm_options(Some(0.1)),
+            &out,
+            false,
+        )
+        .unwrap();
         let p = &imported.rotations[0].profile;
         assert_eq!(p.x_m.len(), 200);
         assert!(
@@ -1584,7 +1590,7 @@ mod tests {
         let mut rows: Vec<(f64, f64)> = (0..20).map(|i| (i as f64, i as f64)).collect();
         rows.swap(4, 5); // data rows 5 and 6: lines 6 and 7
         let f = csv(tmp.path(), "swapped.csv", &rows);
-        let e = read_files(&[f.clone()], &mm_options(Some(0.02))).unwrap_err();
+        let e = read_files(std::slice::from_ref(&f), &mm_options(Some(0.02))).unwrap_err();
         let text = e.to_string();
         match &e {
             Error::BadRow { path, line, .. } => {
@@ -1638,7 +1644,7 @@ mod tests {
         // fixtures/make_speed_scan.py: sheet `profile`, header on row 3 in
         // columns B and C, x_mm = 10 i, height_mm = 0.5 i.
         let book = fixture("sheets.xlsx");
-        let by_name = read_files(&[book.clone()], &sheet_options("profile")).unwrap();
+        let by_name = read_files(std::slice::from_ref(&book), &sheet_options("profile")).unwrap();
         let p = &by_name.rotations[0].profile;
         assert_eq!(p.x_m.len(), 20);
         assert!((p.x_m[3] - 0.03).abs() < 1e-15);
@@ -1649,7 +1655,7 @@ mod tests {
             height_col: ColumnRef::Index(2),
             ..sheet_options("1")
         };
-        let again = read_files(&[book.clone()], &by_index).unwrap();
+        let again = read_files(std::slice::from_ref(&book), &by_index).unwrap();
         assert_eq!(again.rotations, by_name.rotations);
         // The first sheet is the default, and has no such columns.
         let first = ImportOptions {
@@ -1663,7 +1669,7 @@ mod tests {
     #[test]
     fn a_missing_sheet_is_refused_naming_the_sheets_there_are() {
         let book = fixture("sheets.xlsx");
-        let e = read_files(&[book.clone()], &sheet_options("nope"))
+        let e = read_files(std::slice::from_ref(&book), &sheet_options("nope"))
             .unwrap_err()
             .to_string();
         assert!(
