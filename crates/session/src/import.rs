@@ -1667,6 +1667,21 @@ mod tests {
     }
 
     #[test]
+    fn an_ods_sheet_reads_like_the_same_xlsx_sheet() {
+        let xlsx = read_files(&[fixture("sheets.xlsx")], &sheet_options("profile")).unwrap();
+        let ods = read_files(&[fixture("sheets.ods")], &sheet_options("profile")).unwrap();
+        assert_eq!(ods.rotations, xlsx.rotations);
+        assert_eq!(ods.rotations[0].profile.x_m.len(), 20);
+        let e = read_files(&[fixture("sheets.ods")], &sheet_options("bad"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("sheets.ods") && e.contains("`notes`, `profile`"),
+            "{e}"
+        );
+    }
+
+    #[test]
     fn a_missing_sheet_is_refused_naming_the_sheets_there_are() {
         let book = fixture("sheets.xlsx");
         let e = read_files(std::slice::from_ref(&book), &sheet_options("nope"))
