@@ -13,8 +13,13 @@
 //! # The model
 //!
 //! - **Track**: `N` cells of width `dx = C / N` on a periodic track of
-//!   length `C`; one pass of the wheel is one rotation of the table.
-//!   Heights `h_i` start flat with white roughness (seeded).
+//!   length `C`; one pass of the wheel is one rotation of the table, a
+//!   stretch of one continuous ride: the wheel's state carries over and
+//!   no step is special, so nothing depends on where a pass starts or on
+//!   absolute position (test
+//!   `shifting_the_bed_and_the_start_shifts_the_whole_run`). Heights `h_i`
+//!   start flat with white roughness (seeded), the wheel set down on them
+//!   at x = 0 ([`Model::with_bed`] takes any bed and start cell).
 //! - **Wheel**: mass `m`, lowest point at height `y`, vertical velocity
 //!   `u`, gravity `g`; its lower contour is a circle of the wheel's radius
 //!   (or the flat bottom of the paper's non-rotating square). It advances
@@ -41,14 +46,29 @@
 //!   mechanism of the instability. `f = 1 / (1 + slope / tan theta)`: the
 //!   paper's flux "should diverge as the surface angle approaches the angle
 //!   of repose" (capped at `1/c`).
+//! - **Plow** (contact closes): the wheel cannot leave sand inside itself.
+//!   After each step, sand standing above the rim at and behind the axle
+//!   is cut down to the rim and poured ahead of the wheel's contact at the
+//!   angle of repose, the bow it pushes. So the bed the wheel leaves is
+//!   at most its lowest point (test
+//!   `the_wheel_never_ends_a_step_inside_the_bed_it_leaves`); ahead of the
+//!   axle the overlap with the rim is the penetration `z` of the force
+//!   law. Of the sand the wheel penetrates, `c` of it moves with the flux
+//!   above and the rest with the plow: on a flat bed the wheel rides at
+//!   the bed's level, pushing its bow.
 //! - **Avalanches**: any slope steeper than the angle of repose `theta`
 //!   relaxes (half the excess of a pair moves from the high cell to the
-//!   low one) locally after each step and over the whole bed after each
-//!   pass, until no slope exceeds `tan theta` by more than a part in 10^3.
+//!   low one): under the wheel in two sweeps each step, and behind it, as
+//!   each cell leaves the footprint, until no slope exceeds `tan theta`
+//!   by more than a part in 10^3 (within a budget of moves per step; no
+//!   sand slides into the wheel).
+//! - **Profile**: a pass records each cell as the wheel's lowest point
+//!   leaves it ([`PassRecord::height_m`]), as the rig's profiler records a
+//!   rotation; [`PassRecord::bed_m`] is the bed at the end of the pass.
 //!
-//! Sand is only moved: the total volume is conserved to rounding (test
-//! `sand_is_moved_not_created`). The run is a pure function of
-//! [`ReducedParams`] (seed included).
+//! Sand is only moved: the total volume is conserved to rounding over any
+//! number of passes (test `sand_is_moved_not_created`). The run is a pure
+//! function of [`ReducedParams`] (seed included).
 //!
 //! # Coefficients
 //!
@@ -89,7 +109,10 @@ pub use fit::{
     ForceFit, ForceRow, ForceSample, PowerLawFit, fit_force_law, fit_force_rows, fit_power_law,
     log_log_slope,
 };
-pub use model::{Kernel, Model, PassObserver, PassRecord, RunSummary, WheelTrack, relax_periodic};
+pub use model::{
+    Kernel, Model, PassObserver, PassRecord, RunSummary, WheelTrack, relax_periodic,
+    relax_periodic_from,
+};
 pub use params::{ForceLaw, ReducedParams, WheelShape};
 
 /// What can go wrong.

@@ -38,8 +38,15 @@ pub struct ForceLaw {
     /// `delta`, the dynamic coefficient (dimensionless). Default 0.40 (our
     /// choice: the calibration's fit is refused, see above).
     pub dynamic: f64,
-    /// `mu`, the plastic coefficient (dimensionless). Default 25.0 (our
-    /// choice, as `delta`).
+    /// `mu`, the plastic coefficient (dimensionless). Default 1000 (our
+    /// choice, as `delta`): the wheel moves all the sand it penetrates
+    /// (the plow, see [`crate::Model`]), so `mu` sets how much sand it
+    /// pushes: 1000 puts the paper rig's wheel (0.45 kg at 1.81 m/s on
+    /// 30 kg/m^2) 3.8 mm deep on a flat bed, a rut of a few millimetres,
+    /// and the onset of ripples between 1.4 and 1.6 m/s, near the
+    /// paper's 1.5 m/s. (25, chosen when the wheel rode through the sand
+    /// without moving most of it, put it 22 mm deep: plowing that much it
+    /// digs and is thrown out of its own bow at any speed.)
     pub plastic: f64,
 }
 
@@ -47,7 +54,7 @@ impl Default for ForceLaw {
     fn default() -> Self {
         ForceLaw {
             dynamic: 0.40,
-            plastic: 25.0,
+            plastic: 1000.0,
         }
     }
 }
