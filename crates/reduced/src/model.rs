@@ -586,7 +586,7 @@ impl Model {
     /// of repose: moves are queued as in [`relax_periodic`] and may run
     /// any distance along the bed, except that no sand slides into the
     /// wheel (a cell under the footprint takes sand only up to the rim,
-    /// `y + contour`). At most `2 half` moves a step, which completes it
+    /// `y + contour`). At most `half / 2` moves a step, which completes it
     /// below the onset of ripples (test
     /// `slopes_stay_within_the_angle_of_repose`) but not after the hard
     /// landings well above it. Under the wheel the local
@@ -653,8 +653,9 @@ impl Model {
             // in about `(H / max_drop)^2` moves; what the budget leaves is
             // steeper than repose until the wheel comes back (carried
             // over to the next steps instead, it made a run at the paper's
-            // speed twice as slow and no smoother).
-            if moves >= 2 * half {
+            // speed twice as slow and no smoother). At `2 half` the moves
+            // were 60 % of a run at the paper's speed.
+            if moves >= half / 2 {
                 while let Some(k) = queue.pop() {
                     queued[k] = false;
                 }
