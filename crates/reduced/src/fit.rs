@@ -5,8 +5,41 @@
 //! least-squares problem. Residuals are relative, `(F_fit - F) / F`:
 //! measurements at different speeds and depths span a decade of force and each
 //! should count the same.
+//!
+//! The normal equations are solved with `nalgebra` (Cholesky of the
+//! symmetric positive definite `X^T X`, whose inverse also gives the
+//! standard errors); a matrix that is not positive definite, or whose
+//! condition number is beyond what the data can resolve, is refused.
+
+use nalgebra::{DMatrix, DVector};
 
 use crate::ReducedError;
+
+/// Least squares through the normal equations: the coefficients and the
+/// inverse of `X^T X` (for standard errors), or `None` when `X^T X` is
+/// singular to rounding: its smallest eigenvalue below `1e-12` of its
+/// largest once its columns are scaled to unit diagonal (so the test of
+/// rank does not depend on the columns' units).
+fn least_squares<const P: usize>(rows: &[([f64; P], f64)]) -> Option<(DVector<f64>, DMatrix<f64>)> {
+    let x = DMatrix::from_fn(rows.len(), P, |i, j| rows[i].0[j]);
+    let y = DVector::from_iterator(rows.len(), rows.iter().map(|r| r.1));
+    let xtx = x.transpose() * &x;
+    let xty = x.transpose() * y;
+    let d = DVector::from_iterator(P, xtx.diagonal().iter().map(|v| 1.0 / v.sqrt()));
+    if d.iter().any(|v| !(v.is_finite() && *v > 0.0)) {
+        return None;
+    }
+    let scale = DMatrix::from_diagonal(&d);
+    let eig = (&scale * &xtx * &scale).symmetric_eigenvalues();
+    let (lo, hi) = eig
+        .iter()
+        .fold((f64::INFINITY, 0.0_f64), |(a, b), &e| (a.min(e), b.max(e)));
+    if !(lo.is_finite() && lo > 1e-12 * hi) {
+        return None;
+    }
+    let chol = xtx.cholesky()?;
+    Some((chol.solve(&xty), chol.inverse()))
+}
 
 /// One measurement: the wheel at speed `speed_m_s` penetrating `z_m` into
 /// a bed of 2D density `rho_kg_m2` carries `force_n`.
@@ -89,23 +122,13 @@ pub fn fit_force_rows(input: &[ForceRow]) -> Result<ForceFit, ReducedError> {
         .iter()
         .map(|r| ([r.dynamic_n / r.force_n, r.plastic_n / r.force_n], 1.0))
         .collect();
-    let (mut s11, mut s12, mut s22, mut t1, mut t2) = (0.0, 0.0, 0.0, 0.0, 0.0);
-    for ([a, b], y) in &rows {
-        s11 += a * a;
-        s12 += a * b;
-        s22 += b * b;
-        t1 += a * y;
-        t2 += b * y;
-    }
-    let det = s11 * s22 - s12 * s12;
-    if det.abs() <= 1e-12 * s11 * s22 || det.is_nan() {
+    let Some((c, inv)) = least_squares(&rows) else {
         return Err(ReducedError::Fit(
             "the samples cannot tell the dynamic and plastic terms apart (all at one z g / v^2)"
                 .into(),
         ));
-    }
-    let dynamic = (s22 * t1 - s12 * t2) / det;
-    let plastic = (s11 * t2 - s12 * t1) / det;
+    };
+    let (dynamic, plastic) = (c[0], c[1]);
     let relative_residuals = input
         .iter()
         .map(|r| (dynamic * r.dynamic_n + plastic * r.plastic_n - r.force_n) / r.force_n)
@@ -119,11 +142,52 @@ pub fn fit_force_rows(input: &[ForceRow]) -> Result<ForceFit, ReducedError> {
     Ok(ForceFit {
         dynamic,
         plastic,
-        dynamic_stderr: (sigma2 * s22 / det).sqrt(),
-        plastic_stderr: (sigma2 * s11 / det).sqrt(),
+        dynamic_stderr: (sigma2 * inv[(0, 0)]).sqrt(),
+        plastic_stderr: (sigma2 * inv[(1, 1)]).sqrt(),
         rms_relative_residual: (ss / rows.len() as f64).sqrt(),
         relative_residuals,
     })
+}
+
+/// Root mean square of the relative residuals of a fit grouped by the
+/// samples' speed and by their depth, so a law that fits one end of the
+/// grid and not the other shows where. Each list is `(value, rms, count)`
+/// in increasing order of the value; samples whose residual is not finite
+/// (left out of the fit) are not counted.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ResidualsBy {
+    pub speed_m_s: Vec<(f64, f64, usize)>,
+    pub depth_m: Vec<(f64, f64, usize)>,
+}
+
+/// [`ResidualsBy`] for `samples` and their residuals in the same order
+/// (e.g. [`ForceFit::relative_residuals`]).
+pub fn residuals_by_speed_and_depth(samples: &[ForceSample], residuals: &[f64]) -> ResidualsBy {
+    let group = |key: &dyn Fn(&ForceSample) -> f64| {
+        let mut out: Vec<(f64, f64, usize)> = Vec::new();
+        for (s, r) in samples.iter().zip(residuals) {
+            if !r.is_finite() {
+                continue;
+            }
+            let k = key(s);
+            match out.iter_mut().find(|(v, _, _)| *v == k) {
+                Some(g) => {
+                    g.1 += r * r;
+                    g.2 += 1;
+                }
+                None => out.push((k, r * r, 1)),
+            }
+        }
+        for g in &mut out {
+            g.1 = (g.1 / g.2 as f64).sqrt();
+        }
+        out.sort_by(|a, b| a.0.total_cmp(&b.0));
+        out
+    };
+    ResidualsBy {
+        speed_m_s: group(&|s| s.speed_m_s),
+        depth_m: group(&|s| s.z_m),
+    }
 }
 
 /// A power law through measurements, `F = A v^a z^b`, fitted by least
@@ -162,27 +226,12 @@ pub fn fit_power_law(samples: &[ForceSample]) -> Result<PowerLawFit, ReducedErro
             rows.len()
         )));
     }
-    // Normal equations (X^T X) c = X^T y, solved through the inverse,
-    // which also gives the standard errors.
-    let mut xtx = [[0.0; 3]; 3];
-    let mut xty = [0.0; 3];
-    for (x, y) in &rows {
-        for i in 0..3 {
-            xty[i] += x[i] * y;
-            for j in 0..3 {
-                xtx[i][j] += x[i] * x[j];
-            }
-        }
-    }
-    let Some(inv) = invert3(&xtx) else {
+    let Some((c, inv)) = least_squares(&rows) else {
         return Err(ReducedError::PowerLaw(
             "the samples cannot separate the speed and depth exponents (one speed, one depth, or both varying together)"
                 .into(),
         ));
     };
-    let c: Vec<f64> = (0..3)
-        .map(|i| (0..3).map(|j| inv[i][j] * xty[j]).sum())
-        .collect();
     let ss: f64 = rows
         .iter()
         .map(|(x, y)| (c[0] * x[0] + c[1] * x[1] + c[2] * x[2] - y).powi(2))
@@ -192,8 +241,8 @@ pub fn fit_power_law(samples: &[ForceSample]) -> Result<PowerLawFit, ReducedErro
         log_prefactor: c[0],
         speed_exponent: c[1],
         depth_exponent: c[2],
-        speed_exponent_stderr: (sigma2 * inv[1][1]).sqrt(),
-        depth_exponent_stderr: (sigma2 * inv[2][2]).sqrt(),
+        speed_exponent_stderr: (sigma2 * inv[(1, 1)]).sqrt(),
+        depth_exponent_stderr: (sigma2 * inv[(2, 2)]).sqrt(),
         rms_log_residual: (ss / rows.len() as f64).sqrt(),
     })
 }
@@ -213,30 +262,6 @@ pub fn log_log_slope(points: &[(f64, f64)]) -> Option<f64> {
     let sxx: f64 = logs.iter().map(|p| (p.0 - mx).powi(2)).sum();
     let sxy: f64 = logs.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
     (logs.len() >= 2 && sxx > 1e-12).then(|| sxy / sxx)
-}
-
-/// Inverse of a symmetric 3x3 matrix by cofactors; `None` when it is
-/// singular to rounding.
-fn invert3(m: &[[f64; 3]; 3]) -> Option<[[f64; 3]; 3]> {
-    let cof = |i: usize, j: usize| {
-        let (r0, r1) = ((i + 1) % 3, (i + 2) % 3);
-        let (c0, c1) = ((j + 1) % 3, (j + 2) % 3);
-        m[r0][c0] * m[r1][c1] - m[r0][c1] * m[r1][c0]
-    };
-    let det: f64 = (0..3).map(|j| m[0][j] * cof(0, j)).sum();
-    let scale: f64 = (0..3).map(|i| m[i][i]).product();
-    if det.is_nan() || det.abs() <= 1e-10 * scale.abs() {
-        return None;
-    }
-    let mut inv = [[0.0; 3]; 3];
-    for (i, row) in inv.iter_mut().enumerate() {
-        for (j, v) in row.iter_mut().enumerate() {
-            // Inverse = adjugate / det; the adjugate is the transposed
-            // cofactor matrix.
-            *v = cof(j, i) / det;
-        }
-    }
-    Some(inv)
 }
 
 #[cfg(test)]
@@ -284,6 +309,30 @@ mod tests {
             "{fit:?}"
         );
         assert!(fit.rms_relative_residual > 0.005 && fit.rms_relative_residual < 0.05);
+    }
+
+    /// A law that is right at one speed and 10 % off at another shows it
+    /// in the rms by speed, and equally at every depth.
+    #[test]
+    fn residuals_are_grouped_by_speed_and_depth() {
+        let samples = synthetic(0.7, 12.0, 0.0);
+        let residuals: Vec<f64> = samples
+            .iter()
+            .map(|s| if s.speed_m_s == 3.0 { 0.1 } else { 0.0 })
+            .collect();
+        let by = residuals_by_speed_and_depth(&samples, &residuals);
+        assert_eq!(by.speed_m_s.len(), 4);
+        assert_eq!(by.speed_m_s[0], (0.5, 0.0, 4));
+        assert_eq!(by.speed_m_s[3], (3.0, 0.1, 4));
+        assert_eq!(by.depth_m.len(), 4);
+        for (_, rms, count) in &by.depth_m {
+            assert!((rms - 0.05).abs() < 1e-12, "{rms}");
+            assert_eq!(*count, 4);
+        }
+        // The fit's own residuals, grouped: zero everywhere on exact data.
+        let fit = fit_force_law(&samples).unwrap();
+        let by = residuals_by_speed_and_depth(&samples, &fit.relative_residuals);
+        assert!(by.speed_m_s.iter().all(|g| g.1 < 1e-9), "{by:?}");
     }
 
     #[test]

@@ -5,7 +5,8 @@
 //!
 //! DESIGN.md suggests the reduced model in `crates/dem`; it is a crate of
 //! its own so that sweeps and the emulated rig can use it without the DEM
-//! engine (it depends on nothing but `thiserror`). The DEM enters only
+//! engine (it depends on nothing but `thiserror`, `nalgebra` for the
+//! fits' small solves, and `washboard-cpu`). The DEM enters only
 //! through the calibration of its force law, done by the binary
 //! (`washboard calibrate reduced`), which fits [`fit::fit_force_law`] to
 //! DEM measurements.
@@ -106,8 +107,8 @@ mod params;
 mod rng;
 
 pub use fit::{
-    ForceFit, ForceRow, ForceSample, PowerLawFit, fit_force_law, fit_force_rows, fit_power_law,
-    log_log_slope,
+    ForceFit, ForceRow, ForceSample, PowerLawFit, ResidualsBy, fit_force_law, fit_force_rows,
+    fit_power_law, log_log_slope, residuals_by_speed_and_depth,
 };
 pub use model::{
     Kernel, Model, PassObserver, PassRecord, RunSummary, WheelTrack, relax_periodic,
