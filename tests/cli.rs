@@ -1794,6 +1794,15 @@ fn calibrate_reduced_drags_the_wheel_and_writes_a_calibration_a_scene_reads() {
     args.extend(["--max-rms-residual", "10"]);
     let (stdout, _) = ok(&args);
     assert!(stdout.contains("fit: delta = "), "{stdout}");
+    // Where the law misses: the residual at each of the grid's speeds and
+    // depths.
+    assert!(
+        stdout.contains("rms relative residual by speed: 1 m/s ")
+            && stdout.contains(", 3 m/s ")
+            && stdout.contains("rms relative residual by depth: 0.50 d ")
+            && stdout.contains(", 2.00 d "),
+        "{stdout}"
+    );
     let c = washboard_session::config::ReducedCalibration::load(&cal).unwrap();
     assert!(c.force_law.dynamic > 0.0 && c.force_law.plastic > 0.0);
     assert_eq!(c.measurements.len(), 4);

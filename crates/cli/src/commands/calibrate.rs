@@ -26,7 +26,10 @@ use indicatif::{ProgressBar, ProgressStyle};
 use washboard_dem::{
     BedParams, DemParams, ForceWindow, Simulation, Washboard, WheelParams, WheelVertical, make_bed,
 };
-use washboard_reduced::{ForceFit, ForceSample, fit_force_law, fit_power_law, log_log_slope};
+use washboard_reduced::{
+    ForceFit, ForceSample, fit_force_law, fit_power_law, log_log_slope,
+    residuals_by_speed_and_depth,
+};
 use washboard_session::config::{ForceLawFit, ForceMeasurement, ReducedCalibration};
 
 /// Calibrate a model's coefficients from DEM measurements.
@@ -371,6 +374,7 @@ fn reduced(args: ReducedArgs) -> anyhow::Result<()> {
         drags.len(),
         wall_s
     );
+    print_residuals_by(&samples, &fit, d);
     print_power_law(&samples, &args.speeds);
     if let Some(why) = unphysical(&fit, args.max_rms_residual) {
         bail!("the fit is not physical ({why}); not written");
@@ -506,6 +510,24 @@ fn print_table(drags: &[Drag], fit: &ForceFit, d: f64, wheel_d: f64) {
             res
         );
     }
+}
+
+/// The fit's rms relative residual at each speed and at each depth of the
+/// grid: where Eq. 1 fails, not only how much.
+fn print_residuals_by(samples: &[ForceSample], fit: &ForceFit, d: f64) {
+    let by = residuals_by_speed_and_depth(samples, &fit.relative_residuals);
+    let speeds: Vec<String> = by
+        .speed_m_s
+        .iter()
+        .map(|(v, rms, _)| format!("{v} m/s {rms:.3}"))
+        .collect();
+    let depths: Vec<String> = by
+        .depth_m
+        .iter()
+        .map(|(z, rms, _)| format!("{:.2} d {rms:.3}", z / d))
+        .collect();
+    println!("rms relative residual by speed: {}", speeds.join(", "));
+    println!("rms relative residual by depth: {}", depths.join(", "));
 }
 
 /// How the lift grows with speed and depth, whatever the law: a power
