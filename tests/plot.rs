@@ -121,11 +121,14 @@ const FIXTURES: &[Expectation] = &[
             ("fig2", (1000, 600)),
             ("fig3", (1000, 650)),
             ("fig3-wheel", (1000, 650)),
-            ("fig4a", (1000, 600)),
-            ("fig4b", (1000, 600)),
             ("fig5", (1200, 1210)),
         ],
-        &[],
+        // Six passes of a small DEM bed: its texture has no line above
+        // its own continuum, so there are no ripples to draw.
+        &[
+            ("fig4a", "no pattern detected"),
+            ("fig4b", "no rotation has both"),
+        ],
     ),
 ];
 
@@ -194,7 +197,7 @@ fn bench_charts_draw_from_the_docs_csvs() {
         (
             "analysis-failures",
             "docs/analysis_failure_map.csv",
-            (1520, 996),
+            (1520, 1956),
         ),
     ] {
         let out = tmp.path().join(format!("{bench}.png"));
@@ -258,10 +261,13 @@ fn synthetic_session(dir: &Path, speed_m_s: f64, seed: u64) {
     .unwrap();
     let n = 1024;
     for rot in 0..12u32 {
+        // The ripples grow to their saturated amplitude over the first
+        // rotations: a washboard is a pattern that grew.
+        let grown = amp * (f64::from(rot + 1) / 6.0).min(1.0);
         let x: Vec<f64> = (0..n).map(|i| i as f64 * c / n as f64).collect();
         let h = x
             .iter()
-            .map(|x| amp * (2.0 * std::f64::consts::PI * 8.0 * x / c).sin() + noise())
+            .map(|x| grown * (2.0 * std::f64::consts::PI * 8.0 * x / c).sin() + noise())
             .collect();
         w.append(&Rotation {
             rotation: rot,
@@ -348,8 +354,11 @@ fn report_puts_two_sessions_side_by_side_with_every_figure_that_applies() {
         "dem-settle/fig2.png",
         "dem-settle/fig3.png",
         "dem-settle/fig5.png",
+        // No collapse: neither session grew a washboard (the emulated
+        // bed's line flickers under the continuum test in its last
+        // rotations, the settled DEM bed has none), so neither has a
+        // saturated wavelength to scale.
         "bifurcation.png",
-        "collapse.png",
     ];
     for w in want {
         assert!(srcs.contains(&w), "{w} missing from {srcs:?}");

@@ -21,7 +21,7 @@
 //!    null, so its log has mean `ln S + psi(L) - ln L` (corrected) and
 //!    variance `psi'(L)` (the weight). Groups far above the fit are
 //!    dropped one at a time, by their studentized deleted residual
-//!    ([`CLIP_SIGMAS`]), the lowest octave excepted;
+//!    ([`CLIP_SIGMAS`]; [`LOW_OCTAVE_CLIP_SIGMAS`] in the lowest octave);
 //! 3. bins more than `exp(`[`MASK_LN_RATIO`]`)` times above the fit, and
 //!    two neighbours each side, are lines, not continuum: they are masked
 //!    and the fit repeated ([`MASK_ROUNDS`] rounds), so a strong ripple
@@ -76,6 +76,11 @@ pub const MASK_LN_RATIO: f64 = 4.5;
 /// groups of many bins lie beyond (their log-mean is nearly Gaussian), and
 /// almost no single bins (the log of an Exp(1) has a short upper tail).
 pub const CLIP_SIGMAS: f64 = 2.5;
+/// The clipping threshold in the fit's lowest octave, which anchors its
+/// low end: a polynomial left free there makes the continuum under a
+/// long-wave line uncertain, so only a group far out (a strong line of
+/// ripples longer than the band) is dropped.
+pub const LOW_OCTAVE_CLIP_SIGMAS: f64 = 3.5;
 /// Rounds of fit and mask after the first fit.
 pub const MASK_ROUNDS: usize = 2;
 /// Floor on the variance of `ln S`: a smooth polynomial is not the true
@@ -266,9 +271,8 @@ pub fn fit_continuum(
         }
         // Weighted least squares, then one-sided clipping: the group
         // furthest above the fit (beyond CLIP_SIGMAS of its own scatter) is
-        // dropped and the fit repeated. The lowest octave is never dropped:
-        // it anchors the fit's low end, where a polynomial left free would
-        // make the continuum under a long-wave line uncertain. A strong line in a one-bin group at
+        // dropped and the fit repeated; in the lowest octave, which
+        // anchors the fit's low end, only when far out. A strong line in a one-bin group at
         // low k pulls a polynomial towards it; it still stands out most, so
         // it goes first, then its harmonics.
         loop {
@@ -301,7 +305,7 @@ pub fn fit_continuum(
             let worst = groups
                 .iter()
                 .enumerate()
-                .filter(|(_, g)| g.active && g.lnk > ln_lo + std::f64::consts::LN_2)
+                .filter(|(_, g)| g.active)
                 .map(|(i, g)| {
                     // Studentized deleted residual: the group against the
                     // fit made without it (`e / (1 - h)`, `h` its
@@ -311,7 +315,19 @@ pub fn fit_continuum(
                     let f = SVector::<f64, NCOEF>::from(g.f);
                     let h = ((f.transpose() * inv * f)[(0, 0)] / g.var).clamp(0.0, 0.99);
                     let e = g.y - dot(&cont.coef, &g.f);
-                    (i, e / (g.var * (1.0 - h)).sqrt())
+                    // The lowest octave anchors the fit's low end: its
+                    // groups go only when far out (a strong line below the
+                    // band), at LOW_OCTAVE_CLIP_SIGMAS.
+                    let z = e / (g.var * (1.0 - h)).sqrt();
+                    let low = g.lnk <= ln_lo + std::f64::consts::LN_2;
+                    (
+                        i,
+                        if low {
+                            z * CLIP_SIGMAS / LOW_OCTAVE_CLIP_SIGMAS
+                        } else {
+                            z
+                        },
+                    )
                 })
                 .max_by(|a, b| a.1.total_cmp(&b.1));
             match worst {

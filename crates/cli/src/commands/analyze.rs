@@ -250,21 +250,22 @@ pub(crate) fn compute(
     let mean = |values: Vec<f64>| {
         (!values.is_empty()).then(|| values.iter().sum::<f64>() / values.len() as f64)
     };
-    // No pattern in a rotation counts as zero amplitude: below v_c the
-    // saturated amplitude is zero, not undefined. Nor has a session that
-    // never grew a washboard: its lines are the bed's texture.
-    let grew = analysis.washboard != Some(false);
-    let saturated_amplitude_m = mean(
-        tail.iter()
-            .map(|r| {
-                if r.metrics.pattern && grew {
-                    r.metrics.amplitude_m.unwrap_or(0.0)
-                } else {
-                    0.0
-                }
-            })
-            .collect(),
-    );
+    // A session that never grew a washboard has a saturated amplitude of
+    // zero (below v_c it is zero, not undefined): its lines are the bed's
+    // texture. A washboard's is the mean crest amplitude over the tail's
+    // patterned rotations, so that a rotation whose line dips under the
+    // test does not count as a flat bed.
+    let saturated_amplitude_m = match analysis.washboard {
+        Some(false) => Some(0.0),
+        _ => mean(
+            tail.iter()
+                .filter(|r| r.metrics.pattern)
+                .filter_map(|r| r.metrics.amplitude_m)
+                .collect(),
+        )
+        .or(Some(0.0))
+        .filter(|_| !tail.is_empty()),
+    };
     let saturated_wavelength_m = mean(tail.iter().filter_map(|r| r.metrics.wavelength_m).collect());
     let speeds: Vec<f64> = session
         .rotations
