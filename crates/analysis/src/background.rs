@@ -230,9 +230,10 @@ pub fn fit_continuum(
             for k in k_lo..=k_hi {
                 let ln_s = cont.ln_power(ln_k[k]);
                 if power[k] > (ln_s + MASK_LN_RATIO).exp() {
-                    for j in k.saturating_sub(2).max(k_lo)..=(k + 2).min(k_hi) {
-                        if !masked[j] {
-                            masked[j] = true;
+                    let (a, b) = (k.saturating_sub(2).max(k_lo), (k + 2).min(k_hi));
+                    for m in &mut masked[a..=b] {
+                        if !*m {
+                            *m = true;
                             any = true;
                         }
                     }
@@ -379,9 +380,9 @@ pub fn line_test(
     let k0 = cont.k_lo.min(lo);
     let mut prefix = Vec::with_capacity(hi + 2 - k0);
     prefix.push(0.0);
-    for k in k0..=hi {
+    for p in &power[k0..=hi] {
         let last = prefix.last().copied().unwrap_or(0.0);
-        prefix.push(last + power[k]);
+        prefix.push(last + p);
     }
     let mut best: Option<(usize, f64, f64)> = None; // (bin, ratio, ln q)
     let mut dominant: Option<usize> = None;
@@ -503,7 +504,8 @@ mod tests {
         let lk = ln_table(n);
         let mut rng = SplitMix64::new(7);
         let mut sc = ContinuumScratch::default();
-        let cases: [(&str, Box<dyn Fn(f64) -> f64>); 5] = [
+        type Spectrum = Box<dyn Fn(f64) -> f64>;
+        let cases: [(&str, Spectrum); 5] = [
             ("white", Box::new(|_| 1.0)),
             ("k^-1", Box::new(|k| 1.0 / k)),
             ("k^-2", Box::new(|k| 1.0 / (k * k))),
@@ -516,9 +518,9 @@ mod tests {
             // in units of the fit's stated standard error (misfit floor
             // included): the truth lies within ~3 of them
             let mut worst: f64 = 0.0;
-            for k in 3..n / 2 {
-                let e = c.ln_power(lk[k]) - s(k as f64).ln();
-                worst = worst.max(e.abs() / c.ln_var(lk[k]).sqrt());
+            for (k, &l) in lk.iter().enumerate().take(n / 2).skip(3) {
+                let e = c.ln_power(l) - s(k as f64).ln();
+                worst = worst.max(e.abs() / c.ln_var(l).sqrt());
             }
             assert!(
                 worst < 3.5,
