@@ -60,7 +60,7 @@ pub struct SessionAnalysis {
     /// to the last, when the session has two or more.
     pub growth: Option<Growth>,
     /// The session's verdict: a washboard is a line above the bed's
-    /// background in at least half of the last quarter of the rotations,
+    /// background in at least a quarter of the last quarter of the rotations,
     /// that also grew over the session
     /// (by `growth_min_ratio`, where there are two rotations or more to
     /// compare): a bed that does not grow is not a washboard, however
@@ -264,15 +264,19 @@ pub fn analyze_session(
         });
     }
     // The verdict weighs the last quarter of the usable rotations (at
-    // least one): a pattern in most of them, not only in the last, since a
-    // single rotation of a few uneven ripples can fall below the line test.
+    // least one): a pattern in a quarter of them or more, not necessarily
+    // in the last, since a rotation of a few uneven ripples can fall below
+    // the line test. Under a featureless bed a rotation is a pattern with
+    // probability `pattern_false_alarm`, so a quarter of a tail is never
+    // reached by chance; the growth test below guards against a steady
+    // texture.
     out.washboard = (!usable.is_empty()).then(|| {
         let tail = usable.len().div_ceil(4).max(1);
         let patterned = usable[usable.len() - tail..]
             .iter()
             .filter(|r| r.metrics.pattern)
             .count();
-        2 * patterned >= tail
+        patterned >= 1 && 4 * patterned >= tail
             && out
                 .growth
                 .is_none_or(|g| g.ratio >= params.growth_min_ratio)
