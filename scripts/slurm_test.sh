@@ -110,9 +110,9 @@ rows=9
 
 # The emulated bed: flat in the two slow runs, rippled in the fastest, as
 # in tests/cli.rs. Its v_c is not asserted beyond lying within the scan
-# (its caricature bed flickers under the continuum pattern test; the fit
-# wanders from 1.1 to 2.3 m/s or fails), and the bifurcation figure is
-# drawn only when there is a fit.
+# (its caricature bed flickers under the continuum pattern test, and the
+# fit's spread over repeated scans is not measured), and the bifurcation
+# figure is drawn only when there is a fit.
 a_sat=$(python3 - "$work/sweep/sweep.csv" <<'PY'
 import csv, sys
 rows = list(csv.DictReader(open(sys.argv[1])))

@@ -276,7 +276,8 @@ pub fn analyze_session(
             .iter()
             .filter(|r| r.metrics.pattern)
             .count();
-        patterned >= 1 && 4 * patterned >= tail
+        patterned >= 1
+            && 4 * patterned >= tail
             && out
                 .growth
                 .is_none_or(|g| g.ratio >= params.growth_min_ratio)
