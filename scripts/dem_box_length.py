@@ -1,4 +1,4 @@
-"""Is the DEM's long undulation the bed's or the box's? (issue 6)
+"""Is the DEM's long undulation the bed's or the box's?
 
 usage: python3 scripts/dem_box_length.py OUT... [--window N] [--passes A B]
                                          [--figure OUT.png] [--scan-figure OUT.png]

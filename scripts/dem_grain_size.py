@@ -1,4 +1,4 @@
-"""Grain size against the seed-to-seed spread, in the DEM (issue 6).
+"""Grain size against the seed-to-seed spread, in the DEM.
 
 usage: python3 scripts/dem_grain_size.py OUT [--figure OUT.png]
 

@@ -1,4 +1,4 @@
-"""Critical speed from long DEM runs: does the bed ever grow? (issue 6)
+"""Critical speed from long DEM runs: does the bed ever grow?
 
 usage: python3 scripts/dem_vc_long.py OUT... [--early A B] [--late A B]
                                       [--threshold R] [--figure OUT.png]

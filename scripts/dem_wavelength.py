@@ -1,4 +1,4 @@
-"""Wavelength and the wheel's flights against v^2/g, in the DEM (issue 6).
+"""Wavelength and the wheel's flights against v^2/g, in the DEM.
 
 usage: python3 scripts/dem_wavelength.py OUT... [--window N] [--figure OUT.png]
 

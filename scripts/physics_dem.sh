@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The physics of the DEM washboard (issue 6, "Physics that must come out"):
+# The physics of the DEM washboard:
 # rig-config/dem-table-coarse.toml (3 m table-sized box, coarse grains and
 # the active zone: level 3 of the hierarchy) at 2 m/s for FAST_PASSES
 # passes and at 1 m/s for SLOW_PASSES passes, each analysed by

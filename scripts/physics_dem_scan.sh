@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# A DEM velocity scan (issue 6: wavelength against v^2/g, flat below a
+# A DEM velocity scan (wavelength against v^2/g, flat below a
 # critical speed): rig-config/dem-table-coarse.toml (3 m box, 16 mm grains,
 # active zone, the 5 g wheel) for PASSES passes (default 100) at each of
 # SPEEDS (default 3.0 2.5 2.0 1.5 m/s), profiles taken behind the wheel,

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The physics of the reduced model (issue 6, "Physics that must come out"):
+# The physics of the reduced model:
 # a velocity scan and a wheel-mass scan of rig-config/reduced-paper.toml
 # (on 2048 cells and PASSES passes, to keep the script to minutes), each
 # analysed by `washboard analyze --json --sweep-dir` and written to

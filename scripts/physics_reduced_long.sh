@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The reduced model run long enough to saturate (issue 6: coarsening,
+# The reduced model run long enough to saturate (coarsening,
 # wavelength against v^2/g, the heavier wheel): PASSES passes (default
 # 1500) of rig-config/reduced-paper.toml on 2048 cells, seed 1, with
 #   - the default force law: 3.0, 3.5, 4.0 and 5.0 m/s at 0.45 kg, and
