@@ -42,10 +42,9 @@
 //!    [`ln_tail_gamma3`]): the line of a few uneven ripples is broader than
 //!    a bin. The detection score is `-ln P(max >= observed)` over the
 //!    band's `m` bins (the two widths overlap and count as one test),
-//!    taken as independent:
-//!    Exp(1) under the null, as for white noise, so the per-rotation
-//!    false-alarm probability and the CUSUM onset detector keep their
-//!    stated rates on red beds too;
+//!    taken as independent: Exp(1) under the null, as for white noise, so
+//!    the per-rotation false-alarm probability and the CUSUM onset
+//!    detector keep their stated rates on red beds too;
 //! 6. the pattern's fundamental is the strongest line (largest power) among
 //!    the bins significant on their own: on a steep red bed a ripple's
 //!    harmonic can stand further above the falling continuum than its
@@ -67,9 +66,9 @@ pub const DEGREE: usize = 3;
 const NCOEF: usize = DEGREE + 1;
 /// Target number of log-spaced groups over the fit range.
 pub const GROUPS: usize = 48;
-/// Bins above `e^4.5 = 90` times the continuum are masked as lines
-/// (probability `1.1e-2` per bin under the null: masking costs the
-/// continuum almost nothing, while any line worth detecting is masked).
+/// Bins above `e^4.5 = 90` times the continuum are masked as lines (an
+/// Exp(1) bin exceeds 90 with probability `e^-90`: masking never bites
+/// into the continuum, while any line worth detecting is masked).
 pub const MASK_LN_RATIO: f64 = 4.5;
 /// A group more than this many of its own standard deviations above the
 /// fit is dropped before the fit is repeated. Under the null about 2 % of
