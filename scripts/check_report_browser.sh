@@ -29,8 +29,9 @@ fi
 "${wb[@]}" report fixtures/sessions/emulated-wheel fixtures/sessions/dem-wheel -o "$out/two"
 
 # ripples-import: fig2, fig3, fig4a, fig4b. The pair (an emulated lab run
-# beside a DEM run with the wheel): 5 + 6 figures and the two across
-# sessions.
+# beside a DEM run with the wheel): 5 + 4 figures (the six-pass DEM bed has
+# no pattern, so no fig4a or fig4b) and the bifurcation across sessions
+# (no collapse: neither grew a washboard with a saturated wavelength).
 python3 scripts/check_report_browser.py "$out/one/index.html" "$out/one/screenshot.png" 4
-python3 scripts/check_report_browser.py "$out/two/index.html" "$out/two/screenshot.png" 13
+python3 scripts/check_report_browser.py "$out/two/index.html" "$out/two/screenshot.png" 10
 echo "screenshots: $out/one/screenshot.png $out/two/screenshot.png"
