@@ -1763,10 +1763,9 @@ fn a_speed_sweep_of_the_emulated_rig_finds_its_critical_speed_and_draws_the_figu
     // ripple trains of incommensurate wavelengths, the longest outside the
     // 0.6 m band, merging by adding amplitudes) whose line flickers under
     // the test against the bed's own continuum from rotation to rotation,
-    // and it runs on the loaded host's clock. One scan gave 1.50 +- 0.09
-    // m/s; its spread over repeated scans is not measured. What the sweep
-    // must get right is that the slow runs are flat and the fastest
-    // rippled.
+    // and it runs on the loaded host's clock. Three scans gave 1.18, 1.50
+    // and 2.26 m/s. What the sweep must get right is that the slow runs
+    // are flat and the fastest rippled.
     let csv = std::fs::read_to_string(dir.join("sweep.csv")).unwrap();
     let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
     let col = header
