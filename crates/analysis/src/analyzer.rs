@@ -268,6 +268,7 @@ impl RotationAnalyzer {
                 lo,
                 hi,
                 params.pattern_false_alarm,
+                &mut self.continuum,
             )
         });
         let (kpk, score, ratio) = match line {

@@ -158,6 +158,7 @@ pub struct ContinuumScratch {
     masked: Vec<bool>,
     edges: Vec<usize>,
     groups: Vec<Group>,
+    prefix: Vec<f64>,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -360,7 +361,8 @@ pub struct LineTest {
 
 /// Test the band `lo..=hi` for a line above the continuum (see the module
 /// documentation); a bin is significant on its own when its score exceeds
-/// `-ln p_fa`. `None` for an empty band.
+/// `-ln p_fa`; `scratch` is reused (as for [`fit_continuum`]). `None`
+/// for an empty band.
 pub fn line_test(
     power: &[f64],
     ln_k: &[f64],
@@ -368,6 +370,7 @@ pub fn line_test(
     lo: usize,
     hi: usize,
     p_fa: f64,
+    scratch: &mut ContinuumScratch,
 ) -> Option<LineTest> {
     if hi < lo || lo == 0 || hi + 1 >= power.len() || hi >= ln_k.len() {
         return None;
@@ -377,7 +380,8 @@ pub fn line_test(
     // Prefix sums of the power from the fit's first bin, for the mean of
     // the bins below each candidate.
     let k0 = cont.k_lo.min(lo);
-    let mut prefix = Vec::with_capacity(hi + 2 - k0);
+    let prefix = &mut scratch.prefix;
+    prefix.clear();
     prefix.push(0.0);
     for p in &power[k0..=hi] {
         let last = prefix.last().copied().unwrap_or(0.0);
@@ -544,7 +548,7 @@ mod tests {
             e.abs() < 2.5 * c.ln_var(lk[40]).sqrt(),
             "ln error {e} under the line"
         );
-        let t = line_test(&p, &lk, &c, 8, 200, 1e-4).unwrap();
+        let t = line_test(&p, &lk, &c, 8, 200, 1e-4, &mut sc).unwrap();
         assert_eq!(t.bin, 40);
         assert!(t.score > 50.0, "{t:?}");
     }
@@ -562,7 +566,7 @@ mod tests {
         for _ in 0..400 {
             let p = periodogram(n, |k| k.powf(-2.5), &mut rng);
             let c = fit_continuum(&p, &lk, 3, n / 2 - 1, None, &mut sc).unwrap();
-            let t = line_test(&p, &lk, &c, 6, 150, 1e-4).unwrap();
+            let t = line_test(&p, &lk, &c, 6, 150, 1e-4, &mut sc).unwrap();
             if t.score > 20f64.ln() {
                 over += 1;
             }

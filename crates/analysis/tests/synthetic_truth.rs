@@ -127,6 +127,18 @@ fn xcorr_drift_within_1p5_crb_at_20db() {
 /// of the truth (the Gaussian low-pass before detection rounds the crest
 /// of a steep ripple), each detected crest within a tenth of a wavelength
 /// of a true one.
+/// Washboard ripples with 5 % spacing jitter, 15 % height spread and
+/// 0.3 mm of noise on the default pi-metre track.
+fn uneven_washboard(count: f64) -> RippleConfig {
+    RippleConfig {
+        wavenumber: count,
+        spacing_jitter: 0.05,
+        amplitude_spread: 0.15,
+        noise_sigma_m: 0.0003,
+        ..RippleConfig::default()
+    }
+}
+
 #[test]
 fn washboard_count_exact() {
     let params = AnalysisParams::default();
@@ -135,13 +147,7 @@ fn washboard_count_exact() {
     // uneven ripples: `few_uneven_ripples`).
     for &count in &[10.0, 14.0, 20.0, 33.0, 50.0] {
         for seed in 0..5 {
-            let cfg = RippleConfig {
-                wavenumber: count,
-                spacing_jitter: 0.05,
-                amplitude_spread: 0.15,
-                noise_sigma_m: 0.0003,
-                ..RippleConfig::default()
-            };
+            let cfg = uneven_washboard(count);
             let (h, t) = generate_rotation(&cfg, seed);
             let m = an.analyze(&Profile::new(&h, PI), &params);
             assert!(
@@ -362,13 +368,7 @@ fn few_uneven_ripples() {
     let mut found = 0;
     for &count in &[7.0, 8.0] {
         for seed in 0..10 {
-            let cfg = RippleConfig {
-                wavenumber: count,
-                spacing_jitter: 0.05,
-                amplitude_spread: 0.15,
-                noise_sigma_m: 0.0003,
-                ..RippleConfig::default()
-            };
+            let cfg = uneven_washboard(count);
             let (h, t) = generate_rotation(&cfg, seed);
             let m = an.analyze(&Profile::new(&h, PI), &params);
             if m.pattern {
