@@ -373,7 +373,16 @@ fn run_records_the_emulated_rig_in_one_command() {
     let rig = fast_emulated_rig(tmp.path());
     let (stdout, stderr) = ok(&["run", s(&rig), "-o", s(&out), "--rotations", "4"]);
     assert!(stdout.contains("4 rotations, status complete"), "{stdout}");
-    assert!(stderr.contains("rotation     3"), "live line: {stderr}");
+    // stderr is a pipe here, as under nohup or Slurm: plain lines (no
+    // carriage returns), each with what is done of what and the time left.
+    assert!(
+        stderr.contains("rotation     0 | 1/4 rotations | ETA"),
+        "live line: {stderr}"
+    );
+    assert!(
+        !stderr.contains('\r'),
+        "carriage return in a log: {stderr:?}"
+    );
     let (json, _) = ok(&["inspect", s(&out), "--json"]);
     let v: serde_json::Value = serde_json::from_str(&json).unwrap();
     assert_eq!(v["source_kind"], "emulated");
@@ -845,7 +854,17 @@ fn a_missing_port_is_an_error_naming_it_and_no_session_is_left() {
         "--rotations",
         "1",
     ]);
-    assert!(e.contains("/dev/washboard-no-such-port"), "{e}");
+    // The device, the path, where the path came from, and what to try;
+    // the profiler's path from the rig file, with its section.
+    assert!(
+        e.contains("arm port /dev/washboard-no-such-port (from --arm-port)"),
+        "{e}"
+    );
+    assert!(e.contains("washboard ports"), "{e}");
+    assert!(
+        e.contains("profiler port /dev/ttyUSB0 (from rig-config/paper-rig.toml [ports.profiler])"),
+        "{e}"
+    );
     assert!(!out.exists());
     // --force does not lose the session it was to replace when the run fails.
     ok(&["import", "fixtures/import/ripples.csv", "-o", s(&out)]);
@@ -2223,4 +2242,216 @@ fn calibrate_reduced_scales_the_grains_and_the_time_step_with_the_wheel_grain_ra
         .concat(),
     );
     assert!(deep.contains("--depths: the deepest, 48.00 mm"), "{deep}");
+}
+
+/// Every option of `run` applies to the kind of file it is given with, or
+/// is refused with what applies instead; nothing is written.
+#[test]
+fn run_options_that_do_not_apply_are_refused_with_what_does() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("x");
+    let cases: [(&str, &[&str], &str); 7] = [
+        (
+            "rig-config/reduced-paper.toml",
+            &["--rotations", "5"],
+            "--passes N",
+        ),
+        (
+            "rig-config/reduced-paper.toml",
+            &["--duration", "5"],
+            "--passes N",
+        ),
+        (
+            "rig-config/dem-tiny.toml",
+            &["--rotations", "5"],
+            "duration_s",
+        ),
+        (
+            "rig-config/paper-rig.toml",
+            &["--speedup", "8"],
+            "emulated rig only",
+        ),
+        (
+            "rig-config/reduced-paper.toml",
+            &["--speedup", "8"],
+            "not to a reduced-model scene",
+        ),
+        (
+            "rig-config/emulated.toml",
+            &["--rotations", "0"],
+            "at least 1",
+        ),
+        (
+            "rig-config/reduced-paper.toml",
+            &["--passes", "0"],
+            "at least 1",
+        ),
+    ];
+    for (file, extra, says) in cases {
+        let mut args = vec!["run", file, "-o", s(&out)];
+        args.extend_from_slice(extra);
+        let e = fails(&args);
+        assert!(e.contains(says), "{args:?}: {e}");
+        assert!(!out.exists(), "{args:?} wrote {}", out.display());
+    }
+}
+
+/// Long runs report progress in a log too: a plain line per interval,
+/// with the passes done of the total, the rate and the time left.
+#[test]
+fn a_run_under_a_log_prints_plain_progress_lines() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("r");
+    let o = Command::new(env!("CARGO_BIN_EXE_washboard"))
+        .args([
+            "run",
+            "rig-config/reduced-paper.toml",
+            "-o",
+            s(&out),
+            "--passes",
+            "20",
+        ])
+        .env("WASHBOARD_PROGRESS_S", "0")
+        .current_dir(root())
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8(o.stderr).unwrap();
+    assert!(o.status.success(), "{stderr}");
+    assert!(stderr.contains("20/20 passes (100 %)"), "{stderr}");
+    assert!(stderr.contains("passes/s, ETA"), "{stderr}");
+    assert!(!stderr.contains('\r'), "{stderr:?}");
+}
+
+/// A DEM run stopped by Ctrl-C says what it kept and the command that
+/// continues it; run again without `--resume`, the refusal names
+/// `--resume`, not only `--force`; and the resumed run completes.
+#[test]
+fn an_interrupted_dem_run_says_how_to_continue() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scene = mini_wheel_scene(tmp.path(), "");
+    let out = tmp.path().join("run");
+    let child = Command::new(env!("CARGO_BIN_EXE_washboard"))
+        .args([
+            "run",
+            s(&scene),
+            "-o",
+            s(&out),
+            "--passes",
+            "400",
+            "--quiet",
+        ])
+        .current_dir(root())
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let start = std::time::Instant::now();
+    while !out.join("checkpoint.bin").is_file() {
+        assert!(start.elapsed().as_secs() < 120, "no checkpoint");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    assert!(
+        Command::new("kill")
+            .args(["-INT", &child.id().to_string()])
+            .status()
+            .unwrap()
+            .success()
+    );
+    let o = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8(o.stderr).unwrap();
+    assert_eq!(o.status.code(), Some(130), "{stderr}");
+    let resume = format!(
+        "washboard run {} -o {} --resume",
+        scene.display(),
+        out.display()
+    );
+    assert!(stderr.contains(&resume), "{stderr}");
+    let e = fails(&["run", s(&scene), "-o", s(&out), "--passes", "3"]);
+    assert!(e.contains(&resume), "{e}");
+    let (stdout, _) = ok(&[
+        "run",
+        s(&scene),
+        "-o",
+        s(&out),
+        "--resume",
+        "--passes",
+        "3",
+        "--quiet",
+    ]);
+    assert!(
+        stdout.contains("3 passes") || stdout.contains("pass"),
+        "{stdout}"
+    );
+    assert_eq!(session_field(&out, "status"), "complete");
+}
+
+#[test]
+fn ports_lists_the_machines_serial_ports_and_check_speaks_json() {
+    let (stdout, _) = ok(&["ports", "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert!(v.as_array().is_some(), "{stdout}");
+    ok(&["ports"]);
+    let (stdout, _) = ok(&["check", "rig-config/paper-rig.toml", "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(v[0]["ok"], true);
+    assert_eq!(v[0]["kind"], "physical");
+    let tmp = tempfile::tempdir().unwrap();
+    let bad = tmp.path().join("bad.toml");
+    let text = std::fs::read_to_string(root().join("rig-config/paper-rig.toml")).unwrap();
+    std::fs::write(
+        &bad,
+        text.replace("deg_per_count = 0.0146484375", "deg_per_count = 0.0"),
+    )
+    .unwrap();
+    let o = washboard(&["check", s(&bad), "--json"]);
+    assert!(!o.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v[0]["ok"], false);
+    assert!(
+        v[0]["error"].as_str().unwrap().contains("deg_per_count"),
+        "{v}"
+    );
+}
+
+/// A session whose table is damaged still says what it is: `inspect`
+/// prints the metadata, names the damaged table, and fails.
+#[test]
+fn inspect_shows_the_metadata_of_a_session_with_a_damaged_table() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("s");
+    ok(&["import", "fixtures/import/ripples.csv", "-o", s(&out)]);
+    let id = Session::open(&out).unwrap().meta.id;
+    let table = out.join("profiles.parquet");
+    let bytes = std::fs::read(&table).unwrap();
+    std::fs::write(&table, &bytes[..bytes.len() / 2]).unwrap();
+    let o = washboard(&["inspect", s(&out)]);
+    let (stdout, stderr) = (
+        String::from_utf8(o.stdout).unwrap(),
+        String::from_utf8(o.stderr).unwrap(),
+    );
+    assert!(!o.status.success());
+    assert!(stdout.contains(&id), "{stdout}");
+    assert!(stdout.contains("source     import"), "{stdout}");
+    assert!(stderr.contains("profiles.parquet"), "{stderr}");
+}
+
+#[test]
+fn run_json_prints_the_session_written() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("r");
+    let (stdout, stderr) = ok(&[
+        "run",
+        "rig-config/reduced-paper.toml",
+        "-o",
+        s(&out),
+        "--passes",
+        "3",
+        "--quiet",
+        "--json",
+    ]);
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(v["status"], "complete");
+    assert_eq!(v["rotations"], 3);
+    assert_eq!(v["source_kind"], "reduced");
+    assert!(stderr.contains("wrote session"), "{stderr}");
 }

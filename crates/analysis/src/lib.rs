@@ -377,10 +377,16 @@ pub fn airborne_fraction(
     (total > 0).then(|| air as f64 / total as f64)
 }
 
-/// Fraction of samples flagged as not in contact. `None` for an empty slice.
-pub fn airborne_fraction_from_contact(in_contact: &[bool]) -> Option<f64> {
-    (!in_contact.is_empty())
-        .then(|| in_contact.iter().filter(|c| !**c).count() as f64 / in_contact.len() as f64)
+/// Fraction of the measured samples flagged as not in contact; `valid`
+/// marks which samples are measurements (empty: all), so that a sensor at
+/// its rail is not counted as a flight. `None` when no sample is measured.
+pub fn airborne_fraction_from_contact(in_contact: &[bool], valid: &[bool]) -> Option<f64> {
+    let measured = |i: usize| valid.get(i).copied().unwrap_or(true);
+    let total = (0..in_contact.len()).filter(|&i| measured(i)).count();
+    let air = (0..in_contact.len())
+        .filter(|&i| measured(i) && !in_contact[i])
+        .count();
+    (total > 0).then(|| air as f64 / total as f64)
 }
 
 #[cfg(test)]
@@ -395,9 +401,18 @@ mod tests {
         );
         assert_eq!(airborne_fraction(&[], &[], 0.1), None);
         assert_eq!(
-            airborne_fraction_from_contact(&[true, false, true, true]),
+            airborne_fraction_from_contact(&[true, false, true, true], &[]),
             Some(0.25)
         );
-        assert_eq!(airborne_fraction_from_contact(&[]), None);
+        assert_eq!(airborne_fraction_from_contact(&[], &[]), None);
+        // Two samples at a rail (not in contact, not measured) are not flights.
+        assert_eq!(
+            airborne_fraction_from_contact(
+                &[true, false, false, false],
+                &[true, true, false, false]
+            ),
+            Some(0.5)
+        );
+        assert_eq!(airborne_fraction_from_contact(&[false], &[false]), None);
     }
 }

@@ -3,6 +3,7 @@
 //! reports errors; the work is done by the library crates.
 
 mod commands;
+mod progress;
 
 use std::process::ExitCode;
 

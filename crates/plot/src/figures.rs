@@ -15,12 +15,15 @@ const MERGE: RGBColor = RGBColor(0xd6, 0x27, 0x28);
 const GREY: RGBColor = RGBColor(0x60, 0x60, 0x60);
 
 /// The wheel over one rotation: position on the track, height of its
-/// lowest point, and whether it touches the bed (parallel slices).
+/// lowest point, and whether it touches the bed (parallel slices); and
+/// which samples are measurements (empty: all), so that a sensor at its
+/// rail is left out rather than drawn as a flight.
 #[derive(Debug, Clone, Copy)]
 pub struct WheelPath<'a> {
     pub x_m: &'a [f64],
     pub z_m: &'a [f64],
     pub in_contact: &'a [bool],
+    pub valid: &'a [bool],
 }
 
 /// Fig. 2: the bed profile of one rotation and, when the session has one,
@@ -59,7 +62,14 @@ pub fn profile_and_wheel(
         let point = |i: usize| (w.x_m[i], w.z_m[i] * 1e3);
         let mut contact = Vec::with_capacity(n);
         let mut air = Vec::with_capacity(n);
+        let valid = |i: usize| w.valid.get(i).copied().unwrap_or(true);
         for i in 0..n {
+            if !valid(i) {
+                // Not a measurement: a break in both lines.
+                contact.push((f64::NAN, f64::NAN));
+                air.push((f64::NAN, f64::NAN));
+                continue;
+            }
             let wrapped = i > 0 && w.x_m[i] < w.x_m[i - 1];
             if wrapped {
                 contact.push((f64::NAN, f64::NAN));
@@ -84,6 +94,18 @@ pub fn profile_and_wheel(
         // Shade each airborne stretch (one legend entry for all).
         let mut start: Option<f64> = None;
         for i in 0..n {
+            if !valid(i) {
+                // An airborne stretch ends where the measurements stop.
+                if let Some(s) = start.take() {
+                    c.bands.push(Band {
+                        x0: s,
+                        x1: w.x_m[i],
+                        label: None,
+                        colour: AIRBORNE,
+                    });
+                }
+                continue;
+            }
             match (start, w.in_contact[i]) {
                 (None, false) => start = Some(w.x_m[i]),
                 (Some(s), true) => {
@@ -119,8 +141,9 @@ pub fn profile_and_wheel(
                 colour: AIRBORNE,
             });
         }
-        let airborne_fraction =
-            w.in_contact[..n].iter().filter(|&&t| !t).count() as f64 / n.max(1) as f64;
+        let measured = (0..n).filter(|&i| valid(i)).count();
+        let airborne_fraction = (0..n).filter(|&i| valid(i) && !w.in_contact[i]).count() as f64
+            / measured.max(1) as f64;
         if let Some(b) = c.bands.first_mut() {
             b.label = Some(format!(
                 "airborne ({:.0} % of samples)",
@@ -479,6 +502,7 @@ mod tests {
                 x_m: &x,
                 z_m: &z,
                 in_contact: &contact,
+                valid: &[],
             }),
         )
         .expect("figure");
@@ -495,6 +519,37 @@ mod tests {
             .map(|(i, _)| i)
             .collect();
         assert_eq!(drawn, vec![1, 2, 3, 4, 6, 7, 8]);
+    }
+
+    #[test]
+    fn samples_at_a_rail_are_neither_drawn_nor_airborne() {
+        let x: Vec<f64> = (0..10).map(|i| i as f64 * 0.1).collect();
+        // Samples 5..8 sat at the ADC rail: a "flight" of 175 mm.
+        let z: Vec<f64> = (0..10)
+            .map(|i| if (5..8).contains(&i) { 0.175 } else { 0.0 })
+            .collect();
+        let contact: Vec<bool> = (0..10).map(|i| !(5..8).contains(&i)).collect();
+        let valid = contact.clone();
+        let c = profile_and_wheel(
+            "t",
+            &x,
+            &[0.0; 10],
+            Some(WheelPath {
+                x_m: &x,
+                z_m: &z,
+                in_contact: &contact,
+                valid: &valid,
+            }),
+        )
+        .expect("figure");
+        assert!(c.bands.is_empty(), "{:?}", c.bands);
+        let highest = c
+            .series
+            .iter()
+            .flat_map(|s| s.points.iter())
+            .filter(|p| p.1.is_finite())
+            .fold(f64::NEG_INFINITY, |m, p| m.max(p.1));
+        assert!(highest < 1.0, "a rail sample drawn at {highest} mm");
     }
 
     #[test]

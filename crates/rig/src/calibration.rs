@@ -43,6 +43,25 @@ impl Calibration {
         (p.angle_at_zero_deg + p.deg_per_count * f64::from(counts)).to_radians()
     }
 
+    /// Whether an ADC count is a measurement: not at either rail of the
+    /// converter (0 or full scale, where a disconnected wiper or an arm
+    /// beyond the potentiometer's travel reads), and an arm angle within
+    /// the quarter-turns either side of horizontal that the geometry can
+    /// reach.
+    pub fn arm_counts_valid(&self, counts: u16) -> bool {
+        let p = &self.arm.potentiometer;
+        let full_scale = (1u32 << p.adc_bits.min(16)) - 1;
+        let angle = self.arm_angle_rad(counts);
+        counts != 0 && u32::from(counts) < full_scale && angle.abs() < std::f64::consts::FRAC_PI_2
+    }
+
+    /// Whether a profiler raw value is a measurement: not at either end of
+    /// its signed 16-bit range, where a profiler reports out-of-range or
+    /// no return.
+    pub fn profiler_raw_valid(raw: i16) -> bool {
+        raw != i16::MIN && raw != i16::MAX
+    }
+
     /// Height of the wheel's lowest point above the bed reference: the
     /// axle hangs `L sin(angle)` below the pivot.
     pub fn wheel_bottom_m(&self, counts: u16) -> f64 {

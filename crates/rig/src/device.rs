@@ -14,7 +14,7 @@ use crate::protocol::{Command, DeviceMessage};
 pub enum DeviceError {
     /// The port's OS error, in the message and not returned as `source()`
     /// (a printed chain would repeat it).
-    #[error("{port}: {error}")]
+    #[error("{port}: {error}{hint}", hint = io_hint(error))]
     Io { port: String, error: std::io::Error },
     #[error("{port}: no reply to {command} within {timeout:?}")]
     NoReply {
@@ -29,6 +29,20 @@ pub enum DeviceError {
         code: u8,
         text: String,
     },
+}
+
+/// What to try for the port errors an operator meets first.
+fn io_hint(error: &std::io::Error) -> &'static str {
+    match error.kind() {
+        std::io::ErrorKind::NotFound => {
+            "; is the device plugged in? `washboard ports` lists this machine's serial ports"
+        }
+        std::io::ErrorKind::PermissionDenied => {
+            "; the user needs the `dialout` group (`sudo usermod -aG dialout $USER`, then log in \
+             again) or a udev rule for the device"
+        }
+        _ => "",
+    }
 }
 
 /// A device behind a byte stream.

@@ -48,40 +48,13 @@ pub struct Emulator {
 impl Emulator {
     /// Creates the pseudo-terminals under `dir` and starts the devices.
     pub fn start(rig: &RigConfig, dir: &Path) -> Result<Emulator, String> {
-        let config = rig
-            .emulator
-            .clone()
-            .ok_or_else(|| "the rig file has no [emulator] section".to_string())?;
-        let calibration = Calibration::from_rig(rig)?;
-        let sections = rig.rig_sections()?;
-        let table = sections.table.clone();
-        let profiler_rate_hz = sections.profiler.sample_rate_hz;
-        let points = sections.profiler.points_per_profile.clamp(1, 255) as usize;
+        let world = World::new(rig)?;
         std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
         let arm_path = dir.join("arm");
         let profiler_path = dir.join("profiler");
         let arm = Pty::open(&arm_path)?;
         let profiler = Pty::open(&profiler_path)?;
         let stop = Arc::new(AtomicBool::new(false));
-        let world = World {
-            bed: SyntheticBed::new(
-                table.circumference_m(),
-                table.nominal_speed_m_s(),
-                config.critical_speed_m_s,
-                config.seed,
-            ),
-            rng: Rng::new(config.seed ^ 0xA5A5),
-            calibration,
-            period_s: 1.0 / table.rotation_hz,
-            adc_rate_hz: sections.arm.sample_rate_hz,
-            profiler_rate_hz,
-            points,
-            config,
-            wheel_z_m: 0.0,
-            wheel_vz_m_s: 0.0,
-            last_bed_m: 0.0,
-            profile_cells: Vec::new(),
-        };
         let stop_flag = stop.clone();
         let thread = std::thread::Builder::new()
             .name("emulator".into())
@@ -219,12 +192,42 @@ struct World {
     config: EmulatorConfig,
     wheel_z_m: f64,
     wheel_vz_m_s: f64,
-    last_bed_m: f64,
+    last_x_m: f64,
     /// The bed of the current rotation on a fine grid (cheap lookups).
     profile_cells: Vec<f64>,
 }
 
 impl World {
+    /// The devices' world for a rig file with an `[emulator]` section.
+    fn new(rig: &RigConfig) -> Result<World, String> {
+        let config = rig
+            .emulator
+            .clone()
+            .ok_or_else(|| "the rig file has no [emulator] section".to_string())?;
+        let calibration = Calibration::from_rig(rig)?;
+        let sections = rig.rig_sections()?;
+        let table = sections.table.clone();
+        Ok(World {
+            bed: SyntheticBed::new(
+                table.circumference_m(),
+                table.nominal_speed_m_s(),
+                config.critical_speed_m_s,
+                config.seed,
+            ),
+            rng: Rng::new(config.seed ^ 0xA5A5),
+            calibration,
+            period_s: 1.0 / table.rotation_hz,
+            adc_rate_hz: sections.arm.sample_rate_hz,
+            profiler_rate_hz: sections.profiler.sample_rate_hz,
+            points: sections.profiler.points_per_profile.clamp(1, 255) as usize,
+            config,
+            wheel_z_m: 0.0,
+            wheel_vz_m_s: 0.0,
+            last_x_m: 0.0,
+            profile_cells: Vec::new(),
+        })
+    }
+
     fn refresh_bed(&mut self) {
         let n = 8192;
         let c = self.calibration.circumference_m;
@@ -244,15 +247,22 @@ impl World {
 
     /// The wheel's lowest point after `dt_s`, over the bed at `x_m`: in
     /// free flight under gravity unless the bed is at or above it.
+    ///
+    /// A wheel on the bed leaves it with the bed's vertical velocity under
+    /// it: the slope of the bed as it is now, between the previous and the
+    /// present position. Differencing against the height remembered from
+    /// the previous sample instead would read the bed's once-per-rotation
+    /// growth and drift (and the step at the seam) as a velocity of metres
+    /// per second, and launch the wheel to the arm's end stop.
     fn step_wheel(&mut self, x_m: f64, dt_s: f64) -> f64 {
         let bed = self.bed_at(x_m);
         self.wheel_vz_m_s -= 9.81 * dt_s;
         self.wheel_z_m += self.wheel_vz_m_s * dt_s;
         if self.wheel_z_m <= bed {
             self.wheel_z_m = bed;
-            self.wheel_vz_m_s = (bed - self.last_bed_m) / dt_s;
+            self.wheel_vz_m_s = (bed - self.bed_at(self.last_x_m)) / dt_s;
         }
-        self.last_bed_m = bed;
+        self.last_x_m = x_m;
         self.wheel_z_m
     }
 
@@ -493,5 +503,50 @@ impl World {
             t_s = tick_end;
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+
+    /// The README's emulated rig runs above its onset, so its ripples grow
+    /// and drift every rotation; the wheel riding them must stay on the
+    /// arm's travel (no sample at an ADC rail) and never fly higher than
+    /// ripples of a few millimetres can throw it.
+    #[test]
+    fn the_wheel_rides_a_growing_drifting_bed_without_reaching_a_rail() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../rig-config/emulated.toml");
+        let rig = RigConfig::load(&path).unwrap();
+        let mut world = World::new(&rig).unwrap();
+        world.refresh_bed();
+        let dt = 1.0 / world.adc_rate_hz;
+        let per_rotation = (world.period_s / dt).round() as usize;
+        let (mut rails, mut highest_m, mut bed_peak_m) = (0usize, 0.0f64, 0.0f64);
+        for rotation in 0..80 {
+            if rotation > 0 {
+                world.bed.advance();
+                world.refresh_bed();
+            }
+            for k in 0..per_rotation {
+                let phase = k as f64 / per_rotation as f64;
+                let z = world.step_wheel(world.calibration.wheel_x_m(phase), dt);
+                let counts = world.calibration.counts_for_wheel_bottom(z);
+                rails += usize::from(!world.calibration.arm_counts_valid(counts));
+                highest_m = highest_m.max(z);
+            }
+            bed_peak_m = world
+                .profile_cells
+                .iter()
+                .copied()
+                .fold(bed_peak_m, f64::max);
+        }
+        assert!(bed_peak_m > 2e-3, "the bed never rippled ({bed_peak_m} m)");
+        assert_eq!(rails, 0, "samples at a rail");
+        assert!(
+            highest_m < bed_peak_m + 0.02,
+            "the wheel flew to {highest_m} m over a bed peaking at {bed_peak_m} m"
+        );
     }
 }

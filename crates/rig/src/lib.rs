@@ -13,6 +13,7 @@
 //! | [`bed`] | the synthetic washboard the emulator measures |
 //! | [`emulator`] | both devices on pseudo-terminals, with faults |
 //! | [`recorder`] | ports to rotations to session |
+//! | [`ports`] | the machine's serial ports, for finding the devices |
 
 pub mod bed;
 pub mod calibration;
@@ -20,5 +21,6 @@ pub mod clock;
 pub mod device;
 pub mod emulator;
 pub mod frame;
+pub mod ports;
 pub mod protocol;
 pub mod recorder;

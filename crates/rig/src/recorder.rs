@@ -93,6 +93,10 @@ pub struct PortPaths {
     /// whose emulator side keeps a handle open. Real devices are opened
     /// exclusive, so a second recorder cannot steal their bytes.
     pub shared: bool,
+    /// Where each path came from (`the rig file's [ports.arm]`,
+    /// `--arm-port`, `the emulator`), named in errors.
+    pub arm_from: String,
+    pub profiler_from: String,
 }
 
 impl PortPaths {
@@ -110,7 +114,23 @@ impl PortPaths {
             arm: port(arm.into()),
             profiler: port(profiler.into()),
             shared: true,
+            arm_from: "the emulator".into(),
+            profiler_from: "the emulator".into(),
         }
+    }
+
+    /// The device, its path and where the path came from, as errors name
+    /// them: `arm port /dev/ttyUSB0 (from --arm-port)`.
+    pub fn describe(&self, port: PortName) -> String {
+        let (config, from) = match port {
+            PortName::Arm => (&self.arm, &self.arm_from),
+            PortName::Profiler => (&self.profiler, &self.profiler_from),
+        };
+        format!(
+            "{} port {} (from {from})",
+            port_label(port),
+            config.path.display()
+        )
     }
 }
 
@@ -139,9 +159,9 @@ fn port_label(port: PortName) -> &'static str {
     }
 }
 
-fn open_port(config: &PortConfig, shared: bool) -> Result<TTYPort, DeviceError> {
+fn open_port(config: &PortConfig, name: &str, shared: bool) -> Result<TTYPort, DeviceError> {
     let io = |e: std::io::Error| DeviceError::Io {
-        port: config.path.display().to_string(),
+        port: name.to_string(),
         error: e,
     };
     let builder = serialport::new(config.path.to_string_lossy(), config.baud)
@@ -169,13 +189,14 @@ fn open_port(config: &PortConfig, shared: bool) -> Result<TTYPort, DeviceError> 
 /// Opens, identifies and starts one device.
 fn configure(
     config: &PortConfig,
+    name: &str,
     shared: bool,
     setup: &[Command],
     timeout: Duration,
 ) -> Result<(Device<TTYPort>, String), DeviceError> {
-    let port = open_port(config, shared)?;
+    let port = open_port(config, name, shared)?;
     let _ = port.clear(serialport::ClearBuffer::All);
-    let mut device = Device::new(port, config.path.display().to_string());
+    let mut device = Device::new(port, name.to_string());
     let mut version = String::new();
     for &command in setup {
         if let DeviceMessage::Version {
@@ -196,6 +217,7 @@ fn configure(
 fn port_thread(
     port: PortName,
     config: PortConfig,
+    name: String,
     shared: bool,
     setup: Vec<Command>,
     stop_command: Command,
@@ -207,7 +229,7 @@ fn port_thread(
     let mut first = true;
     let mut backoff = Duration::from_millis(50);
     while !stop.load(Ordering::SeqCst) {
-        let (mut device, version) = match configure(&config, shared, &setup, timeout) {
+        let (mut device, version) = match configure(&config, &name, shared, &setup, timeout) {
             Ok(d) => d,
             Err(e) if first => {
                 let _ = tx.send(PortEvent::Fatal(e));
@@ -295,6 +317,8 @@ struct Assembler {
     windows: VecDeque<(f64, f64, Instant)>,
     previous: Option<(u32, f64)>,
     dropped_samples: u32,
+    /// Profiler points at a rail since the last rotation was built.
+    profiler_rail_points: u64,
     arm_batch: u32,
     arm: Stream,
     profiler: Stream,
@@ -354,11 +378,20 @@ impl Assembler {
                     if raw.is_empty() {
                         continue;
                     }
-                    // The median across the line: robust to a speck of dust.
+                    // The median across the line, of the points that are
+                    // measurements: robust to a speck of dust, and a point
+                    // at the profiler's rail (no return) is not a height.
                     let mut heights: Vec<f64> = raw
                         .iter()
+                        .filter(|&&r| Calibration::profiler_raw_valid(r))
                         .map(|&r| self.calibration.bed_height_m(r))
                         .collect();
+                    self.profiler_rail_points += (raw.len() - heights.len()) as u64;
+                    if heights.is_empty() {
+                        // A line with no valid point leaves a gap, filled
+                        // from its neighbours as any uncovered cell.
+                        continue;
+                    }
                     heights.sort_by(f64::total_cmp);
                     self.profiles.push_back((t, heights[heights.len() / 2]));
                 }
@@ -453,13 +486,20 @@ impl Assembler {
                 let phase = (t - a) / period;
                 let x = self.calibration.wheel_x_m(phase);
                 let z = self.calibration.wheel_bottom_m(counts);
+                let valid = self.calibration.arm_counts_valid(counts);
                 let i = cell_of(x, c, n);
                 wheel.t_s.push(t - a);
                 wheel.x_m.push(x);
                 wheel.z_m.push(z);
-                // In contact within the paper's 1 mm vertical accuracy.
-                wheel.in_contact.push(z - height_m[i] < 1e-3);
+                // In contact within the paper's 1 mm vertical accuracy; a
+                // sample at a rail says nothing of contact.
+                wheel.in_contact.push(valid && z - height_m[i] < 1e-3);
+                wheel.valid.push(valid);
             }
+        }
+        // The session stores validity only where some sample is invalid.
+        if wheel.invalid_count() == 0 {
+            wheel.valid.clear();
         }
         Ok(Rotation {
             rotation: number,
@@ -543,10 +583,12 @@ pub fn record(
             options.command_timeout,
         );
         let shared = ports.shared;
+        let name = ports.describe(port);
         std::thread::spawn(move || {
             port_thread(
                 port,
                 config,
+                name,
                 shared,
                 setup,
                 stop_command,
@@ -674,6 +716,7 @@ fn run_recording(
         windows: VecDeque::new(),
         previous: None,
         dropped_samples: 0,
+        profiler_rail_points: 0,
         arm_batch: 1,
         arm: Stream {
             up: true,
@@ -763,6 +806,19 @@ fn run_recording(
             match asm.build(a, b, created_offset_s) {
                 Ok(rotation) => {
                     writer.append(&rotation)?;
+                    let arm_rail = rotation.wheel.invalid_count();
+                    let profiler_rail = std::mem::take(&mut asm.profiler_rail_points);
+                    if arm_rail > 0 || profiler_rail > 0 {
+                        writer.log(Event::now(
+                            EventKind::Warning,
+                            format!(
+                                "rotation {}: {arm_rail} arm samples at an ADC rail or out of \
+                                 the arm's range (kept, marked invalid), {profiler_rail} \
+                                 profiler points at a rail (left out of the profile)",
+                                rotation.rotation
+                            ),
+                        ))?;
+                    }
                     status.rotation = rotation.rotation;
                     status.rotations_written += 1;
                     status.speed_m_s = rotation.speed_m_s.unwrap_or(0.0);

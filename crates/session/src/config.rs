@@ -711,6 +711,21 @@ fn default_passes() -> u32 {
     200
 }
 
+/// The plausible rig: a table no faster than 5 Hz or 10 m/s at the track
+/// (the paper's ran 0.2-0.8 Hz, bed speeds up to 3.3 m/s; above 10 m/s a
+/// 100 mm wheel on sand is a projectile, not a washboard experiment).
+pub const MAX_ROTATION_HZ: f64 = 5.0;
+pub const MAX_TRACK_SPEED_M_S: f64 = 10.0;
+/// The potentiometer's full scale spans 5 deg (about 29 mm of wheel
+/// travel on the paper's 330 mm arm, the least that holds a ripple and a
+/// flight) to ten turns (a multi-turn potentiometer).
+pub const MIN_ARM_TRAVEL_DEG: f64 = 5.0;
+pub const MAX_ARM_TRAVEL_DEG: f64 = 3600.0;
+/// The profiler's 16-bit range spans 5 mm (a bed's ripples reach 10-40 mm,
+/// so less cannot hold one) to 10 m (no laser profiler of this kind).
+pub const MIN_PROFILER_RANGE_M: f64 = 5e-3;
+pub const MAX_PROFILER_RANGE_M: f64 = 10.0;
+
 // --- range checks that run inside deserialisation, so that the TOML
 // parser attaches the line of the offending value to the error.
 
@@ -833,6 +848,66 @@ impl RigConfig {
                     arm.sample_rate_hz
                 ),
             ));
+        }
+        self.check_plausible(text, path)
+    }
+
+    /// Values that parse but that no rig can have: a calibration that maps
+    /// every count to one angle or height, a converter of no or too many
+    /// bits, a table faster than any washboard experiment. Each names its
+    /// key and the bound, so that a typo is caught by `check` rather than
+    /// by a session that is 100 % airborne.
+    fn check_plausible(&self, text: &str, path: &Path) -> Result<()> {
+        let refuse = |key: &str, message: String| Err(semantic_error(path, text, key, message));
+        if let Some(table) = &self.table {
+            let v = table.nominal_speed_m_s();
+            if table.rotation_hz > MAX_ROTATION_HZ || v > MAX_TRACK_SPEED_M_S {
+                return refuse(
+                    "rotation_hz",
+                    format!(
+                        "{} Hz turns the track at {v:.1} m/s: a washboard table runs below \
+                         {MAX_ROTATION_HZ} Hz and {MAX_TRACK_SPEED_M_S} m/s (the paper's: \
+                         0.2-0.8 Hz, up to 3.3 m/s)",
+                        table.rotation_hz
+                    ),
+                );
+            }
+        }
+        if let Some(arm) = &self.arm {
+            let p = &arm.potentiometer;
+            if !(1..=16).contains(&p.adc_bits) {
+                return refuse(
+                    "adc_bits",
+                    format!("{} bits: the arm's ADC has 1 to 16", p.adc_bits),
+                );
+            }
+            let travel_deg = p.deg_per_count.abs() * f64::from((1u32 << p.adc_bits) - 1);
+            if !(MIN_ARM_TRAVEL_DEG..=MAX_ARM_TRAVEL_DEG).contains(&travel_deg) {
+                return refuse(
+                    "deg_per_count",
+                    format!(
+                        "{} deg per count spans {travel_deg:.3} deg over the {}-bit ADC: the \
+                         potentiometer's full scale must span {MIN_ARM_TRAVEL_DEG} to \
+                         {MAX_ARM_TRAVEL_DEG} deg (it must not be 0)",
+                        p.deg_per_count, p.adc_bits
+                    ),
+                );
+            }
+        }
+        if let Some(profiler) = &self.profiler {
+            let m = profiler.calibration.m_per_count.abs();
+            let range_m = m * f64::from(u16::MAX);
+            if !(MIN_PROFILER_RANGE_M..=MAX_PROFILER_RANGE_M).contains(&range_m) {
+                return refuse(
+                    "m_per_count",
+                    format!(
+                        "{} m per count spans {range_m:.4} m over the profiler's 16-bit \
+                         range: it must span {MIN_PROFILER_RANGE_M} to {MAX_PROFILER_RANGE_M} m \
+                         (it must not be 0)",
+                        profiler.calibration.m_per_count
+                    ),
+                );
+            }
         }
         Ok(())
     }

@@ -19,6 +19,7 @@
 //!            dropped:u32 n:u32 x_m:f64*n height_m:f64*n
 //!            m:u32 t_s:f64*m x_m:f64*m z_m:f64*m in_contact:u8*m
 //!            [0x01 fx_n:f64*m fz_n:f64*m]   (wheel forces, when measured)
+//!            [0x02 valid:u8*m]              (sample validity, when some is not)
 //!            (flags bits 0, 1, 2: start, period, speed present)
 //! event    = the event as UTF-8 TOML text
 //! snapshot = t_s:f64 n:u32 id:u32*n x_m y_m radius_m vx_m_s vy_m_s omega_rad_s:f64*n each
@@ -43,6 +44,9 @@ const TAG_EVENT: u8 = 2;
 const TAG_SNAPSHOT: u8 = 3;
 
 /// What a journal record holds.
+// Entries are decoded and handed on one at a time, so the size of the
+// largest variant costs nothing worth a box.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq)]
 pub enum Entry {
     Rotation(Rotation),
@@ -100,6 +104,11 @@ fn encode_rotation(r: &Rotation, out: &mut Vec<u8>) {
         out.push(1);
         put_f64s(out, &r.wheel.fx_n);
         put_f64s(out, &r.wheel.fz_n);
+    }
+    // Second optional trailer: validity, only when some sample is invalid.
+    if r.wheel.valid.iter().any(|v| !v) {
+        out.push(2);
+        out.extend(r.wheel.valid.iter().map(|&v| u8::from(v)));
     }
 }
 
@@ -342,14 +351,21 @@ fn decode_rotation(cur: &mut Cursor) -> Option<Rotation> {
     let wx = cur.f64s(m)?;
     let z_m = cur.f64s(m)?;
     let in_contact = cur.take(m)?.iter().map(|&b| b != 0).collect();
-    let (fx_n, fz_n) = if cur.bytes.is_empty() {
-        (Vec::new(), Vec::new())
-    } else {
-        if cur.take(1)? != [1] {
+    let (mut fx_n, mut fz_n, mut valid) = (Vec::new(), Vec::new(), Vec::new());
+    // Trailers, each at most once and in tag order.
+    let mut last_tag = 0u8;
+    while !cur.bytes.is_empty() {
+        let tag = cur.take(1)?[0];
+        if tag <= last_tag {
             return None;
         }
-        (cur.f64s(m)?, cur.f64s(m)?)
-    };
+        match tag {
+            1 => (fx_n, fz_n) = (cur.f64s(m)?, cur.f64s(m)?),
+            2 => valid = cur.take(m)?.iter().map(|&b| b != 0).collect(),
+            _ => return None,
+        }
+        last_tag = tag;
+    }
     Some(Rotation {
         rotation,
         start_t_s,
@@ -364,6 +380,7 @@ fn decode_rotation(cur: &mut Cursor) -> Option<Rotation> {
             in_contact,
             fx_n,
             fz_n,
+            valid,
         },
     })
 }
@@ -398,6 +415,12 @@ mod tests {
                 },
                 fz_n: if n % 2 == 1 {
                     vec![0.5, 0.0]
+                } else {
+                    Vec::new()
+                },
+                // Every third rotation has a sample at a sensor rail.
+                valid: if n.is_multiple_of(3) {
+                    vec![true, false]
                 } else {
                     Vec::new()
                 },

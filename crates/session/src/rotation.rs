@@ -23,6 +23,12 @@ pub struct WheelTrack {
     pub fx_n: Vec<f64>,
     /// Vertical force of the bed on the wheel (N), as `fx_n`.
     pub fz_n: Vec<f64>,
+    /// Whether each sample is a measurement: `false` where the sensor sat
+    /// at a rail (an ADC count of 0 or full scale) or outside its
+    /// calibrated range. The sample is kept as the sensor gave it, so that
+    /// nothing recorded is lost, but no measure or figure uses it. Empty
+    /// when every sample is valid (all simulated sources).
+    pub valid: Vec<bool>,
 }
 
 impl WheelTrack {
@@ -32,6 +38,16 @@ impl WheelTrack {
 
     pub fn is_empty(&self) -> bool {
         self.t_s.is_empty()
+    }
+
+    /// Whether sample `i` is a measurement (see [`WheelTrack::valid`]).
+    pub fn is_valid(&self, i: usize) -> bool {
+        self.valid.get(i).copied().unwrap_or(true)
+    }
+
+    /// Samples marked invalid.
+    pub fn invalid_count(&self) -> usize {
+        self.valid.iter().filter(|v| !**v).count()
     }
 }
 
@@ -81,6 +97,12 @@ impl Rotation {
                 "rotation {r}: wheel forces have {} and {} entries for {n} samples (give both or neither)",
                 w.fx_n.len(),
                 w.fz_n.len()
+            ));
+        }
+        if !(w.valid.is_empty() || w.valid.len() == n) {
+            return Err(format!(
+                "rotation {r}: wheel validity has {} entries for {n} samples (give one per sample or none)",
+                w.valid.len()
             ));
         }
         let columns: [(&str, &[f64]); 7] = [

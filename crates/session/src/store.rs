@@ -406,7 +406,10 @@ fn read_journal(path: &Path) -> Result<JournalParts> {
     Ok((rotations, events, snapshots, contents.damage))
 }
 
-fn read_meta(dir: &Path) -> Result<SessionMeta> {
+/// Reads only a session's `session.toml`: its metadata and event log,
+/// whatever the state of its tables (so that a session with a damaged
+/// table still says what it is).
+pub fn read_meta(dir: &Path) -> Result<SessionMeta> {
     let path = dir.join(META_FILE);
     if !dir.is_dir() {
         return Err(Error::state(

@@ -5,11 +5,13 @@
 //! | ------------------- | -------------------------------------------------------------- |
 //! | `rotations.parquet` | rotation u32, start_t_s?, period_s?, speed_m_s? f64, profile_samples, wheel_samples, dropped_samples u32 |
 //! | `profiles.parquet`  | rotation u32, x_m f64, height_m f64                            |
-//! | `wheel.parquet`     | rotation u32, t_s f64, x_m f64, z_m f64, in_contact bool, [fx_n? fz_n? f64] |
+//! | `wheel.parquet`     | rotation u32, t_s f64, x_m f64, z_m f64, in_contact bool, [fx_n? fz_n? f64], [valid bool] |
 //!
 //! `fx_n`, `fz_n` (force of the bed on the wheel, weight excluded) are
 //! written only when some rotation measured them (DEM sessions); null in
-//! the rows of rotations that did not.
+//! the rows of rotations that did not. `valid` (bool) is written only when
+//! some wheel sample is not a measurement (a sensor at its rail, see
+//! [`WheelTrack::valid`]); a table without it is all valid.
 //!
 //! `?` marks nullable columns. Rows are in rotation order, then in order
 //! along the track (profiles) or in time (wheel).
@@ -150,6 +152,15 @@ pub(crate) fn write_all(
                 .map_err(|e| Error::table(dir.join(WHEEL), e))?;
         }
     }
+    if rotations.iter().any(|r| r.wheel.invalid_count() > 0) {
+        let valid: Vec<bool> = rotations
+            .iter()
+            .flat_map(|r| (0..r.wheel.len()).map(|i| r.wheel.is_valid(i)))
+            .collect();
+        wheel_table
+            .with_column(Column::new("valid".into(), valid))
+            .map_err(|e| Error::table(dir.join(WHEEL), e))?;
+    }
     write_table(dir, WHEEL, Ok(wheel_table))?;
     [ROTATIONS, PROFILES, WHEEL]
         .iter()
@@ -268,6 +279,23 @@ pub(crate) fn read_all(
     } else {
         (Vec::new(), Vec::new())
     };
+    let has_valid = wheel
+        .get_column_names()
+        .iter()
+        .any(|c| c.as_str() == "valid");
+    let w_valid = if has_valid {
+        bool_column(&wheel, "valid", &path_w)?
+    } else {
+        Vec::new()
+    };
+    // A rotation's validity: empty when all its samples are valid, as the
+    // recorder writes it.
+    let valid_of = |range: std::ops::Range<usize>| -> Vec<bool> {
+        match w_valid.get(range) {
+            Some(v) if v.iter().any(|ok| !ok) => v.to_vec(),
+            _ => Vec::new(),
+        }
+    };
     // A rotation's forces: all present, or none (empty).
     let forces_of = |v: &[Option<f64>], range: std::ops::Range<usize>| -> Vec<f64> {
         v.get(range)
@@ -301,7 +329,8 @@ pub(crate) fn read_all(
                 z_m: w_z[w_range.clone()].to_vec(),
                 in_contact: w_c[w_range.clone()].to_vec(),
                 fx_n: forces_of(&w_fx, w_range.clone()),
-                fz_n: forces_of(&w_fz, w_range),
+                fz_n: forces_of(&w_fz, w_range.clone()),
+                valid: valid_of(w_range),
             },
         });
     }

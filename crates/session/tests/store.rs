@@ -83,6 +83,8 @@ fn tables_have_the_documented_columns_and_types() {
                 // The test rotations carry wheel forces in every third.
                 ("fx_n", "f64"),
                 ("fz_n", "f64"),
+                // ... and samples at a sensor rail in some.
+                ("valid", "bool"),
             ],
         ),
     ];

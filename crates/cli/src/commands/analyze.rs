@@ -386,7 +386,7 @@ fn write_tables(session: &Session, analysis: &SessionAnalysis) -> anyhow::Result
     let airborne: Vec<Option<f64>> = session
         .rotations
         .iter()
-        .map(|rot| airborne_fraction_from_contact(&rot.wheel.in_contact))
+        .map(|rot| airborne_fraction_from_contact(&rot.wheel.in_contact, &rot.wheel.valid))
         .collect();
     write_columns(
         &dir.join("metrics.parquet"),

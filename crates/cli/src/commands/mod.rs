@@ -8,6 +8,7 @@ mod emulate;
 mod import;
 mod inspect;
 mod plot;
+mod ports;
 mod recover;
 mod report;
 mod run;
@@ -42,6 +43,7 @@ enum Command {
     Report(report::Args),
     Recover(recover::Args),
     Check(check::Args),
+    Ports(ports::Args),
     Sweep(sweep::Args),
     Calibrate(calibrate::Args),
 }
@@ -57,6 +59,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Report(args) => report::run(args),
         Command::Recover(args) => recover::run(args),
         Command::Check(args) => check::run(args),
+        Command::Ports(args) => ports::run(args),
         Command::Sweep(args) => sweep::run(args),
         Command::Calibrate(args) => calibrate::run(args),
     }
@@ -87,6 +90,25 @@ pub fn error_chain(e: &anyhow::Error) -> String {
 
 /// A stop flag set by Ctrl-C (SIGINT) or SIGTERM, so long work ends
 /// cleanly with everything recorded kept.
+/// Set when a command prints JSON on stdout: its human lines then go to
+/// stderr, so that stdout stays one JSON document.
+static STDOUT_IS_JSON: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// The one-line result of a command ("wrote session ..."): on stdout, or
+/// on stderr when stdout is JSON.
+/// Sends the human result lines to stderr from now on (see [`say_result`]).
+pub(crate) fn stdout_is_json() {
+    STDOUT_IS_JSON.store(true, std::sync::atomic::Ordering::Relaxed);
+}
+
+pub(crate) fn say_result(line: std::fmt::Arguments<'_>) {
+    if STDOUT_IS_JSON.load(std::sync::atomic::Ordering::Relaxed) {
+        eprintln!("{line}");
+    } else {
+        println!("{line}");
+    }
+}
+
 pub fn stop_on_ctrl_c() -> anyhow::Result<std::sync::Arc<std::sync::atomic::AtomicBool>> {
     let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
     let flag = stop.clone();

@@ -286,6 +286,7 @@ pub(crate) fn session_figure(
                 x_m: &rot.wheel.x_m,
                 z_m: &rot.wheel.z_m,
                 in_contact: &rot.wheel.in_contact,
+                valid: &rot.wheel.valid,
             });
             let title = format!(
                 "{label}: bed and wheel, rotation {}{}",
@@ -339,10 +340,17 @@ pub(crate) fn session_figure(
                 .rotations
                 .iter()
                 .filter(|r| !r.wheel.is_empty())
-                .map(|r| Row {
-                    rotation: r.rotation,
-                    x_m: r.wheel.x_m.clone(),
-                    value_m: r.wheel.z_m.clone(),
+                .map(|r| {
+                    // Samples at a sensor rail are not heights.
+                    let (x_m, value_m) = (0..r.wheel.len())
+                        .filter(|&i| r.wheel.is_valid(i))
+                        .map(|i| (r.wheel.x_m[i], r.wheel.z_m[i]))
+                        .unzip();
+                    Row {
+                        rotation: r.rotation,
+                        x_m,
+                        value_m,
+                    }
                 })
                 .collect();
             Ok(AnyFigure::SpaceTime(SpaceTime::new(

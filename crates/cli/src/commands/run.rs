@@ -8,7 +8,7 @@ use anyhow::{Context, bail};
 use washboard_analysis::{AnalysisParams, Profile, RotationAnalyzer};
 use washboard_rig::emulator::Emulator;
 use washboard_rig::recorder::{self, LiveStatus, PortPaths, RecordOptions};
-use washboard_session::{RigConfig, RigKind, Rotation};
+use washboard_session::{RigConfig, RigKind, Rotation, Status};
 
 /// Record a session from the rig a rig file describes.
 ///
@@ -72,43 +72,138 @@ pub struct Args {
     /// No live status line.
     #[arg(long, short)]
     quiet: bool,
+    /// Print the session written (path, id, status, source, rotations) as
+    /// JSON on stdout; the human lines go to stderr.
+    #[arg(long)]
+    json: bool,
 }
 
-pub fn run(args: Args) -> anyhow::Result<()> {
-    let rig = RigConfig::load(&args.rig)?;
+/// Every option either applies to this kind of file or is refused, with
+/// what applies instead: an option that is silently ignored runs
+/// something other than what was asked.
+fn refuse_what_does_not_apply(args: &Args, kind: RigKind) -> anyhow::Result<()> {
+    let file = args.rig.display();
+    if args.rotations == Some(0) {
+        bail!("--rotations 0 records nothing: give at least 1");
+    }
+    if args.passes == Some(0) {
+        bail!("--passes 0 runs nothing: give at least 1");
+    }
     if let Some(d) = args.duration
         && !(d.is_finite() && d > 0.0)
     {
         bail!("--duration {d} must be a positive number of seconds");
     }
+    let simulated = matches!(kind, RigKind::Dem | RigKind::Reduced);
+    let what = match kind {
+        RigKind::Dem => "a DEM scene",
+        RigKind::Reduced => "a reduced-model scene",
+        RigKind::Physical => "a physical rig",
+        RigKind::Emulated => "the emulated rig",
+    };
+    if simulated {
+        for (flag, given) in [
+            ("--rotations", args.rotations.is_some()),
+            ("--duration", args.duration.is_some()),
+        ] {
+            if given {
+                bail!(
+                    "{file}: {flag} applies to rigs (physical or emulated); {what} runs in passes \
+                     of the wheel: give --passes N (or `passes` in the scene){}",
+                    if kind == RigKind::Dem {
+                        ", or `duration_s` in the scene for a run without a wheel"
+                    } else {
+                        ""
+                    }
+                );
+            }
+        }
+        for (flag, given) in [
+            ("--arm-port", args.arm_port.is_some()),
+            ("--profiler-port", args.profiler_port.is_some()),
+            ("--speedup", args.speedup.is_some()),
+        ] {
+            if given {
+                bail!("{file}: {flag} applies to rigs (physical or emulated), not to {what}");
+            }
+        }
+    } else if args.passes.is_some() {
+        bail!(
+            "{file}: --passes applies to DEM and reduced-model scenes only; {what} stops after \
+             --rotations N or --duration S"
+        );
+    }
+    if kind == RigKind::Physical && args.speedup.is_some() {
+        bail!(
+            "{file}: --speedup applies to the emulated rig only; a physical rig runs in real time"
+        );
+    }
+    if args.resume && kind != RigKind::Dem {
+        bail!("{file}: --resume applies to DEM scenes only");
+    }
+    Ok(())
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    if args.json {
+        super::stdout_is_json();
+    }
+    let output = args.output.clone();
+    let json = args.json;
+    let result = run_kind(args);
+    if json && result.is_ok() {
+        print_session_json(&output)?;
+    }
+    result
+}
+
+/// The session a run wrote, as `--json` prints it.
+fn print_session_json(dir: &Path) -> anyhow::Result<()> {
+    let meta = washboard_session::read_meta(dir)?;
+    let rotations = washboard_session::Session::count_rotations(dir)?;
+    let v = serde_json::json!({
+        "session": dir.display().to_string(),
+        "id": meta.id,
+        "status": meta.status.as_str(),
+        "source_kind": meta.source.kind.as_str(),
+        "source_name": meta.source.name,
+        "rotations": rotations,
+        "circumference_m": meta.run.circumference_m,
+    });
+    println!("{}", serde_json::to_string_pretty(&v)?);
+    Ok(())
+}
+
+fn run_kind(args: Args) -> anyhow::Result<()> {
+    let rig = RigConfig::load(&args.rig)?;
+    refuse_what_does_not_apply(&args, rig.kind)?;
     if rig.kind == RigKind::Dem {
         let opts = super::run_dem::DemOptions {
             passes: args.passes,
             resume: args.resume,
             quiet: args.quiet,
         };
+        let in_passes = args.passes.is_some()
+            || args.resume
+            || rig.dem.as_ref().is_some_and(|d| d.duration_s.is_none());
+        on_ctrl_c_say_how_to_continue(&args.rig, &args.output, in_passes)?;
         if args.resume {
             return super::run_dem::run(&rig, &args.rig, &args.output, &opts);
         }
+        if !args.force && args.output.join(super::run_passes::CHECKPOINT).is_file() {
+            bail!(
+                "{} already exists and holds a DEM run with a checkpoint: continue it with\n  \
+                 washboard run {} -o {} --resume\n(add --passes N to extend it; --force \
+                 discards it and starts again)",
+                args.output.display(),
+                args.rig.display(),
+                args.output.display()
+            );
+        }
         let previous = set_aside(&args.output, args.force)?;
-        // Ctrl-C ends a DEM run at once; the journal keeps every profile
-        // and snapshot written; `--resume` continues a run counted in
-        // passes, `washboard recover` closes any run.
         let result = super::run_dem::run(&rig, &args.rig, &args.output, &opts);
         settle_previous(previous, &args.output, result.is_ok())?;
         return result;
-    }
-    if args.resume {
-        bail!(
-            "{}: --resume applies to DEM scenes only",
-            args.rig.display()
-        );
-    }
-    if args.passes.is_some() && rig.kind != RigKind::Reduced {
-        bail!(
-            "{}: --passes applies to DEM and reduced-model scenes only",
-            args.rig.display()
-        );
     }
     let previous = set_aside(&args.output, args.force)?;
     let result = if rig.kind == RigKind::Reduced {
@@ -139,12 +234,16 @@ fn record_rig(args: &Args, mut rig: RigConfig) -> anyhow::Result<()> {
                 arm: ports.arm,
                 profiler: ports.profiler,
                 shared: false,
+                arm_from: format!("{} [ports.arm]", args.rig.display()),
+                profiler_from: format!("{} [ports.profiler]", args.rig.display()),
             };
             if let Some(p) = &args.arm_port {
                 paths.arm.path = p.clone();
+                paths.arm_from = "--arm-port".into();
             }
             if let Some(p) = &args.profiler_port {
                 paths.profiler.path = p.clone();
+                paths.profiler_from = "--profiler-port".into();
             }
             paths
         }
@@ -156,7 +255,11 @@ fn record_rig(args: &Args, mut rig: RigConfig) -> anyhow::Result<()> {
                 e.speedup = speedup;
             }
             match (&args.arm_port, &args.profiler_port) {
-                (Some(a), Some(p)) => PortPaths::at(a, p),
+                (Some(a), Some(p)) => PortPaths {
+                    arm_from: "--arm-port".into(),
+                    profiler_from: "--profiler-port".into(),
+                    ..PortPaths::at(a, p)
+                },
                 (None, None) => {
                     let dir = std::env::temp_dir()
                         .join(format!("washboard-emulator-{}", std::process::id()));
@@ -184,13 +287,14 @@ fn record_rig(args: &Args, mut rig: RigConfig) -> anyhow::Result<()> {
     let mut analyzer = RotationAnalyzer::new();
     let params = AnalysisParams::default();
     let quiet = args.quiet;
+    let mut live = LiveLine::new(args.rotations, args.duration);
     let result = recorder::record(&rig, &ports, &args.output, &options, |status, rotation| {
         if !quiet {
-            live_line(status, rotation, circumference, &mut analyzer, &params);
+            live.show(status, rotation, circumference, &mut analyzer, &params);
         }
     });
     if !quiet {
-        eprintln!();
+        live.finish();
     }
     if let Some((e, dir)) = emulator {
         e.stop()
@@ -199,7 +303,7 @@ fn record_rig(args: &Args, mut rig: RigConfig) -> anyhow::Result<()> {
         let _ = std::fs::remove_dir(dir);
     }
     let outcome = result.with_context(|| format!("recording {}", args.output.display()))?;
-    println!(
+    super::say_result(format_args!(
         "wrote session {} to {}: {} rotations, status {}, {} dropped frames, {} bad frames",
         outcome.meta.id,
         args.output.display(),
@@ -207,8 +311,43 @@ fn record_rig(args: &Args, mut rig: RigConfig) -> anyhow::Result<()> {
         outcome.meta.status.as_str(),
         outcome.dropped_frames,
         outcome.bad_frames
-    );
+    ));
+    if outcome.meta.status == Status::Aborted {
+        eprintln!(
+            "stopped: the {} rotations recorded are kept in {}; a recording does not resume, \
+             record on into a new session with\n  washboard run {} -o NEW_SESSION",
+            outcome.rotations,
+            args.output.display(),
+            args.rig.display()
+        );
+    }
     Ok(())
+}
+
+/// Ctrl-C ends a DEM run at once (a pass can take minutes, and the
+/// journal and checkpoint are safe at any byte), after saying what was
+/// kept and the exact command that continues: `--resume` for a run
+/// counted in passes, `washboard recover` for a run over a duration.
+fn on_ctrl_c_say_how_to_continue(scene: &Path, out: &Path, in_passes: bool) -> anyhow::Result<()> {
+    let message = if in_passes {
+        format!(
+            "\ninterrupted: {out} keeps every completed pass and the checkpoint after the last; \
+             continue with\n  washboard run {scene} -o {out} --resume",
+            out = out.display(),
+            scene = scene.display()
+        )
+    } else {
+        format!(
+            "\ninterrupted: {out} keeps every profile and snapshot written (status recording); \
+             close it with\n  washboard recover {out}",
+            out = out.display()
+        )
+    };
+    ctrlc::set_handler(move || {
+        eprintln!("{message}");
+        std::process::exit(130);
+    })
+    .map_err(|e| anyhow::anyhow!("cannot install the Ctrl-C handler: {e}"))
 }
 
 /// With `--force`, an old session at `out` is moved aside (never deleted
@@ -246,24 +385,94 @@ fn settle_previous(previous: Option<PathBuf>, out: &Path, succeeded: bool) -> an
     }
 }
 
-fn live_line(
-    status: &LiveStatus,
-    rotation: &Rotation,
-    circumference_m: f64,
-    analyzer: &mut RotationAnalyzer,
-    params: &AnalysisParams,
-) {
-    let metrics = analyzer.analyze(
-        &Profile::new(&rotation.profile.height_m, circumference_m),
-        params,
-    );
-    let ripples = match (metrics.pattern, metrics.ripple_count, metrics.amplitude_m) {
-        (true, Some(n), Some(a)) => format!("{n} ripples, {:.1} mm", a * 1e3),
-        _ => "flat".to_string(),
-    };
-    eprint!(
-        "\rrotation {:>5} | {:.3} m/s | dropped {} | bad {} | {ripples}      ",
-        status.rotation, status.speed_m_s, status.dropped_frames, status.bad_frames
-    );
-    let _ = std::io::stderr().flush();
+/// The recorder's live line: on a terminal redrawn in place after every
+/// rotation; in a log (stderr not a terminal) a plain line at the
+/// progress interval. Both say what is done of what and the time left.
+struct LiveLine {
+    terminal: bool,
+    interval: std::time::Duration,
+    last: Option<std::time::Instant>,
+    rotations: Option<u32>,
+    duration_s: Option<f64>,
+}
+
+impl LiveLine {
+    fn new(rotations: Option<u32>, duration_s: Option<f64>) -> LiveLine {
+        LiveLine {
+            terminal: crate::progress::stderr_is_terminal(),
+            interval: crate::progress::log_interval(),
+            last: None,
+            rotations,
+            duration_s,
+        }
+    }
+
+    /// `12/40 rotations`, and the time left, as far as the stop is known.
+    fn done_and_left(&self, status: &LiveStatus) -> (String, String) {
+        use crate::progress::format_duration;
+        let written = status.rotations_written;
+        let per_rotation_s = status.elapsed_s / written.max(1) as f64;
+        match (self.rotations, self.duration_s) {
+            (Some(n), _) => (
+                format!("{written}/{n} rotations"),
+                format!(
+                    "ETA {}",
+                    format_duration(n.saturating_sub(written as u32) as f64 * per_rotation_s)
+                ),
+            ),
+            (None, Some(d)) => (
+                format!("{written} rotations"),
+                format!("ETA {}", format_duration(d - status.elapsed_s)),
+            ),
+            (None, None) => (
+                format!("{written} rotations"),
+                format!("{} so far, until Ctrl-C", format_duration(status.elapsed_s)),
+            ),
+        }
+    }
+
+    fn show(
+        &mut self,
+        status: &LiveStatus,
+        rotation: &Rotation,
+        circumference_m: f64,
+        analyzer: &mut RotationAnalyzer,
+        params: &AnalysisParams,
+    ) {
+        let now = std::time::Instant::now();
+        if !self.terminal
+            && self
+                .last
+                .is_some_and(|t| now.duration_since(t) < self.interval)
+        {
+            return;
+        }
+        self.last = Some(now);
+        let metrics = analyzer.analyze(
+            &Profile::new(&rotation.profile.height_m, circumference_m),
+            params,
+        );
+        let ripples = match (metrics.pattern, metrics.ripple_count, metrics.amplitude_m) {
+            (true, Some(n), Some(a)) => format!("{n} ripples, {:.1} mm", a * 1e3),
+            _ => "flat".to_string(),
+        };
+        let (done, left) = self.done_and_left(status);
+        let line = format!(
+            "rotation {:>5} | {done} | {left} | {:.3} m/s | dropped {} | bad {} | {ripples}",
+            status.rotation, status.speed_m_s, status.dropped_frames, status.bad_frames
+        );
+        if self.terminal {
+            eprint!("\r{line}      ");
+        } else {
+            eprintln!("{line}");
+        }
+        let _ = std::io::stderr().flush();
+    }
+
+    /// Ends the redrawn line (a log has none open).
+    fn finish(&self) {
+        if self.terminal {
+            eprintln!();
+        }
+    }
 }

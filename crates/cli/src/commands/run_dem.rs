@@ -6,7 +6,9 @@ use std::path::Path;
 use std::time::Duration;
 
 use anyhow::{Context, bail};
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::ProgressBar;
+
+use crate::progress::Progress;
 use washboard_dem::{
     Base, BedParams, ContactParams, DemError, DemParams, Floor as DemFloor, GrainInit, GrainParams,
     GrainView, Observer, OutputSchedule, Profile, SimParams, Simulation, State, make_bed,
@@ -54,7 +56,7 @@ struct SessionObserver<'a> {
     profile_interval_s: f64,
     next_rotation: u32,
     error: Option<washboard_session::Error>,
-    bar: ProgressBar,
+    bar: Progress,
     checkpoint: std::path::PathBuf,
     checkpoint_written: Option<Result<(), String>>,
 }
@@ -184,14 +186,13 @@ pub fn run(
         progress_every_steps: Some(2000),
         ..OutputSchedule::default()
     };
-    let bar = if quiet {
-        ProgressBar::hidden()
-    } else {
-        ProgressBar::new(1).with_style(
-            ProgressStyle::with_template("{bar:40} {pos}/{len} steps  {msg}  {per_sec}  ETA {eta}")
-                .unwrap_or_else(|_| ProgressStyle::default_bar()),
-        )
-    };
+    let bar = Progress::new(
+        &format!("{}", out.display()),
+        "steps",
+        1,
+        "{bar:40} {pos}/{len} steps  {msg}  {per_sec}  ETA {eta}",
+        quiet,
+    );
     let mut observer = SessionObserver {
         writer: &mut writer,
         profile_interval_s,
@@ -202,7 +203,7 @@ pub fn run(
         checkpoint_written: None,
     };
     let result = sim.run(duration_s, &schedule, &mut observer);
-    observer.bar.finish_and_clear();
+    observer.bar.finish();
     let (error, checkpoint) = (observer.error.take(), observer.checkpoint_written.take());
     if let Some(e) = error {
         let _ = writer.finish(Status::Aborted);
@@ -219,13 +220,13 @@ pub fn run(
                 ),
             ))?;
             let meta = writer.finish(Status::Complete)?;
-            println!(
+            super::say_result(format_args!(
                 "wrote session {} to {}: {rotations} profiles, {} steps, {:.3e} particle-steps/s",
                 meta.id,
                 out.display(),
                 summary.steps,
                 summary.particle_steps_per_s
-            );
+            ));
             Ok(())
         }
         Err(e) => {
@@ -285,6 +286,9 @@ pub(super) fn initial_bed(
                 ProgressBar::new_spinner()
             };
             spinner.set_message("placing grains and letting them settle");
+            if !quiet && !crate::progress::stderr_is_terminal() {
+                eprintln!("placing grains and letting them settle");
+            }
             spinner.enable_steady_tick(Duration::from_millis(200));
             let bed = BedParams {
                 // The same thickness in metres for coarse grains.

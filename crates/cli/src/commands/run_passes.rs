@@ -30,7 +30,8 @@ use std::path::Path;
 use std::time::Instant;
 
 use anyhow::{Context, bail};
-use indicatif::{ProgressBar, ProgressStyle};
+
+use crate::progress::Progress;
 use washboard_dem::{
     ActiveZoneParams, DemParams, Pass, PassOptions, ProfileTiming, State, Washboard, WheelParams,
     WheelShape,
@@ -235,11 +236,11 @@ pub fn run(
         // session was closed (writing the tables of hundreds of passes
         // takes a while): nothing is left to run, only the closing.
         let meta = writer.finish(Status::Complete)?;
-        println!(
+        super::say_result(format_args!(
             "wrote session {} to {}: {passes} passes (all run before; closed now)",
             meta.id,
             out.display()
-        );
+        ));
         return Ok(());
     }
     if first >= passes {
@@ -249,16 +250,15 @@ pub fn run(
         );
     }
     let popts = pass_options(dem);
-    let bar = if opts.quiet {
-        ProgressBar::hidden()
-    } else {
-        ProgressBar::new(u64::from(passes) * 1000).with_style(
-            ProgressStyle::with_template("{bar:40} {msg}  ETA {eta}")
-                .unwrap_or_else(|_| ProgressStyle::default_bar()),
-        )
-    };
-    bar.set_position(u64::from(first) * 1000);
-    bar.reset_eta();
+    let bar = Progress::scaled(
+        &format!("{}", out.display()),
+        "passes",
+        u64::from(passes) * 1000,
+        1000.0,
+        "{bar:40} {msg}  ETA {eta}",
+        opts.quiet,
+    );
+    bar.start_at(u64::from(first) * 1000);
     let wall = Instant::now();
     let mut wall_per_pass = Vec::new();
     for k in first..passes {
@@ -275,7 +275,7 @@ pub fn run(
         let pass = match wb.run_pass(&popts, &mut report) {
             Ok(p) => p,
             Err(e) => {
-                bar.finish_and_clear();
+                bar.finish();
                 let at = out.join(BLOWUP);
                 let saved = wb.sim().state().write_checkpoint(&at);
                 writer.log(Event::now(
@@ -302,7 +302,7 @@ pub fn run(
         }
         sim.state().write_checkpoint(&checkpoint)?;
     }
-    bar.finish_and_clear();
+    bar.finish();
     let mean = wall_per_pass.iter().sum::<f64>() / wall_per_pass.len().max(1) as f64;
     writer.log(Event::now(
         EventKind::Info,
@@ -316,10 +316,10 @@ pub fn run(
     // The checkpoint (the state after the last pass) stays, so that
     // `--resume --passes M` can extend the finished run.
     let meta = writer.finish(Status::Complete)?;
-    println!(
+    super::say_result(format_args!(
         "wrote session {} to {}: {rotations} passes, {mean:.3} s wall per pass",
         meta.id,
         out.display()
-    );
+    ));
     Ok(())
 }

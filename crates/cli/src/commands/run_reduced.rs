@@ -9,7 +9,8 @@ use std::path::Path;
 use std::sync::atomic::Ordering;
 
 use anyhow::Context;
-use indicatif::{ProgressBar, ProgressStyle};
+
+use crate::progress::Progress;
 use washboard_reduced::{ForceLaw, Model, PassRecord, ReducedParams, WheelShape};
 use washboard_session::config::{ReducedCalibration, WheelShape as ConfigShape};
 use washboard_session::{
@@ -93,6 +94,7 @@ fn rotation_of(record: &PassRecord<'_>, speed_m_s: f64) -> Rotation {
             // only: no horizontal drag is modelled.
             fx_n: vec![0.0; record.wheel.force_n.len()],
             fz_n: record.wheel.force_n.clone(),
+            valid: Vec::new(),
         },
     }
 }
@@ -133,16 +135,13 @@ pub fn run(
             model.substeps()
         ),
     ))?;
-    let bar = if quiet {
-        ProgressBar::hidden()
-    } else {
-        ProgressBar::new(u64::from(passes)).with_style(
-            ProgressStyle::with_template(
-                "{bar:40} {pos}/{len} passes  {per_sec}  ETA {eta}  {msg}",
-            )
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-        )
-    };
+    let bar = Progress::new(
+        &format!("{}", out.display()),
+        "passes",
+        u64::from(passes),
+        "{bar:40} {pos}/{len} passes  {per_sec}  ETA {eta}  {msg}",
+        quiet,
+    );
     let mut error = None;
     let speed = params.speed_m_s;
     let started = std::time::Instant::now();
@@ -162,7 +161,7 @@ pub fn run(
             ControlFlow::Continue(())
         }
     });
-    bar.finish_and_clear();
+    bar.finish();
     let wall_s = started.elapsed().as_secs_f64();
     if let Some(e) = error {
         let _ = writer.finish(Status::Aborted);
@@ -187,13 +186,23 @@ pub fn run(
     ))?;
     let rotations = writer.rotations();
     let meta = writer.finish(status)?;
-    println!(
+    super::say_result(format_args!(
         "wrote session {} to {}: {rotations} passes at {:.3} m/s (Fr = {:.2}), status {}",
         meta.id,
         out.display(),
         params.speed_m_s,
         params.froude(),
         meta.status.as_str()
-    );
+    ));
+    if summary.stopped {
+        // A reduced run has no checkpoint: it is seconds long, and a
+        // longer one is a new run.
+        eprintln!(
+            "interrupted: the {rotations} passes run are kept; a reduced run does not resume, \
+             run it again with\n  washboard run {} -o {} --force",
+            scene_path.display(),
+            out.display()
+        );
+    }
     Ok(())
 }

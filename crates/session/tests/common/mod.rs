@@ -44,6 +44,12 @@ pub fn rotation(n: u32, samples: usize) -> Rotation {
             } else {
                 Vec::new()
             },
+            // Some rotations hold samples at a sensor rail.
+            valid: if n % 4 == 1 {
+                (0..m).map(|i| i % 5 != 0).collect()
+            } else {
+                Vec::new()
+            },
         },
     }
 }
@@ -102,4 +108,5 @@ pub fn assert_bitwise_eq(a: &Rotation, b: &Rotation) {
     assert_eq!(bits(&a.wheel.x_m), bits(&b.wheel.x_m));
     assert_eq!(bits(&a.wheel.z_m), bits(&b.wheel.z_m));
     assert_eq!(a.wheel.in_contact, b.wheel.in_contact);
+    assert_eq!(a.wheel.valid, b.wheel.valid);
 }
