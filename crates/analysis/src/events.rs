@@ -204,7 +204,8 @@ pub enum CoarseningKind {
 pub struct CoarseningEvent {
     /// First rotation with the new count.
     pub rotation: u32,
-    /// Held count before.
+    /// The count in the patterned rotation just before this one (the held
+    /// count, when that rotation showed the new count already).
     pub count_before: u32,
     /// Held count after.
     pub count_after: u32,
@@ -249,16 +250,26 @@ pub fn coarsening_events(
         match stable {
             None if held(i, c) => stable = Some(c),
             Some(s) if s != c && held(i, c) => {
+                // The count just before the change, not the last held
+                // one: counts that passed through unheld values (a train
+                // growing crest by crest, 6 ... 15, then settling at 13)
+                // changed from what the rotation before showed, and the
+                // event says so.
+                let before = match i.checked_sub(1).and_then(|j| seq[j].count) {
+                    Some(b) if b != c => b,
+                    _ => s,
+                };
+                let merge = c < before;
                 let position_m = if i > 0 {
-                    event_position(seq[i - 1], seq[i], c < s, gate_wavelengths)
+                    event_position(seq[i - 1], seq[i], merge, gate_wavelengths)
                 } else {
                     None
                 };
                 out.push(CoarseningEvent {
                     rotation: seq[i].rotation,
-                    count_before: s,
+                    count_before: before,
                     count_after: c,
-                    kind: if c < s {
+                    kind: if merge {
                         CoarseningKind::Merge
                     } else {
                         CoarseningKind::Split
@@ -363,5 +374,33 @@ mod tests {
         assert_eq!((ev[0].count_before, ev[0].count_after), (3, 2));
         assert_eq!(ev[0].kind, CoarseningKind::Merge);
         assert_eq!(ev[0].position_m, Some(1.0));
+    }
+
+    /// A train that grows crest by crest (each count held one rotation)
+    /// and settles: the event names the count it changed from, and its
+    /// kind follows that change, not the count held long before.
+    #[test]
+    fn an_event_after_unheld_counts_names_the_count_it_changed_from() {
+        let counts = [6u32, 6, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 13, 13, 13];
+        let crests: Vec<Vec<f64>> = counts
+            .iter()
+            .map(|&n| (0..n).map(|k| f64::from(k) * 0.1).collect())
+            .collect();
+        let obs: Vec<CountObservation<'_>> = counts
+            .iter()
+            .zip(&crests)
+            .enumerate()
+            .map(|(i, (&n, c))| CountObservation {
+                rotation: i as u32,
+                count: Some(n),
+                crests_m: c,
+                circumference_m: 2.0,
+                wavelength_m: Some(0.1),
+            })
+            .collect();
+        let ev = coarsening_events(&obs, 3, 0.4);
+        assert_eq!(ev.len(), 1, "{ev:?}");
+        assert_eq!((ev[0].count_before, ev[0].count_after), (15, 13));
+        assert_eq!(ev[0].kind, CoarseningKind::Merge);
     }
 }

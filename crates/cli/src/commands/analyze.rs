@@ -80,6 +80,11 @@ pub(crate) struct SessionSummary {
     pub(crate) session: String,
     pub(crate) id: String,
     pub(crate) source_kind: String,
+    /// The session's status when analysed; `partial` when it was still
+    /// recording (the analysis covers the rotations written so far, and
+    /// goes stale as more arrive).
+    pub(crate) status: String,
+    pub(crate) partial: bool,
     pub(crate) rotations: usize,
     // The last rotation's facts, flat, as scripts expect them ...
     pub(crate) pattern: Option<bool>,
@@ -96,6 +101,12 @@ pub(crate) struct SessionSummary {
     pub(crate) bed_density_kg_m2: Option<f64>,
     pub(crate) saturated_amplitude_m: Option<f64>,
     pub(crate) saturated_wavelength_m: Option<f64>,
+    /// Whether the amplitude has levelled off over the tail (the
+    /// saturation test of `washboard_analysis::saturation`): only then is
+    /// the tail's amplitude a saturated one.
+    pub(crate) amplitude_levelled: Option<bool>,
+    /// Relative change of the crest amplitude across the tail.
+    pub(crate) tail_amplitude_change: Option<f64>,
     /// The session's verdict: a line above the bed's own background in the
     /// last rotation that also grew over the session (see the analysis
     /// crate's `SessionAnalysis::washboard`).
@@ -193,6 +204,14 @@ pub(super) fn analyze_dir(
     let summary = analyze_one(&session, params, saturated_fraction)
         .with_context(|| format!("analysing session {}", dir.display()))?;
     write_json(&dir.join("analysis").join("summary.json"), &summary)?;
+    if summary.partial {
+        eprintln!(
+            "note: {} is still recording: this analysis covers the {} rotations written so far \
+             (summary.json says \"partial\": true); run analyze again when it is closed",
+            dir.display(),
+            summary.rotations
+        );
+    }
     Ok((session, summary))
 }
 
@@ -245,28 +264,10 @@ pub(crate) fn compute(
         amplitude_m: r.metrics.amplitude_m,
         drift_m_per_rotation: r.drift_m_per_rotation,
     });
-    let tail = ((analysis.rotations.len() as f64 * saturated_fraction).ceil() as usize).max(1);
-    let tail = &analysis.rotations[analysis.rotations.len().saturating_sub(tail)..];
+    let saturation = washboard_analysis::saturation(&analysis, saturated_fraction);
     let mean = |values: Vec<f64>| {
         (!values.is_empty()).then(|| values.iter().sum::<f64>() / values.len() as f64)
     };
-    // A session that never grew a washboard has a saturated amplitude of
-    // zero (below v_c it is zero, not undefined): its lines are the bed's
-    // texture. A washboard's is the mean crest amplitude over the tail's
-    // patterned rotations, so that a rotation whose line dips under the
-    // test does not count as a flat bed.
-    let saturated_amplitude_m = match analysis.washboard {
-        Some(false) => Some(0.0),
-        _ => mean(
-            tail.iter()
-                .filter(|r| r.metrics.pattern)
-                .filter_map(|r| r.metrics.amplitude_m)
-                .collect(),
-        )
-        .or(Some(0.0))
-        .filter(|_| !tail.is_empty()),
-    };
-    let saturated_wavelength_m = mean(tail.iter().filter_map(|r| r.metrics.wavelength_m).collect());
     let speeds: Vec<f64> = session
         .rotations
         .iter()
@@ -277,6 +278,8 @@ pub(crate) fn compute(
         session: session.dir.display().to_string(),
         id: session.meta.id.clone(),
         source_kind: session.meta.source.kind.as_str().to_string(),
+        status: session.meta.status.as_str().to_string(),
+        partial: session.meta.status == washboard_session::Status::Recording,
         rotations: session.rotations.len(),
         pattern: last.as_ref().map(|l| l.pattern),
         ripple_count: last.as_ref().and_then(|l| l.ripple_count),
@@ -287,8 +290,10 @@ pub(crate) fn compute(
         speed_m_s,
         wheel_mass_kg: session.meta.run.wheel_mass_kg,
         bed_density_kg_m2: bed_density_kg_m2(session),
-        saturated_amplitude_m,
-        saturated_wavelength_m,
+        saturated_amplitude_m: saturation.amplitude_m,
+        saturated_wavelength_m: saturation.wavelength_m,
+        amplitude_levelled: saturation.levelled,
+        tail_amplitude_change: saturation.tail_change,
         washboard: analysis.washboard,
         growth_ratio: analysis.growth.map(|g| g.ratio).filter(|r| r.is_finite()),
         onset: analysis.onset.as_ref().map(|o| OnsetSummary {
@@ -466,12 +471,13 @@ fn mm(v: Option<f64>) -> String {
 
 fn print_table(summaries: &[SessionSummary]) {
     println!(
-        "{:<32} {:>9} {:>7} {:>9} {:>7} {:>7} {:>9} {:>8} {:>10} {:>7} {:>7}",
+        "{:<32} {:>9} {:>7} {:>9} {:>7} {:>11} {:>7} {:>9} {:>8} {:>10} {:>7} {:>7}",
         "session",
         "rotations",
         "pattern",
         "washboard",
         "growth",
+        "saturated",
         "ripples",
         "lambda mm",
         "amp mm",
@@ -487,12 +493,13 @@ fn print_table(summaries: &[SessionSummary]) {
         let merges = s.events.iter().filter(|e| e.kind == "merge").count();
         let yes_no = |v: Option<bool>| v.map_or("-", |p| if p { "yes" } else { "no" });
         println!(
-            "{:<32} {:>9} {:>7} {:>9} {:>7} {:>7} {:>9} {:>8} {:>10} {:>7} {:>7}",
+            "{:<32} {:>9} {:>7} {:>9} {:>7} {:>11} {:>7} {:>9} {:>8} {:>10} {:>7} {:>7}",
             truncate(&s.session, 32),
             s.rotations,
             yes_no(s.pattern),
             yes_no(s.washboard),
             s.growth_ratio.map_or("-".into(), |g| format!("x{g:.1}")),
+            s.saturation_word(),
             s.ripple_count.map_or("-".into(), |n| n.to_string()),
             mm(s.wavelength_m),
             mm(s.amplitude_m),
@@ -586,6 +593,16 @@ const G_M_S2: f64 = 9.81;
 pub(crate) const DEFAULT_BED_DENSITY_KG_M2: f64 = 30.0;
 
 impl SessionSummary {
+    /// `yes`, `no (+29 %)` (the amplitude still changing across the tail),
+    /// or `-` where the test does not apply.
+    pub(crate) fn saturation_word(&self) -> String {
+        match (self.amplitude_levelled, self.tail_amplitude_change) {
+            (Some(true), _) => "yes".into(),
+            (Some(false), Some(c)) => format!("no ({:+.0} %)", 100.0 * c),
+            _ => "-".into(),
+        }
+    }
+
     /// The paper's Froude number, with the session's own bed density or,
     /// where it gives none, `default_bed_density_kg_m2`.
     pub(crate) fn froude(&self, default_bed_density_kg_m2: f64) -> Option<f64> {

@@ -290,8 +290,12 @@ fn html(
             a(&|x| mm(x.summary.drift_m_per_rotation)),
         ),
         (
-            "saturated amplitude (mm, last quarter)",
+            "amplitude over the last quarter (mm)",
             a(&|x| mm(x.summary.saturated_amplitude_m)),
+        ),
+        (
+            "levelled off (saturated)",
+            a(&|x| x.summary.saturation_word()),
         ),
         (
             "saturated wavelength (mm)",
