@@ -84,6 +84,7 @@ pub mod bounds;
 pub mod crests;
 pub mod drift;
 pub mod events;
+pub mod measures;
 pub mod patch;
 pub mod spectrum;
 pub mod sweep;
@@ -93,8 +94,16 @@ mod analyzer;
 mod session;
 
 pub use analyzer::RotationAnalyzer;
-pub use drift::{CrestMatching, SubsampleMethod, drift_tracking};
+pub use drift::{
+    CrestMatching, LaggedDrift, LaggedDriftParams, SubsampleMethod, drift_tracking, lagged_drift,
+};
 pub use events::{CoarseningEvent, CoarseningKind};
+pub use measures::{
+    Flight, FlightSummary, GrowthParams, HingeFit, LineFit, LongModes, Mode, ModeParams,
+    ModeSpectrum, PowerLawFit, ProportionalFit, RoughnessGrowth, Smoothing, bed_rms_m, fit_hinge,
+    fit_line, fit_power_law, fit_proportional, flight_summary, flights, roughness_growth,
+    smoothed_profile_m, smoothed_rms_m, spectral_wavelength_m, window_median,
+};
 pub use patch::Patch;
 pub use session::{Growth, Onset, RotationRecord, SessionAnalysis, analyze_session};
 pub use spectrum::PeakEstimator;
