@@ -107,7 +107,10 @@ pub use measures::{
 pub use patch::Patch;
 pub use session::{Growth, Onset, RotationRecord, SessionAnalysis, analyze_session};
 pub use spectrum::PeakEstimator;
-pub use sweep::{CriticalSpeed, fit_critical_speed, froude_number, scaled_wavelength};
+pub use sweep::{
+    CriticalSpeed, NoBracket, NoCrossing, RisingCrossing, fit_critical_speed, froude_number,
+    onset_bracket, rising_zero_crossing, scaled_wavelength,
+};
 
 /// One rotation's bed profile on the periodic track.
 #[derive(Debug, Clone, Copy)]

@@ -12,7 +12,15 @@
 //! one-sigma error assuming independent, equal-variance residuals in `A^2`.
 //! At least one point below and two above the fitted `v_c` are required.
 //! (A subcritical, hysteretic onset would violate the model; the residual
-//! RMS is reported to spot that.)
+//! RMS is reported to spot that.) The fit itself is the general
+//! [`fit_hinge`].
+//!
+//! Two onsets that need no model of the curve: the last rising zero
+//! crossing of the bed's rms growth per pass against speed
+//! ([`rising_zero_crossing`]), and the bracket between the fastest run
+//! that stays flat and the slowest that grows ([`onset_bracket`]).
+
+use crate::measures::fits::fit_hinge;
 
 /// Fitted critical speed.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -29,119 +37,138 @@ pub struct CriticalSpeed {
     pub residual_rms_m2: f64,
 }
 
-fn fit_fixed(points: &[(f64, f64)], vc: f64) -> Option<(f64, f64, f64)> {
-    // y = b + a u, u = max(0, v - vc)
-    let n = points.len() as f64;
-    let (mut su, mut suu, mut sy, mut suy) = (0.0, 0.0, 0.0, 0.0);
-    for &(v, y) in points {
-        let u = (v - vc).max(0.0);
-        su += u;
-        suu += u * u;
-        sy += y;
-        suy += u * y;
-    }
-    let det = n * suu - su * su;
-    if !(det.abs() > 1e-300) {
-        return None;
-    }
-    let a = (n * suy - su * sy) / det;
-    let b = (sy - a * su) / n;
-    let sse: f64 = points
-        .iter()
-        .map(|&(v, y)| (y - b - a * (v - vc).max(0.0)).powi(2))
-        .sum();
-    Some((b, a, sse))
-}
-
 /// Fit the critical speed to `(speed_m_s, saturated_amplitude_m)` points
-/// (amplitude as crest height or Fourier amplitude, consistently). Points
-/// with non-finite values are ignored. `None` when the fit is undetermined.
+/// (amplitude as crest height or Fourier amplitude, consistently): the
+/// hinge [`fit_hinge`] on `(v, A^2)`. Points with non-finite values are
+/// ignored. `None` when the fit is undetermined.
 pub fn fit_critical_speed(points: &[(f64, f64)]) -> Option<CriticalSpeed> {
-    let pts: Vec<(f64, f64)> = points
-        .iter()
-        .filter(|(v, a)| v.is_finite() && a.is_finite())
-        .map(|&(v, a)| (v, a * a))
-        .collect();
-    if pts.len() < 4 {
-        return None;
-    }
-    let mut speeds: Vec<f64> = pts.iter().map(|p| p.0).collect();
-    speeds.sort_by(f64::total_cmp);
-    let (vmin, vmax) = (speeds[0], speeds[speeds.len() - 1]);
-    if !(vmax > vmin) {
-        return None;
-    }
-    // v_c must leave >= 1 point below and >= 2 above.
-    let lo = speeds[0];
-    let hi = speeds[speeds.len() - 2];
-    let sse_at = |vc: f64| fit_fixed(&pts, vc).map_or(f64::INFINITY, |f| f.2);
-    let steps = 400;
-    let mut best = (lo, f64::INFINITY);
-    for s in 0..=steps {
-        let vc = lo + (hi - lo) * s as f64 / steps as f64;
-        let e = sse_at(vc);
-        if e < best.1 {
-            best = (vc, e);
-        }
-    }
-    let h = (hi - lo) / steps as f64;
-    let (mut a, mut b) = ((best.0 - h).max(lo), (best.0 + h).min(hi));
-    let g = 0.618_033_988_749_895;
-    for _ in 0..60 {
-        let c = b - g * (b - a);
-        let d = a + g * (b - a);
-        if sse_at(c) < sse_at(d) { b = d } else { a = c }
-    }
-    let vc = 0.5 * (a + b);
-    let (base, slope, sse) = fit_fixed(&pts, vc)?;
-    let below = pts.iter().filter(|p| p.0 < vc).count();
-    let above = pts.iter().filter(|p| p.0 > vc).count();
-    if below < 1 || above < 2 || !(slope > 0.0) {
-        return None;
-    }
-    // Gauss-Newton covariance of (b, a, vc).
-    let mut jtj = [[0.0f64; 3]; 3];
-    for &(v, _) in &pts {
-        let u = (v - vc).max(0.0);
-        let j = [1.0, u, if v > vc { -slope } else { 0.0 }];
-        for (row, jr) in jtj.iter_mut().zip(j) {
-            for (cell, jc) in row.iter_mut().zip(j) {
-                *cell += jr * jc;
-            }
-        }
-    }
-    let inv = invert3(&jtj)?;
-    let dof = pts.len() as f64 - 3.0;
-    let s2 = if dof > 0.0 { sse / dof } else { return None };
-    let var_vc = s2 * inv[2][2];
-    if !(var_vc >= 0.0) || !var_vc.is_finite() {
-        return None;
-    }
+    let squared: Vec<(f64, f64)> = points.iter().map(|&(v, a)| (v, a * a)).collect();
+    let f = fit_hinge(&squared)?;
     Some(CriticalSpeed {
-        v_c_m_s: vc,
-        uncertainty_m_s: var_vc.sqrt(),
-        slope_m2_per_m_s: slope,
-        baseline_m2: base,
-        residual_rms_m2: (sse / pts.len() as f64).sqrt(),
+        v_c_m_s: f.onset,
+        uncertainty_m_s: f.onset_standard_error,
+        slope_m2_per_m_s: f.slope,
+        baseline_m2: f.baseline,
+        residual_rms_m2: f.residual_rms,
     })
 }
 
-fn invert3(m: &[[f64; 3]; 3]) -> Option<[[f64; 3]; 3]> {
-    let det = m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
-        - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
-        + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
-    if !(det.abs() > 1e-300) || !det.is_finite() {
-        return None;
+/// Where a quantity that grows with speed (the rms slope per pass, say)
+/// last turns from non-positive to positive, from [`rising_zero_crossing`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RisingCrossing {
+    /// The crossing, linearly interpolated between the two speeds.
+    pub x: f64,
+    /// The speed below it, where the quantity is `<= 0`.
+    pub below_x: f64,
+    /// The speed above it, where the quantity is `> 0`.
+    pub above_x: f64,
+}
+
+/// Why [`rising_zero_crossing`] found no crossing.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum NoCrossing {
+    /// No finite point.
+    Empty,
+    /// The quantity is `<= 0` at the highest speed `top_x`: no rise.
+    NoRise {
+        /// The highest speed.
+        top_x: f64,
+    },
+    /// The quantity is `> 0` from the lowest speed `bottom_x` on: the
+    /// crossing is below the range.
+    BelowRange {
+        /// The lowest speed.
+        bottom_x: f64,
+    },
+}
+
+/// The last rising zero crossing of `y(x)` interpolated linearly between
+/// points sorted by `x` (one point a speed: average replicates first):
+/// searched from the top down, so above it `y > 0` at every point. This
+/// is an onset that needs no model of the curve's shape, only that the
+/// bed roughens above it.
+pub fn rising_zero_crossing(points: &[(f64, f64)]) -> Result<RisingCrossing, NoCrossing> {
+    let mut pts: Vec<(f64, f64)> = points
+        .iter()
+        .copied()
+        .filter(|(x, y)| x.is_finite() && y.is_finite())
+        .collect();
+    pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let (&(bottom_x, _), &(top_x, top_y)) = match (pts.first(), pts.last()) {
+        (Some(a), Some(b)) => (a, b),
+        _ => return Err(NoCrossing::Empty),
+    };
+    if !(top_y > 0.0) {
+        return Err(NoCrossing::NoRise { top_x });
     }
-    let mut r = [[0.0; 3]; 3];
-    for (i, row) in r.iter_mut().enumerate() {
-        for (j, out) in row.iter_mut().enumerate() {
-            let (a0, a1) = ((j + 1) % 3, (j + 2) % 3);
-            let (b0, b1) = ((i + 1) % 3, (i + 2) % 3);
-            *out = (m[a0][b0] * m[a1][b1] - m[a0][b1] * m[a1][b0]) / det;
-        }
+    pts.windows(2)
+        .rev()
+        .find(|w| w[0].1 <= 0.0 && w[1].1 > 0.0)
+        .map(|w| {
+            let ((x0, y0), (x1, y1)) = (w[0], w[1]);
+            RisingCrossing {
+                x: x0 + (x1 - x0) * (0.0 - y0) / (y1 - y0),
+                below_x: x0,
+                above_x: x1,
+            }
+        })
+        .ok_or(NoCrossing::BelowRange { bottom_x })
+}
+
+/// Why [`onset_bracket`] could not bracket the onset.
+#[derive(Debug, Clone, PartialEq)]
+pub enum NoBracket {
+    /// No finite speed.
+    Empty,
+    /// No speed grows, up to `top_m_s`.
+    NoneGrows {
+        /// The highest speed.
+        top_m_s: f64,
+    },
+    /// Every speed grows, from `bottom_m_s`.
+    AllGrow {
+        /// The lowest speed.
+        bottom_m_s: f64,
+    },
+    /// A speed that stays flat is as fast as or faster than one that
+    /// grows (a speed run twice counts as both when the runs disagree).
+    NotMonotonic {
+        /// The speeds that stay flat, increasing.
+        flat_m_s: Vec<f64>,
+        /// The speeds that grow, increasing.
+        growing_m_s: Vec<f64>,
+    },
+}
+
+/// The critical speed bracketed by runs that each either grow or stay
+/// flat (`(speed_m_s, grows)`, for one seed and one wheel): between the
+/// fastest flat speed and the slowest growing one, when every speed above
+/// the bracket grows and every one below stays flat. Returns `(fastest
+/// flat, slowest growing)`, m/s.
+pub fn onset_bracket(runs: &[(f64, bool)]) -> Result<(f64, f64), NoBracket> {
+    let mut flat: Vec<f64> = runs
+        .iter()
+        .filter(|r| r.0.is_finite() && !r.1)
+        .map(|r| r.0)
+        .collect();
+    let mut up: Vec<f64> = runs
+        .iter()
+        .filter(|r| r.0.is_finite() && r.1)
+        .map(|r| r.0)
+        .collect();
+    flat.sort_by(f64::total_cmp);
+    up.sort_by(f64::total_cmp);
+    match (flat.last(), up.first()) {
+        (None, None) => Err(NoBracket::Empty),
+        (Some(&top), None) => Err(NoBracket::NoneGrows { top_m_s: top }),
+        (None, Some(&bottom)) => Err(NoBracket::AllGrow { bottom_m_s: bottom }),
+        (Some(&f), Some(&u)) if f >= u => Err(NoBracket::NotMonotonic {
+            flat_m_s: flat,
+            growing_m_s: up,
+        }),
+        (Some(&f), Some(&u)) => Ok((f, u)),
     }
-    Some(r)
 }
 
 /// Froude number of the paper, `Fr = (v^2 / g) sqrt(rho / m)`, with `rho`
@@ -174,16 +201,44 @@ mod tests {
     use super::*;
 
     #[test]
-    #[allow(clippy::needless_range_loop)]
-    fn invert3_identity_and_known() {
-        let m = [[2.0, 1.0, 0.0], [1.0, 3.0, 1.0], [0.0, 1.0, 4.0]];
-        let i = invert3(&m).unwrap();
-        for r in 0..3 {
-            for c in 0..3 {
-                let p: f64 = (0..3).map(|k| m[r][k] * i[k][c]).sum();
-                assert!((p - if r == c { 1.0 } else { 0.0 }).abs() < 1e-12);
-            }
-        }
+    fn rising_crossing_and_bracket() {
+        // rms slope against speed: rising through zero twice, with a dip
+        // below zero at 2.0; the last rising crossing, between 2.0 and
+        // 2.25, is the one above which every speed roughens.
+        let pts = [
+            (1.0, -0.2),
+            (1.5, -0.1),
+            (1.75, 0.3),
+            (2.0, -0.05),
+            (2.25, 0.15),
+            (2.5, 0.4),
+        ];
+        let c = rising_zero_crossing(&pts).unwrap();
+        assert_eq!((c.below_x, c.above_x), (2.0, 2.25));
+        assert!((c.x - (2.0 + 0.25 * 0.05 / 0.2)).abs() < 1e-12, "{c:?}");
+        assert_eq!(
+            rising_zero_crossing(&pts[..2]),
+            Err(NoCrossing::NoRise { top_x: 1.5 })
+        );
+        assert_eq!(
+            rising_zero_crossing(&[(2.25, 0.15), (2.5, 0.4)]),
+            Err(NoCrossing::BelowRange { bottom_x: 2.25 })
+        );
+        assert_eq!(rising_zero_crossing(&[]), Err(NoCrossing::Empty));
+        let runs = [(1.25, false), (1.5, false), (2.0, true), (1.75, true)];
+        assert_eq!(onset_bracket(&runs), Ok((1.5, 1.75)));
+        assert!(matches!(
+            onset_bracket(&[(1.5, false), (1.5, true), (2.0, true)]),
+            Err(NoBracket::NotMonotonic { .. })
+        ));
+        assert_eq!(
+            onset_bracket(&[(1.5, false), (1.25, false)]),
+            Err(NoBracket::NoneGrows { top_m_s: 1.5 })
+        );
+        assert_eq!(
+            onset_bracket(&[(2.0, true)]),
+            Err(NoBracket::AllGrow { bottom_m_s: 2.0 })
+        );
     }
 
     #[test]
