@@ -99,9 +99,10 @@ pub use drift::{
 };
 pub use events::{CoarseningEvent, CoarseningKind};
 pub use measures::{
-    Flight, FlightSummary, GrowthParams, HingeFit, LineFit, LongModes, Mode, ModeParams,
-    ModeSpectrum, PowerLawFit, ProportionalFit, RoughnessGrowth, Smoothing, bed_rms_m, fit_hinge,
-    fit_line, fit_power_law, fit_proportional, flight_summary, flights, roughness_growth,
+    Flight, FlightSummary, GrowthParams, HingeFit, LevelErrors, LineFit, LongModes, Mode,
+    ModeParams, ModeSpectrum, PassMetrics, PatternMeans, PowerLawFit, ProportionalFit,
+    RoughnessGrowth, Smoothing, bed_rms_m, fit_hinge, fit_line, fit_power_law, fit_proportional,
+    flight_summary, flights, late_pattern_means, level_errors, roughness_growth,
     smoothed_profile_m, smoothed_rms_m, spectral_wavelength_m, window_median,
 };
 pub use patch::Patch;

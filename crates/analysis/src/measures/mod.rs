@@ -13,7 +13,9 @@
 //! - [`flights`]: the wheel's flights from its contact flag, and their
 //!   mean, median and length-weighted mean over a window of passes;
 //! - [`fits`]: least-squares line, line through the origin, power law and
-//!   hinge (the onset fit behind [`crate::fit_critical_speed`]).
+//!   hinge (the onset fit behind [`crate::fit_critical_speed`]);
+//! - [`levels`]: a level of the model hierarchy against the level above,
+//!   on the late patterned means of the ripple metrics.
 //!
 //! Heights and lengths are metres; a pass is one traversal of a periodic
 //! box or one rotation of the table, profiles sampled evenly on it as in
@@ -22,6 +24,7 @@
 
 pub mod fits;
 pub mod flights;
+pub mod levels;
 pub mod modes;
 pub mod roughness;
 
@@ -30,6 +33,7 @@ pub use fits::{
     fit_proportional,
 };
 pub use flights::{Flight, FlightSummary, flight_summary, flights};
+pub use levels::{LevelErrors, PassMetrics, PatternMeans, late_pattern_means, level_errors};
 pub use modes::{LongModes, Mode, ModeParams, ModeSpectrum, spectral_wavelength_m};
 pub use roughness::{
     GrowthParams, RoughnessGrowth, Smoothing, bed_rms_m, roughness_growth, smoothed_profile_m,
