@@ -12,7 +12,9 @@
 //! (the analyzer keeps FFT plans and scratch buffers), [`drift_xcorr`] and
 //! [`drift_tracking`] for drift, [`fit_critical_speed`], [`froude_number`]
 //! and [`scaled_wavelength`] across sessions, [`airborne_fraction`] for
-//! wheel tracks.
+//! wheel tracks. The measures that need no pattern to be detected (bed
+//! roughness, box modes, flights, fits, hierarchy errors) are in
+//! [`measures`], with [`lagged_drift`] beside the other drifts.
 //!
 //! | metric | fast method | robust method |
 //! | --- | --- | --- |
@@ -22,12 +24,19 @@
 //! | wavelength | `C / fft_wavenumber` | `C / ripple_count`, local crest spacing |
 //! | patch | windowed energy of the band-passed profile ([`patch`]) | gaps between crests |
 //! | drift | band-limited circular cross-correlation, Newton sub-sample refinement ([`drift_xcorr`]) | tracking of crests or of steep (lee) faces, whichever pairs up more consistently, median displacement ([`drift_tracking`]) |
+//! | drift over several passes, no pattern needed | — | the lag maximising the cross-correlation of the 40 mm-smoothed beds `lag` passes apart, the wheel's fixed crater masked, median over pairs ([`lagged_drift`]) |
+//! | roughness | rms about the mean ([`bed_rms_m`]) | rms of the 40 mm periodic running mean, grain texture mostly removed ([`smoothed_rms_m`]); growth start against the early passes ([`roughness_growth`]) |
+//! | long wavelength in a periodic box | strongest long mode of the mean mode amplitudes, and the modes within 70 % of it ([`ModeSpectrum::long_modes`]) | power-weighted centroid wavenumber, not held to the box's `n / C` |
+//! | wheel flights | take-offs from the contact flag, joined across pass boundaries ([`wheel_flights`]) | length-weighted mean flight `sum l^2 / sum l` ([`flight_summary`]) |
 //!
 //! Across rotations ([`analyze_session`]): drift (m per rotation, m/s),
 //! growth rate, onset by a CUSUM whose false-alarm rate is computed from
 //! the exact null law of its input ([`events`]), coarsening table (merges
 //! and splits with positions). Across sessions ([`sweep`]): critical speed
-//! with a least-squares uncertainty, Froude number, scaled wavelength.
+//! with a least-squares uncertainty (the hinge of [`measures::fits`]), the
+//! rms slope's rising zero crossing and the flat/growing bracket, Froude
+//! number, scaled wavelength; laws across a scan: [`fit_proportional`],
+//! [`fit_power_law`], [`fit_line`].
 //! Cramer-Rao bounds for wavenumber and shift: [`bounds`]. Synthetic
 //! profiles with known truth: [`synthetic`]. Benchmark and failure map:
 //! [`bench`](mod@bench) (`cargo run --release -p washboard-analysis --example bench`).
@@ -102,8 +111,8 @@ pub use measures::{
     Flight, FlightSummary, GrowthParams, HingeFit, LevelErrors, LineFit, LongModes, Mode,
     ModeParams, ModeSpectrum, PassMetrics, PatternMeans, PowerLawFit, ProportionalFit,
     RoughnessGrowth, Smoothing, bed_rms_m, fit_hinge, fit_line, fit_power_law, fit_proportional,
-    flight_summary, flights, late_pattern_means, level_errors, roughness_growth,
-    smoothed_profile_m, smoothed_rms_m, spectral_wavelength_m, window_median,
+    flight_summary, late_pattern_means, level_errors, roughness_growth, smoothed_profile_m,
+    smoothed_rms_m, spectral_wavelength_m, wheel_flights, window_median,
 };
 pub use patch::Patch;
 pub use session::{Growth, Onset, RotationRecord, SessionAnalysis, analyze_session};

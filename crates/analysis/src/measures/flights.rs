@@ -38,7 +38,7 @@ pub struct Flight {
 /// pass are contiguous track. `None` when the slices differ in length, a
 /// position is not finite, or the circumference is not finite and
 /// positive.
-pub fn flights(
+pub fn wheel_flights(
     pass: &[u32],
     x_m: &[f64],
     in_contact: &[bool],
@@ -184,7 +184,7 @@ mod tests {
             1 => i < 10 || i == 150,
             _ => i >= 290,
         });
-        let f = flights(&p, &x, &c, 3.0).unwrap();
+        let f = wheel_flights(&p, &x, &c, 3.0).unwrap();
         let got: Vec<(u32, f64, bool)> = f
             .iter()
             .map(|f| (f.pass, (f.length_m * 1e6).round() / 1e6, f.cut))
@@ -221,11 +221,11 @@ mod tests {
         let (mut p, x, c) = track(|pass, i| (pass == 0 && i >= 290) || (pass == 1 && i < 5));
         // pass 1 is missing: the samples after pass 0 are pass 2's
         p.iter_mut().filter(|q| **q >= 1).for_each(|q| *q += 1);
-        let f = flights(&p, &x, &c, 3.0).unwrap();
+        let f = wheel_flights(&p, &x, &c, 3.0).unwrap();
         assert_eq!(f.len(), 2);
         assert!(f.iter().all(|f| f.cut));
         assert_eq!((f[0].pass, f[1].pass), (0, 2));
-        assert!(flights(&p, &x[1..], &c, 3.0).is_none());
-        assert!(flights(&p, &x, &c, f64::NAN).is_none());
+        assert!(wheel_flights(&p, &x[1..], &c, 3.0).is_none());
+        assert!(wheel_flights(&p, &x, &c, f64::NAN).is_none());
     }
 }

@@ -32,7 +32,7 @@ pub use fits::{
     HingeFit, LineFit, PowerLawFit, ProportionalFit, fit_hinge, fit_line, fit_power_law,
     fit_proportional,
 };
-pub use flights::{Flight, FlightSummary, flight_summary, flights};
+pub use flights::{Flight, FlightSummary, flight_summary, wheel_flights};
 pub use levels::{LevelErrors, PassMetrics, PatternMeans, late_pattern_means, level_errors};
 pub use modes::{LongModes, Mode, ModeParams, ModeSpectrum, spectral_wavelength_m};
 pub use roughness::{
