@@ -2455,3 +2455,48 @@ fn run_json_prints_the_session_written() {
     assert_eq!(v["source_kind"], "reduced");
     assert!(stderr.contains("wrote session"), "{stderr}");
 }
+
+/// `analyze` reports the physics measures beside the ripple metrics: the
+/// roughness per rotation in metrics.parquet, the tail's modes, drift and
+/// flights in summary.json, and whether the amplitude has levelled off.
+#[test]
+fn analyze_reports_roughness_modes_drift_and_flights() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("s");
+    copy_dir(&fixture("sessions/emulated-wheel"), &dir);
+    let (json, _) = ok(&["analyze", s(&dir), "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    let m = &v[0]["measures"];
+    assert!(m["smoothed_rms_m"].as_f64().unwrap() > 0.0, "{m}");
+    assert!(
+        m["strongest_long_mode_wavelength_m"].as_f64().is_some(),
+        "{m}"
+    );
+    assert!(m["flights_per_rotation"].as_f64().is_some(), "{m}");
+    assert_eq!(v[0]["partial"], false);
+    assert!(v[0].get("amplitude_levelled").is_some());
+    let frame =
+        washboard_session::tables::read_table(&dir.join("analysis/metrics.parquet")).unwrap();
+    let names: Vec<String> = frame
+        .get_column_names()
+        .iter()
+        .map(|c| c.to_string())
+        .collect();
+    assert!(names.contains(&"smoothed_rms_m".to_string()), "{names:?}");
+    assert!(names.contains(&"bed_rms_m".to_string()), "{names:?}");
+}
+
+/// A copy of a session directory (analyze writes beside the tables, and
+/// fixtures stay as they are).
+fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for entry in std::fs::read_dir(from).unwrap() {
+        let entry = entry.unwrap();
+        let target = to.join(entry.file_name());
+        if entry.file_type().unwrap().is_dir() {
+            copy_dir(&entry.path(), &target);
+        } else {
+            std::fs::copy(entry.path(), &target).unwrap();
+        }
+    }
+}

@@ -111,9 +111,10 @@ pub use events::{CoarseningEvent, CoarseningKind};
 pub use measures::{
     Flight, FlightSummary, GrowthParams, HingeFit, LevelErrors, LineFit, LongModes, Mode,
     ModeParams, ModeSpectrum, PassMetrics, PatternMeans, PowerLawFit, ProportionalFit,
-    RoughnessGrowth, Smoothing, bed_rms_m, fit_hinge, fit_line, fit_power_law, fit_proportional,
-    flight_summary, late_pattern_means, level_errors, roughness_growth, smoothed_profile_m,
-    smoothed_rms_m, spectral_wavelength_m, wheel_flights, window_median,
+    RoughnessGrowth, Smoothing, TailInput, TailMeasures, bed_rms_m, fit_hinge, fit_line,
+    fit_power_law, fit_proportional, flight_summary, late_pattern_means, level_errors,
+    roughness_growth, smoothed_profile_m, smoothed_rms_m, spectral_wavelength_m, tail_measures,
+    wheel_flights, window_median,
 };
 pub use patch::Patch;
 pub use saturation::{Saturation, saturation};

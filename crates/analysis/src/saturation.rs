@@ -153,7 +153,7 @@ mod tests {
             .collect();
         let s = saturation(&session(&plateau), 0.25);
         assert_eq!(s.levelled, Some(true), "{:?}", s.tail_change);
-        assert!((s.amplitude_m.unwrap() - 4e-3).abs() < 2e-4);
+        assert!((s.amplitude_m.expect("amplitude") - 4e-3).abs() < 2e-4);
     }
 
     #[test]

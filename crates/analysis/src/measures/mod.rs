@@ -14,6 +14,7 @@
 //!   mean, median and length-weighted mean over a window of passes;
 //! - [`fits`]: least-squares line, line through the origin, power law and
 //!   hinge (the onset fit behind [`crate::fit_critical_speed`]);
+//! - [`tail`]: all of the above over a session's last rotations, in one call;
 //! - [`levels`]: a level of the model hierarchy against the level above,
 //!   on the late patterned means of the ripple metrics.
 //!
@@ -27,6 +28,7 @@ pub mod flights;
 pub mod levels;
 pub mod modes;
 pub mod roughness;
+pub mod tail;
 
 pub use fits::{
     HingeFit, LineFit, PowerLawFit, ProportionalFit, fit_hinge, fit_line, fit_power_law,
@@ -39,3 +41,4 @@ pub use roughness::{
     GrowthParams, RoughnessGrowth, Smoothing, bed_rms_m, roughness_growth, smoothed_profile_m,
     smoothed_rms_m, window_median,
 };
+pub use tail::{TailInput, TailMeasures, tail_measures};

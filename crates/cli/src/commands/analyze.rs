@@ -74,6 +74,41 @@ pub(crate) struct EventRow {
     pub(crate) position_m: Option<f64>,
 }
 
+/// The tail's physics measures, as `summary.json` holds them
+/// (`washboard_analysis::tail_measures`).
+#[derive(Debug, Clone, Serialize)]
+pub(crate) struct TailSummary {
+    pub(crate) first_rotation: u32,
+    pub(crate) last_rotation: u32,
+    pub(crate) smoothed_rms_m: Option<f64>,
+    pub(crate) strongest_long_mode_wavelength_m: Option<f64>,
+    pub(crate) close_modes_wavelength_m: Option<(f64, f64)>,
+    pub(crate) mode_centroid_wavelength_m: Option<f64>,
+    pub(crate) lagged_drift_m_per_rotation: Option<f64>,
+    pub(crate) flights_per_rotation: Option<f64>,
+    pub(crate) flight_mean_m: Option<f64>,
+    pub(crate) flight_weighted_mean_m: Option<f64>,
+}
+
+impl From<&washboard_analysis::TailMeasures> for TailSummary {
+    fn from(m: &washboard_analysis::TailMeasures) -> Self {
+        let modes = m.long_modes.as_ref();
+        TailSummary {
+            first_rotation: m.first_rotation,
+            last_rotation: m.last_rotation,
+            smoothed_rms_m: m.smoothed_rms_m,
+            strongest_long_mode_wavelength_m: modes.map(|l| l.strongest.wavelength_m),
+            close_modes_wavelength_m: modes
+                .map(|l| (l.close_shortest_wavelength_m, l.close_longest_wavelength_m)),
+            mode_centroid_wavelength_m: modes.map(|l| l.centroid_wavelength_m),
+            lagged_drift_m_per_rotation: m.drift_m_per_rotation,
+            flights_per_rotation: m.flights.map(|f| f.takeoffs_per_pass),
+            flight_mean_m: m.flights.and_then(|f| f.mean_m),
+            flight_weighted_mean_m: m.flights.and_then(|f| f.weighted_mean_m),
+        }
+    }
+}
+
 /// Everything `analyze` says about one session.
 #[derive(Debug, Clone, Serialize)]
 pub(crate) struct SessionSummary {
@@ -107,6 +142,8 @@ pub(crate) struct SessionSummary {
     pub(crate) amplitude_levelled: Option<bool>,
     /// Relative change of the crest amplitude across the tail.
     pub(crate) tail_amplitude_change: Option<f64>,
+    /// Roughness, box modes, drift and flights over the same tail.
+    pub(crate) measures: Option<TailSummary>,
     /// The session's verdict: a line above the bed's own background in the
     /// last rotation that also grew over the session (see the analysis
     /// crate's `SessionAnalysis::washboard`).
@@ -265,6 +302,27 @@ pub(crate) fn compute(
         drift_m_per_rotation: r.drift_m_per_rotation,
     });
     let saturation = washboard_analysis::saturation(&analysis, saturated_fraction);
+    let tail_input: Vec<washboard_analysis::TailInput<'_>> = session
+        .rotations
+        .iter()
+        .zip(&grids)
+        .map(|(r, (h, _))| washboard_analysis::TailInput {
+            rotation: r.rotation,
+            heights_m: h,
+            wheel_x_m: &r.wheel.x_m,
+            wheel_in_contact: &r.wheel.in_contact,
+            wheel_valid: &r.wheel.valid,
+        })
+        .collect();
+    // A DEM wheel leaves a landing crater fixed at the box's ends; a
+    // table's track has none.
+    let crater_m = if session.meta.source.kind == washboard_session::SourceKind::Dem {
+        washboard_analysis::LaggedDriftParams::default().crater_m
+    } else {
+        0.0
+    };
+    let measures = washboard_analysis::tail_measures(&tail_input, c, saturated_fraction, crater_m)
+        .map(|m| TailSummary::from(&m));
     let mean = |values: Vec<f64>| {
         (!values.is_empty()).then(|| values.iter().sum::<f64>() / values.len() as f64)
     };
@@ -294,6 +352,7 @@ pub(crate) fn compute(
         saturated_wavelength_m: saturation.wavelength_m,
         amplitude_levelled: saturation.levelled,
         tail_amplitude_change: saturation.tail_change,
+        measures,
         washboard: analysis.washboard,
         growth_ratio: analysis.growth.map(|g| g.ratio).filter(|r| r.is_finite()),
         onset: analysis.onset.as_ref().map(|o| OnsetSummary {
@@ -393,6 +452,18 @@ fn write_tables(session: &Session, analysis: &SessionAnalysis) -> anyhow::Result
         .iter()
         .map(|rot| airborne_fraction_from_contact(&rot.wheel.in_contact, &rot.wheel.valid))
         .collect();
+    let c = session.meta.run.circumference_m;
+    let smoothing = washboard_analysis::Smoothing::default();
+    let bed_rms: Vec<Option<f64>> = session
+        .rotations
+        .iter()
+        .map(|rot| washboard_analysis::bed_rms_m(&rot.profile.height_m))
+        .collect();
+    let smoothed_rms: Vec<Option<f64>> = session
+        .rotations
+        .iter()
+        .map(|rot| washboard_analysis::smoothed_rms_m(&rot.profile.height_m, c, &smoothing))
+        .collect();
     write_columns(
         &dir.join("metrics.parquet"),
         vec![
@@ -434,6 +505,8 @@ fn write_tables(session: &Session, analysis: &SessionAnalysis) -> anyhow::Result
             ),
             ("noise_floor_m", f(&|x| Some(x.metrics.noise_floor_m))),
             ("airborne_fraction", ColumnData::F64(airborne)),
+            ("bed_rms_m", ColumnData::F64(bed_rms)),
+            ("smoothed_rms_m", ColumnData::F64(smoothed_rms)),
         ],
     )?;
     let events = event_rows(analysis);
