@@ -2500,3 +2500,34 @@ fn copy_dir(from: &Path, to: &Path) {
         }
     }
 }
+
+/// `analyze` over sessions of different source kinds says so and fits
+/// v_c per kind, not one across them, unless asked.
+#[test]
+fn analyze_across_source_kinds_fits_per_kind() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));
+    copy_dir(&fixture("sessions/emulated-wheel"), &a);
+    copy_dir(&fixture("sessions/ripples-import"), &b);
+    let sweep = tmp.path().join("sweep");
+    let (_, stderr) = ok(&["analyze", s(&a), s(&b), "--sweep-dir", s(&sweep)]);
+    assert!(
+        stderr.contains("2 source kinds (emulated, import)"),
+        "{stderr}"
+    );
+    assert!(stderr.contains("session"), "{stderr}");
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(sweep.join("sweep.json")).unwrap()).unwrap();
+    assert!(v["critical_speed_by_kind"]["emulated"].is_object(), "{v}");
+    assert!(v["critical_speed_m_s"].is_null(), "{v}");
+    assert_eq!(v["rows"][1]["source_kind"], "import");
+    let (_, stderr) = ok(&[
+        "analyze",
+        s(&a),
+        s(&b),
+        "--sweep-dir",
+        s(&sweep),
+        "--one-fit",
+    ]);
+    assert!(stderr.contains("and across them (--one-fit)"), "{stderr}");
+}

@@ -378,7 +378,10 @@ fn axis_range(axis: &Axis, values: impl Iterator<Item = f64>) -> (f64, f64) {
         return (0.0, 1.0);
     }
     let span = hi - lo;
-    if span <= 1e-12 * hi.abs().max(lo.abs()).max(1e-300) {
+    // Values that coincide to a part in a thousand (runs at one speed
+    // whose measured speeds differ in the fourth digit) are one value: a
+    // range that narrow would print every tick with the same label.
+    if span <= 1e-3 * hi.abs().max(lo.abs()).max(1e-300) {
         let pad = match axis.scale {
             Scale::Log => 0.5,
             Scale::Linear if lo == 0.0 => 1.0,
@@ -891,6 +894,18 @@ mod tests {
         assert_eq!(format_number(1e-4), "1e-4");
         assert_eq!(format_number(3e6), "3e6");
         assert_eq!(format_number(0.0123), "0.0123");
+    }
+
+    #[test]
+    fn nearly_equal_values_get_a_readable_range() {
+        let axis = Axis::linear("v (m/s)");
+        let (lo, hi) = axis_range(&axis, [1.8095, 1.8096, 1.80958].into_iter());
+        assert!(hi - lo > 0.3, "{lo}..{hi}");
+        // Five ticks across it read as five numbers, not five "1.81".
+        let labels: std::collections::BTreeSet<String> = (0..5)
+            .map(|i| tick(Scale::Linear, lo + (hi - lo) * f64::from(i) / 4.0))
+            .collect();
+        assert_eq!(labels.len(), 5, "{labels:?}");
     }
 
     #[test]

@@ -44,6 +44,12 @@ pub struct Args {
     /// Fraction of the last rotations averaged as the saturated state.
     #[arg(long, default_value_t = 0.25)]
     saturated_fraction: f64,
+    /// Fit one critical speed across sessions of different source kinds
+    /// (a lab run, an emulated, a reduced and a DEM session). By default
+    /// each kind gets its own fit: their onsets need not agree, and a
+    /// single fit across them would hide it.
+    #[arg(long)]
+    one_fit: bool,
 }
 
 /// The facts of the last rotation that scripts read.
@@ -598,6 +604,7 @@ fn truncate(s: &str, n: usize) -> String {
 #[derive(Debug, Serialize)]
 pub(crate) struct SweepRow {
     pub(crate) session: String,
+    pub(crate) source_kind: String,
     pub(crate) speed_m_s: Option<f64>,
     pub(crate) wheel_mass_kg: Option<f64>,
     pub(crate) saturated_amplitude_m: Option<f64>,
@@ -609,6 +616,18 @@ pub(crate) struct SweepRow {
 #[derive(Debug, Serialize)]
 struct SweepResult {
     rows: Vec<SweepRow>,
+    /// One fit over every row: over sessions of one source kind, or
+    /// across kinds with `--one-fit`; none when kinds are mixed without it.
+    critical_speed_m_s: Option<f64>,
+    critical_speed_uncertainty_m_s: Option<f64>,
+    /// A fit per source kind, when the sessions are of several kinds.
+    #[serde(skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    critical_speed_by_kind: std::collections::BTreeMap<String, KindFit>,
+}
+
+#[derive(Debug, Serialize)]
+struct KindFit {
+    sessions: usize,
     critical_speed_m_s: Option<f64>,
     critical_speed_uncertainty_m_s: Option<f64>,
 }
@@ -698,6 +717,7 @@ pub(crate) fn sweep_rows(
         .iter()
         .map(|s| SweepRow {
             session: s.session.clone(),
+            source_kind: s.source_kind.clone(),
             speed_m_s: s.speed_m_s,
             wheel_mass_kg: s.wheel_mass_kg,
             saturated_amplitude_m: s.saturated_amplitude_m,
@@ -751,9 +771,33 @@ fn sweep(summaries: &[SessionSummary], args: &Args) -> anyhow::Result<()> {
             ),
         ],
     )?;
+    let kinds: std::collections::BTreeSet<String> =
+        rows.iter().map(|r| r.source_kind.clone()).collect();
+    let mixed = kinds.len() > 1;
+    let mut by_kind = std::collections::BTreeMap::new();
+    if mixed {
+        for kind in &kinds {
+            let points: Vec<(f64, f64)> = rows
+                .iter()
+                .filter(|r| r.source_kind == *kind)
+                .filter_map(|r| Some((r.speed_m_s?, r.saturated_amplitude_m?)))
+                .collect();
+            let f = fit_critical_speed(&points);
+            by_kind.insert(
+                kind.to_string(),
+                KindFit {
+                    sessions: rows.iter().filter(|r| r.source_kind == *kind).count(),
+                    critical_speed_m_s: f.as_ref().map(|f| f.v_c_m_s),
+                    critical_speed_uncertainty_m_s: f.as_ref().map(|f| f.uncertainty_m_s),
+                },
+            );
+        }
+    }
+    let fit = if mixed && !args.one_fit { None } else { fit };
     let result = SweepResult {
         critical_speed_m_s: fit.as_ref().map(|f| f.v_c_m_s),
         critical_speed_uncertainty_m_s: fit.as_ref().map(|f| f.uncertainty_m_s),
+        critical_speed_by_kind: by_kind,
         rows,
     };
     write_json(&dir.join("sweep.json"), &result)?;
@@ -764,19 +808,47 @@ fn sweep(summaries: &[SessionSummary], args: &Args) -> anyhow::Result<()> {
         dir.display()
     );
     eprintln!(
-        "{:>10} {:>12} {:>12} {:>8} {:>14}",
-        "v m/s", "A_sat mm", "lambda mm", "Fr", "lambda/(v^2/g)"
+        "{:<32} {:<9} {:>10} {:>12} {:>12} {:>8} {:>14}",
+        "session", "source", "v m/s", "A_sat mm", "lambda mm", "Fr", "lambda/(v^2/g)"
     );
     for r in &result.rows {
         let f = |v: Option<f64>, scale: f64| v.map_or("-".into(), |v| format!("{:.3}", v * scale));
         eprintln!(
-            "{:>10} {:>12} {:>12} {:>8} {:>14}",
+            "{:<32} {:<9} {:>10} {:>12} {:>12} {:>8} {:>14}",
+            truncate(&r.session, 32),
+            r.source_kind,
             f(r.speed_m_s, 1.0),
             f(r.saturated_amplitude_m, 1e3),
             f(r.saturated_wavelength_m, 1e3),
             f(r.froude, 1.0),
             f(r.scaled_wavelength, 1.0)
         );
+    }
+    if mixed {
+        eprintln!(
+            "the sessions come from {} source kinds ({}): v_c is fitted per kind{}",
+            kinds.len(),
+            kinds.iter().cloned().collect::<Vec<_>>().join(", "),
+            if args.one_fit {
+                ", and across them (--one-fit)"
+            } else {
+                " (--one-fit fits one across them)"
+            }
+        );
+        for (kind, k) in &result.critical_speed_by_kind {
+            match (k.critical_speed_m_s, k.critical_speed_uncertainty_m_s) {
+                (Some(v), Some(u)) => {
+                    eprintln!(
+                        "  {kind}: v_c = {v:.3} +- {u:.3} m/s ({} sessions)",
+                        k.sessions
+                    )
+                }
+                _ => eprintln!("  {kind}: v_c not determined ({} sessions)", k.sessions),
+            }
+        }
+        if !args.one_fit {
+            return Ok(());
+        }
     }
     match fit {
         Some(f) => eprintln!(
