@@ -2531,3 +2531,14 @@ fn analyze_across_source_kinds_fits_per_kind() {
     ]);
     assert!(stderr.contains("and across them (--one-fit)"), "{stderr}");
 }
+
+#[test]
+fn completions_are_printed_for_bash() {
+    let (stdout, _) = ok(&["completions", "bash"]);
+    assert!(
+        stdout.contains("_washboard"),
+        "{}",
+        &stdout[..stdout.len().min(200)]
+    );
+    assert!(stdout.contains("ports"), "the script lists the subcommands");
+}

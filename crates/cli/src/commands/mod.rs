@@ -4,6 +4,7 @@ mod analyze;
 mod bench_charts;
 mod calibrate;
 mod check;
+mod completions;
 mod emulate;
 mod import;
 mod inspect;
@@ -44,6 +45,7 @@ enum Command {
     Recover(recover::Args),
     Check(check::Args),
     Ports(ports::Args),
+    Completions(completions::Args),
     Sweep(sweep::Args),
     Calibrate(calibrate::Args),
 }
@@ -60,6 +62,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Recover(args) => recover::run(args),
         Command::Check(args) => check::run(args),
         Command::Ports(args) => ports::run(args),
+        Command::Completions(args) => completions::run(args),
         Command::Sweep(args) => sweep::run(args),
         Command::Calibrate(args) => calibrate::run(args),
     }
