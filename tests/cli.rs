@@ -2542,3 +2542,40 @@ fn completions_are_printed_for_bash() {
     );
     assert!(stdout.contains("ports"), "the script lists the subcommands");
 }
+
+/// `report --watch` redraws while a recording goes on and stops when it
+/// closes, leaving a page that no longer reloads itself.
+#[test]
+fn report_watch_redraws_as_rotations_land() {
+    let _turn = emulator_turn();
+    let tmp = tempfile::tempdir().unwrap();
+    let rig = fast_emulated_rig(tmp.path());
+    let out = tmp.path().join("live");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_washboard"))
+        .args([
+            "run",
+            s(&rig),
+            "-o",
+            s(&out),
+            "--rotations",
+            "10",
+            "--quiet",
+        ])
+        .current_dir(root())
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    wait_for_rotations(&out, 1);
+    let report = tmp.path().join("report");
+    let (_, stderr) = ok(&["report", s(&out), "-o", s(&report), "--watch", "0.3"]);
+    assert!(child.wait().unwrap().success());
+    let redraws = stderr.matches("redrawn:").count();
+    assert!(redraws >= 2, "{stderr}");
+    assert!(stderr.contains("still recording"), "{stderr}");
+    let page = std::fs::read_to_string(report.join("index.html")).unwrap();
+    assert!(
+        !page.contains("http-equiv=\"refresh\""),
+        "the final page still reloads"
+    );
+}

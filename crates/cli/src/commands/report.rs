@@ -38,6 +38,14 @@ pub struct Args {
     /// Draw SVG figures instead of PNG.
     #[arg(long)]
     svg: bool,
+    /// Live view: redraw the report whenever a session has new rotations,
+    /// checking every SECONDS (default 2), until no session is still
+    /// recording (or Ctrl-C). While sessions record, the page reloads
+    /// itself at the same interval, so a browser left open on
+    /// DIR/index.html shows the space-time diagram and the ripple count
+    /// grow during the run.
+    #[arg(long, value_name = "SECONDS", num_args = 0..=1, default_missing_value = "2")]
+    watch: Option<f64>,
     #[command(flatten)]
     options: FigureOptions,
 }
@@ -49,6 +57,58 @@ struct Slot {
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
+    let Some(interval_s) = args.watch else {
+        return write_report(&args, None);
+    };
+    if !(interval_s.is_finite() && interval_s > 0.0) {
+        anyhow::bail!("--watch {interval_s} must be a positive number of seconds");
+    }
+    let stop = super::stop_on_ctrl_c()?;
+    // What was last drawn: the rotation counts, and whether it was a live
+    // page (one that reloads itself, to be redrawn once recording ends).
+    let mut drawn: Option<(Vec<usize>, bool)> = None;
+    loop {
+        let recording = args.sessions.iter().any(|d| {
+            washboard_session::read_meta(d)
+                .is_ok_and(|m| m.status == washboard_session::Status::Recording)
+        });
+        let counts: Vec<usize> = args
+            .sessions
+            .iter()
+            .map(|d| Session::count_rotations(d).unwrap_or(0))
+            .collect();
+        // A session with no rotation yet has nothing to draw.
+        let stale = drawn
+            .as_ref()
+            .is_none_or(|(n, live)| *n != counts || (*live && !recording));
+        if stale && counts.iter().all(|&n| n > 0) {
+            write_report(&args, recording.then_some(interval_s))?;
+            eprintln!(
+                "redrawn: {} rotations{}",
+                counts
+                    .iter()
+                    .map(ToString::to_string)
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                if recording { ", still recording" } else { "" }
+            );
+            drawn = Some((counts, recording));
+        }
+        if !recording || stop.load(std::sync::atomic::Ordering::SeqCst) {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_secs_f64(interval_s));
+    }
+    if drawn.is_none() {
+        // Nothing was drawable: draw once for the errors that say why.
+        write_report(&args, None)?;
+    }
+    Ok(())
+}
+
+/// Draws every figure and the page once; `refresh_s` makes the page
+/// reload itself (a live view).
+fn write_report(args: &Args, refresh_s: Option<f64>) -> anyhow::Result<()> {
     let sessions = open_all(&args.sessions)?;
     std::fs::create_dir_all(&args.output)
         .with_context(|| format!("creating {}", args.output.display()))?;
@@ -92,7 +152,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         bar.inc(1);
     }
     bar.finish_and_clear();
-    let page = html(&sessions, &analysed, &dirs, &slots, &across);
+    let page = html(&sessions, &analysed, &dirs, &slots, &across, refresh_s);
     let index = args.output.join("index.html");
     std::fs::write(&index, page).with_context(|| format!("writing {}", index.display()))?;
     let drawn = slots
@@ -171,6 +231,7 @@ fn html(
     dirs: &[String],
     slots: &[Vec<Slot>],
     across: &[Slot],
+    refresh_s: Option<f64>,
 ) -> String {
     let mut h = String::new();
     let title = if sessions.len() == 1 {
@@ -188,10 +249,17 @@ fn html(
     let _ = write!(
         h,
         "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n\
-         <title>{}</title>\n<style>{STYLE}</style>\n</head>\n<body>\n<h1>{}</h1>\n",
+         <title>{}</title>\n{}<style>{STYLE}</style>\n</head>\n<body>\n<h1>{}</h1>\n",
         esc(&title),
+        refresh_s.map_or(String::new(), |s| format!(
+            "<meta http-equiv=\"refresh\" content=\"{}\">\n",
+            s.ceil().max(1.0)
+        )),
         esc(&title)
     );
+    if refresh_s.is_some() {
+        h.push_str("<p class=\"live\">Live: still recording; this page reloads itself.</p>\n");
+    }
     // Summary tables: one column per session.
     let summaries: Vec<Summary> = sessions.iter().map(Summary::of).collect();
     h.push_str("<h2>Sessions</h2>\n<table>\n<tr><th></th>");
