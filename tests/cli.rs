@@ -2579,3 +2579,24 @@ fn report_watch_redraws_as_rotations_land() {
         "the final page still reloads"
     );
 }
+
+/// Times read as what they are: an emulated run at 8x covers its
+/// rotations' periods of experiment time, and its wall-clock time is
+/// named separately.
+#[test]
+fn inspect_gives_experiment_time_and_wall_time_apart() {
+    let _turn = emulator_turn();
+    let tmp = tempfile::tempdir().unwrap();
+    let rig = fast_emulated_rig(tmp.path());
+    let out = tmp.path().join("t");
+    ok(&["run", s(&rig), "-o", s(&out), "--rotations", "4", "--quiet"]);
+    let (json, _) = ok(&["inspect", s(&out), "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    let experiment = v["duration_s"].as_f64().unwrap();
+    let wall = v["wall_s"].as_f64().unwrap();
+    // Four periods of 1/0.6 s, recorded at 8x.
+    assert!((experiment - 4.0 / 0.6).abs() < 0.05, "{experiment}");
+    assert!(wall < experiment / 3.0, "wall {wall} s against {experiment} s");
+    let (text, _) = ok(&["inspect", s(&out)]);
+    assert!(text.contains("of experiment time (wall clock"), "{text}");
+}

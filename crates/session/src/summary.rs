@@ -2,7 +2,7 @@
 
 use serde::Serialize;
 
-use crate::meta::{Event, EventKind};
+use crate::meta::{Event, EventKind, SourceKind};
 use crate::store::Session;
 
 /// A session at a glance. Every field is also printed by `inspect`.
@@ -22,9 +22,16 @@ pub struct Summary {
     pub rotations: usize,
     pub first_rotation: Option<u32>,
     pub last_rotation: Option<u32>,
-    /// From the first rotation's start to the end of the last, where the
-    /// source has a clock.
+    /// Experiment time the rotations cover: the sum of their periods, in
+    /// the source's own clock (the rig controller's for a lab or emulated
+    /// run, simulated time for a DEM or reduced run); where a rotation has
+    /// no period, from the first rotation's start to the end of the last.
+    /// `None` where the source has no clock (an import).
     pub duration_s: Option<f64>,
+    /// Wall-clock time from the first rotation's start to the last's, for
+    /// sources recorded on the host clock (a lab or emulated rig; an
+    /// emulated rig at 8x runs 8 s of experiment in 1 s of wall time).
+    pub wall_s: Option<f64>,
     pub samples_per_rotation: SampleCounts,
     pub wheel_samples: usize,
     pub dropped_samples: u64,
@@ -81,11 +88,27 @@ impl Summary {
             },
             _ => SampleCounts::default(),
         };
-        let duration_s = match (rotations.first(), rotations.last()) {
-            (Some(first), Some(last)) => match (first.start_t_s, last.start_t_s, last.period_s) {
-                (Some(a), Some(b), Some(p)) => Some(b + p - a),
+        let periods: Option<Vec<f64>> = rotations.iter().map(|r| r.period_s).collect();
+        let duration_s = match periods {
+            Some(p) if !p.is_empty() => Some(p.iter().sum()),
+            _ => match (rotations.first(), rotations.last()) {
+                (Some(first), Some(last)) => {
+                    match (first.start_t_s, last.start_t_s, last.period_s) {
+                        (Some(a), Some(b), Some(p)) => Some(b + p - a),
+                        _ => None,
+                    }
+                }
                 _ => None,
             },
+        };
+        let host_clock = matches!(meta.source.kind, SourceKind::Rig | SourceKind::Emulated);
+        let wall_s = match (rotations.first(), rotations.last()) {
+            (Some(first), Some(last)) if host_clock && rotations.len() > 1 => {
+                match (first.start_t_s, last.start_t_s) {
+                    (Some(a), Some(b)) => Some(b - a),
+                    _ => None,
+                }
+            }
             _ => None,
         };
         let missing_rotations = rotations
@@ -109,6 +132,7 @@ impl Summary {
             first_rotation: rotations.first().map(|r| r.rotation),
             last_rotation: rotations.last().map(|r| r.rotation),
             duration_s,
+            wall_s,
             samples_per_rotation,
             wheel_samples: rotations.iter().map(|r| r.wheel.len()).sum(),
             dropped_samples: rotations.iter().map(|r| u64::from(r.dropped_samples)).sum(),
@@ -141,10 +165,14 @@ impl std::fmt::Display for Summary {
             _ => writeln!(f, "rotations  0")?,
         }
         let duration = match self.duration_s {
-            Some(d) => format!("{d:.3} s"),
+            Some(d) => format!("{d:.3} s of experiment time"),
             None => "unknown (the source has no clock)".to_string(),
         };
-        writeln!(f, "duration   {duration}")?;
+        let wall = self
+            .wall_s
+            .map(|w| format!(" (wall clock between the first and last starts: {w:.3} s)"))
+            .unwrap_or_default();
+        writeln!(f, "duration   {duration}{wall}")?;
         writeln!(
             f,
             "speed      nominal {}, measured mean {}",

@@ -298,8 +298,12 @@ fn html(
                 .collect(),
         ),
         (
-            "duration (s)",
+            "experiment / simulated time (s)",
             summaries.iter().map(|s| num(s.duration_s, 1)).collect(),
+        ),
+        (
+            "wall-clock time (s)",
+            summaries.iter().map(|s| num(s.wall_s, 1)).collect(),
         ),
         (
             "mean speed (m/s)",
