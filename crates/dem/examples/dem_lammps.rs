@@ -94,7 +94,10 @@ fn export(dir: &Path, args: &[String]) -> Result<(), DemError> {
     let copies: usize = arg(args, "--copies", 12);
     let steps: u64 = arg(args, "--steps", 4000);
     let vel: f64 = arg(args, "--vel", 0.05);
-    let (mut g, p) = bench_util::tiled_bed(copies)?;
+    let (mut g, mut p) = bench_util::tiled_bed(copies)?;
+    // The step of the recorded comparisons (docs/benchmarks.md), kept so
+    // that they can be remade; the two engines run the same dt anyway.
+    p.sim.time_step = TimeStep::StepsPerCollision(50.0);
     let mut rng = rng::Rng::new(2024);
     for gi in &mut g {
         gi.vx_m_s = vel * rng.normal();
@@ -193,9 +196,9 @@ write_dump all custom final.dump id x y vx vy radius modify sort id format float
         }
     })?;
     println!(
-        "exported {} disks, L = {l:.3} m, dt = {dt:.4e} s (t_c/{}), {steps} steps; gamma_n pair {gamma_pair:.1} 1/s, wall {gamma_wall:.1} 1/s",
+        "exported {} disks, L = {l:.3} m, dt = {dt:.4e} s (t_c/{:.1}), {steps} steps; gamma_n pair {gamma_pair:.1} 1/s, wall {gamma_wall:.1} 1/s",
         g.len(),
-        p.sim.steps_per_collision
+        1.0 / sim.dt_over_tc()
     );
     Ok(())
 }
@@ -212,7 +215,7 @@ fn run(dir: &Path, args: &[String]) -> Result<(), DemError> {
     let (dt, steps, l) = read_meta(dir);
     let g = read_grain_csv(&dir.join("bed.csv"))?;
     let mut p = bench_util::params(l);
-    p.sim.dt_s = Some(dt);
+    p.sim.time_step = TimeStep::Fixed(dt);
     p.sim.threads = threads;
     if threads > 1 {
         p.sim.parallel_threshold = 0;

@@ -35,8 +35,14 @@
 //! - integration: velocity Verlet (stored in leapfrog form), dashpots and
 //!   slip increments evaluated with the predicted full-step velocity
 //!   (module docs of `integrate`);
-//! - time step: `dt = t_c / 50`, `t_c = pi / sqrt(k_n/m - c^2/(4 m^2))` of
-//!   the lightest pair ([`SimParams::steps_per_collision`]);
+//! - time step: by accuracy, the largest whose predicted restitution
+//!   error is at most 0.5 % ([`TimeStep`], [`SimParams::time_step`]):
+//!   `dt = t_c / 31.9` at `e = 0.5`, `t_c = pi / sqrt(k_n/m - c^2/(4 m^2))`
+//!   of the lightest pair, the worst one; the error law, `A(e)
+//!   (dt/t_c)^2`, is measured by the `dem_timestep` example for every
+//!   pair type of the scenes (module `timestep`). Steps per collision or
+//!   an explicit `dt` override it; [`Simulation::time_step`] reports the
+//!   step, `dt / t_c` and the predicted error;
 //! - neighbour search: cell grid over the grains plus a Verlet skin of
 //!   0.25 d; big bodies stay out of the grid and are tested against every
 //!   grain at each rebuild, so the wheel does not inflate the cells. The
@@ -125,14 +131,17 @@
 //! # Measured limits (this 2-core machine, shared; commands in the examples)
 //!
 //! `cargo run --release -p washboard-dem --example dem_timestep`:
-//! restitution error 1.5e-3 at the default `dt = t_c/50` (1.9e-3 at worst
-//! over fractional parts of `t_c/dt` and start phases, thanks to the
-//! dashpot's contact-window weighting in `contact`; 2.5e-2 without it),
-//! 9.2e-3 at `t_c/20`, 3.5 % at `t_c/10` (second order); elastic-gas
-//! energy drift 1.5e-4 at `t_c/50`, 2e-5 at `t_c/100`; a settled bed is
-//! stable (comes to rest) up to `dt = t_c/3.5` and not at `t_c/3` (before
-//! the weighting: up to `t_c/3`), the gas up to `t_c/2`: the refusal limit
-//! is 0.28 `t_c`.
+//! restitution error (e = 0.5) 1.5e-3 at `dt = t_c/50` (1.9e-3 at worst
+//! over fractional parts of `t_c/dt`, start phases and pair types, thanks
+//! to the dashpot's contact-window weighting in `contact`; 2.5e-2 without
+//! it), 3.9e-3 at `t_c/35`, 9.2e-3 at `t_c/20`, 3.5 % at `t_c/10` (second
+//! order: worst `4.85 (dt/t_c)^2`, whatever the pair; the default
+//! tolerance's `t_c/31.9` is predicted at 0.5 %, measured at worst 4.4e-3,
+//! test `the_step_chosen_for_a_tolerance_meets_it_for_every_pair_type`);
+//! elastic-gas energy drift 1.5e-4 at `t_c/50`, 2e-5 at `t_c/100`; a
+//! settled bed is stable (comes to rest) up to `dt = t_c/3.5` and not at
+//! `t_c/3` (before the weighting: up to `t_c/3`), the gas up to `t_c/2`:
+//! the refusal limit is 0.28 `t_c`.
 //!
 //! `cargo run --release -p washboard-dem --example dem_scaling` (all
 //! sizes in one process, interleaved rounds, minima): one thread, 34.7 CPU
@@ -173,6 +182,7 @@ mod square;
 pub mod state;
 pub mod structure;
 pub mod table;
+pub mod timestep;
 pub mod washboard;
 
 pub use bed::{Base, BedParams, BedReport, Placement, make_bed, place_grains, tile_grains};
@@ -187,6 +197,11 @@ pub use params::{
 };
 pub use sim::{ContactRecord, DemParams, GrainInit, RunSummary, Simulation};
 pub use state::State;
+pub use timestep::{
+    DEFAULT_RESTITUTION_TOLERANCE, ERROR_LAW_MAX_DT_OVER_TC, ERROR_LAW_MIN_RESTITUTION, TimeStep,
+    TimeStepReport, dt_over_tc_for_tolerance, restitution_error_bound,
+    restitution_error_coefficient,
+};
 pub use washboard::{
     ForceWindow, Pass, PassOptions, ProfileTiming, Washboard, WheelParams, WheelSample, WheelShape,
     WheelVertical,

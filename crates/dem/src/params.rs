@@ -2,6 +2,7 @@
 //! Morris & McElwaine, PRL 2007) unless stated otherwise.
 
 use crate::error::DemError;
+use crate::timestep::TimeStep;
 
 /// Measured stability limit on `dt / t_c` (see the `dem_timestep` example
 /// and the crate docs): a time step above `MAX_STABLE_DT_OVER_TC * t_c` is
@@ -178,11 +179,11 @@ pub struct SimParams {
     pub floor: Floor,
     /// Optional flat frictional ceiling at this height. Default none.
     pub ceiling_y_m: Option<f64>,
-    /// `dt = t_c / steps_per_collision`, `t_c` of the lightest pair.
-    /// Default 50 (restitution error < 0.3 %, see the crate docs).
-    pub steps_per_collision: f64,
-    /// Explicit time step, overriding `steps_per_collision`. Default none.
-    pub dt_s: Option<f64>,
+    /// How the time step is chosen ([`TimeStep`]). Default: the largest
+    /// step whose predicted restitution error (the error law in
+    /// `timestep`, for the lightest pair, the worst) is at most 0.5 %:
+    /// `t_c / 31.9` at the default `e = 0.5`.
+    pub time_step: TimeStep,
     /// Accept a time step above the measured stability limit. Default false.
     pub force_dt: bool,
     /// Verlet skin; the neighbour list is rebuilt when some body moved more
@@ -226,8 +227,9 @@ pub struct SimParams {
     /// (the order stays the one made at construction). Default 10,000: a
     /// re-sort costs about one rebuild from scratch plus a sort (tens of
     /// steps' worth at most), under 0.1 % of the steps in between, and in
-    /// 10,000 steps (28 ms with the paper's grains) a grain flowing at
-    /// 0.3 m/s moves one diameter, too little to lose locality. Re-sorting
+    /// 10,000 steps (44 ms with the paper's grains at the default step) a
+    /// grain flowing at 0.3 m/s moves under two diameters, too little to
+    /// lose locality. Re-sorting
     /// changes the summation order, so a run with it agrees with one
     /// without to rounding, not bitwise, once the order has changed.
     pub resort_interval_steps: u64,
@@ -273,9 +275,10 @@ pub struct ActiveZoneParams {
     pub speed_threshold_m_s: f64,
     /// The active set is refreshed every this many steps (when the step
     /// number is a multiple of it). Default 100: the wheel moves about
-    /// 0.7 mm (a tenth of a diameter) in 100 steps at 3 m/s with the paper's
-    /// time step, and the refresh (one pass over the grains) costs about
-    /// one percent of the steps in between.
+    /// 1.1 mm (a seventh of a diameter) in 100 steps at 3 m/s with the
+    /// paper's grains at the default time step (0.7 mm at `t_c / 50`), and
+    /// the refresh (one pass over the grains) costs about one percent of
+    /// the steps in between.
     pub update_interval_steps: u64,
 }
 
@@ -296,8 +299,7 @@ impl Default for SimParams {
             gravity_m_s2: [0.0, -9.81],
             floor: Floor::Flat { y_m: 0.0 },
             ceiling_y_m: None,
-            steps_per_collision: 50.0,
-            dt_s: None,
+            time_step: TimeStep::default(),
             force_dt: false,
             skin_m: None,
             contact_skin_m: None,

@@ -14,8 +14,9 @@ use crate::error::{BlowUpKind, DemError};
 use crate::integrate::kick_drift;
 use crate::neighbour::{BuildInput, NeighbourList, min_image};
 use crate::observe::{GrainView, Observer, OutputSchedule, Profile, surface_profile};
-use crate::params::{ContactParams, Floor, GrainParams, MAX_STABLE_DT_OVER_TC, SimParams};
+use crate::params::{ContactParams, Floor, GrainParams, SimParams};
 use crate::state::State;
+use crate::timestep::{TimeStep, TimeStepReport};
 
 /// All parameters of a scene.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -154,6 +155,8 @@ pub struct Simulation {
     contact_skin: f64,
     dt: f64,
     t_c: f64,
+    /// How `dt` was chosen and what it costs (`timestep`).
+    time_step: TimeStepReport,
     t: f64,
     step: u64,
     ke_last_check: f64,
@@ -174,6 +177,11 @@ impl std::fmt::Debug for Simulation {
             .field("step", &self.step)
             .field("dt_s", &self.dt)
             .field("t_c_s", &self.t_c)
+            .field("dt_over_tc", &self.time_step.dt_over_tc)
+            .field(
+                "predicted_restitution_error",
+                &self.time_step.restitution_error,
+            )
             .field("pairs", &self.nl.pj.len())
             .finish()
     }
@@ -343,7 +351,10 @@ impl Simulation {
     /// Rebuilds a simulation from a [`State`] (a checkpoint) with the given
     /// parameters. The body order of the state is kept, so continuing is
     /// bit-identical to never having stopped (same parameters and thread
-    /// count, and in fact any thread count).
+    /// count, and in fact any thread count). The time step is the state's
+    /// (`State::dt_s`, when set) whatever `params.sim.time_step` chooses:
+    /// a run's step numbers, and so its pass boundaries, belong to its
+    /// step.
     pub fn from_state(state: &State, params: &DemParams) -> Result<Simulation, DemError> {
         params.contact.validate()?;
         validate_sim(&params.sim)?;
@@ -597,22 +608,16 @@ impl Simulation {
             _ => ms[0] * ms[1] / (ms[0] + ms[1]),
         };
         let t_c = c.collision_time_s(m_eff);
-        let dt = sp.dt_s.unwrap_or(t_c / sp.steps_per_collision);
-        if !(dt > 0.0 && dt.is_finite()) {
-            return Err(DemError::InvalidParameter {
-                name: "dt_s",
-                value: dt,
-                reason: "must be positive and finite",
-            });
-        }
-        if dt > MAX_STABLE_DT_OVER_TC * t_c && !sp.force_dt {
-            return Err(DemError::TimeStepTooLarge {
-                dt_s: dt,
-                t_c_s: t_c,
-                ratio: dt / t_c,
-                limit: MAX_STABLE_DT_OVER_TC,
-            });
-        }
+        // A checkpoint continues with the step it was written with, so
+        // that step numbers (pass boundaries) and the trajectory stay
+        // those of the uninterrupted run, whatever `time_step` now says.
+        let chosen = sp.time_step.resolve(t_c, c.restitution, sp.force_dt);
+        let time_step = match chosen {
+            Ok(rep) if st.dt_s <= 0.0 || rep.dt_s == st.dt_s => rep,
+            Err(e) if st.dt_s <= 0.0 => return Err(e),
+            _ => TimeStep::Fixed(st.dt_s).resolve(t_c, c.restitution, sp.force_dt)?,
+        };
+        let dt = time_step.dt_s;
         let m_mean = if n > 0 {
             st.mass_kg[..n_small].iter().sum::<f64>() / n_small.max(1) as f64
         } else {
@@ -674,6 +679,7 @@ impl Simulation {
             contact_skin,
             dt,
             t_c,
+            time_step,
             t: 0.0,
             step: 0,
             ke_last_check: 0.0,
@@ -1417,6 +1423,21 @@ impl Simulation {
     pub fn collision_time_s(&self) -> f64 {
         self.t_c
     }
+    /// `dt / t_c`, `t_c` of the lightest pair.
+    pub fn dt_over_tc(&self) -> f64 {
+        self.time_step.dt_over_tc
+    }
+    /// The error law's bound on the relative restitution error of the
+    /// lightest (worst) pair at this step (`timestep`); `None` outside
+    /// the law's range.
+    pub fn predicted_restitution_error(&self) -> Option<f64> {
+        self.time_step.restitution_error
+    }
+    /// The time step, how it was chosen and its predicted restitution
+    /// error; its `Display` is a one-line summary.
+    pub fn time_step(&self) -> TimeStepReport {
+        self.time_step
+    }
     /// Neighbour-list builds (cell searches) so far.
     pub fn neighbour_builds(&self) -> u64 {
         self.nl.builds
@@ -1843,13 +1864,6 @@ fn validate_sim(sp: &SimParams) -> Result<(), DemError> {
     }
     if !(sp.gravity_m_s2[0].is_finite() && sp.gravity_m_s2[1].is_finite()) {
         return bad("gravity_m_s2", sp.gravity_m_s2[1], "must be finite");
-    }
-    if !positive(sp.steps_per_collision) {
-        return bad(
-            "steps_per_collision",
-            sp.steps_per_collision,
-            "must be positive",
-        );
     }
     if let Some(s) = sp.skin_m
         && !(positive(s) && s.is_finite())

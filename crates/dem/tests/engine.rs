@@ -37,11 +37,17 @@ fn results_do_not_depend_on_thread_count() {
 
 #[test]
 fn checkpoint_resume_is_bit_identical() {
-    let mut straight = small_scene(0, usize::MAX);
-    straight.run_steps(3200).unwrap();
-
+    // The loose bed touches now and then: checkpoint at the first
+    // hundredth step after 2,000 with a contact in the tangential history,
+    // whatever the time step makes of the collisions' timing.
     let mut first = small_scene(0, usize::MAX);
-    first.run_steps(2500).unwrap();
+    first.run_steps(2000).unwrap();
+    while first.state().contact_xi_m.is_empty() && first.steps() < 5000 {
+        first.run_steps(100).unwrap();
+    }
+    let mut straight = small_scene(0, usize::MAX);
+    straight.run_steps(first.steps() + 700).unwrap();
+
     let dir = std::env::temp_dir().join(format!("wbdem-ck-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("state.ck");
@@ -280,7 +286,7 @@ fn a_checkpoint_in_any_order_resumes_the_same_physics() {
 #[test]
 fn time_step_above_limit_is_refused_unless_forced() {
     let mut p = DemParams::default();
-    p.sim.steps_per_collision = 2.0;
+    p.sim.time_step = TimeStep::StepsPerCollision(2.0);
     let g = [GrainInit {
         x_m: 0.05,
         y_m: 0.01,
@@ -303,7 +309,7 @@ fn blow_up_stops_with_named_grain_after_checkpoint_hook() {
     // Grains thrown hard together at dt = t_c: unstable.
     let mut p = DemParams::default();
     p.sim.length_m = 16.0 * p.grain.diameter_m;
-    p.sim.steps_per_collision = 1.0;
+    p.sim.time_step = TimeStep::StepsPerCollision(1.0);
     p.sim.force_dt = true;
     let bed = BedParams {
         thickness_diameters: 4.0,

@@ -42,7 +42,7 @@ fn head_on_at(
 ) -> (f64, f64, f64) {
     let mut p = no_gravity(1.0);
     p.contact.restitution = e;
-    p.sim.steps_per_collision = steps_per_collision;
+    p.sim.time_step = TimeStep::StepsPerCollision(steps_per_collision);
     let r = 4.0e-3;
     let m = p.grain.mass_of_diameter(2.0 * r);
     let grains = [
@@ -186,13 +186,13 @@ fn gas(n_side: usize, seed: u64) -> (Vec<GrainInit>, DemParams) {
 #[test]
 fn elastic_gas_conserves_energy() {
     // 8 x 8 = 64 disks at packing fraction ~0.45, 1e5 steps of t_c/100.
-    // (At the default t_c/50 the error is ~2e-4: each contact's onset is a
+    // (At t_c/50 the error is ~2e-4: each contact's onset is a
     // kink in the force, which leaves an O(dt^2) energy error per collision
     // that random-walks; see the dem_timestep example for the whole curve.)
     // Release builds (`cargo test --release`) run a bigger gas, 14 x 14.
     let side = if cfg!(debug_assertions) { 8 } else { 14 };
     let (g, mut p) = gas(side, 3);
-    p.sim.steps_per_collision = 100.0;
+    p.sim.time_step = TimeStep::StepsPerCollision(100.0);
     let mut sim = Simulation::new(&g, &p).unwrap();
     let e0 = sim.total_energy_j();
     let mut worst = 0.0_f64;

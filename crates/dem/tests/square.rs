@@ -193,11 +193,11 @@ fn a_grain_with_its_centre_inside_the_square_is_pushed_out_through_the_nearest_f
 }
 
 /// A grain sent at 0.5 m/s onto the fixed square, along `dir` (unit,
-/// pointing at the face), from `gap` away; `dt = t_c / steps`. Returns the
-/// measured restitution.
-fn bounce(dir: [f64; 2], at: [f64; 2], gap: f64, steps: f64) -> f64 {
+/// pointing at the face), from `gap` away, with the time step `step`.
+/// Returns the measured restitution.
+fn bounce(dir: [f64; 2], at: [f64; 2], gap: f64, step: TimeStep) -> f64 {
     let mut p = params(0.0);
-    p.sim.steps_per_collision = steps;
+    p.sim.time_step = step;
     let v = 0.5;
     let grain = GrainInit {
         x_m: at[0] - dir[0] * gap,
@@ -217,12 +217,17 @@ fn bounce(dir: [f64; 2], at: [f64; 2], gap: f64, steps: f64) -> f64 {
         touched |= c;
     }
     assert!(touched, "the grain never reached the face");
+    // The step just after the contact still takes part of the dashpot
+    // (the window around the contact's end), and a step's force reaches
+    // the reported velocity only half by the end of that step: read two
+    // steps later, once the pair is out of reach.
+    sim.run_steps(2).unwrap();
     let g = sim.grain(1).unwrap();
     -(g.vx_m_s * dir[0] + g.vy_m_s * dir[1]) / v
 }
 
 #[test]
-fn restitution_off_a_face_is_e_within_one_percent() {
+fn restitution_off_a_face_meets_the_default_tolerance() {
     let e = ContactParams::default().restitution;
     let h = 0.5 * SIDE;
     // Grain centres at first touch: onto the top face, onto the left face.
@@ -230,18 +235,20 @@ fn restitution_off_a_face_is_e_within_one_percent() {
         ("top", [0.0, -1.0], [0.3 + 0.2 * h, 0.5 + h + R]),
         ("left", [1.0, 0.0], [0.3 - h - R, 0.5 - 0.4 * h]),
     ];
-    // The contact's start and end fall between steps, which here costs up
-    // to about dt / t_c in e (1.3 % at the default t_c / 50 for some
-    // gaps; a disk on a free or fixed disk stays at 1.6e-3 whatever the
-    // phase, see the dem_timestep example); at t_c / 200 every start
-    // phase is within 1 %.
-    for (name, dir, at) in faces {
-        for gap in [1.0e-4, 1.37e-4, 2.0e-4, 2.71e-4] {
-            let m = bounce(dir, at, gap, 200.0);
-            assert!(
-                (m - e).abs() < 0.01 * e,
-                "{name} face, gap {gap}: e = {m}, expected {e}"
-            );
+    // The contact's start falls anywhere between steps (the gaps); at the
+    // default step, chosen for the lightest pair (the grain and a
+    // spectator), and at t_c / 50, the face contact is within the default
+    // tolerance like a disk's (read two steps after the contact: read on
+    // the step it ends, it was up to 1.3 % off at t_c / 50).
+    for step in [TimeStep::default(), TimeStep::StepsPerCollision(50.0)] {
+        for (name, dir, at) in faces {
+            for gap in [1.0e-4, 1.37e-4, 2.0e-4, 2.71e-4] {
+                let m = bounce(dir, at, gap, step);
+                assert!(
+                    (m - e).abs() <= DEFAULT_RESTITUTION_TOLERANCE * e,
+                    "{step:?}, {name} face, gap {gap}: e = {m}, expected {e}"
+                );
+            }
         }
     }
 }
