@@ -246,6 +246,7 @@ impl std::fmt::Display for TimeStepReport {
 
 #[cfg(test)]
 mod tests {
+    #![allow(clippy::unwrap_used)]
     use super::*;
 
     #[test]
