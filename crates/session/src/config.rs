@@ -438,6 +438,19 @@ pub struct DemConfig {
     /// Default: 9.81 m/s^2 (0 allowed).
     #[serde(default = "default_gravity", deserialize_with = "non_negative")]
     pub gravity_m_s2: f64,
+    /// The time step by accuracy: the largest step whose predicted
+    /// relative restitution error (the DEM engine's error law, for the
+    /// lightest pair, which is the worst) is at most this. Not with
+    /// `dt_over_tc`. Default: 0.005 (0.5 %: `dt = t_c / 31.9` at
+    /// `restitution = 0.5`).
+    #[serde(default, deserialize_with = "optional_positive")]
+    pub restitution_tolerance: Option<f64>,
+    /// Overrides the tolerance: `dt` is this fraction of the collision time
+    /// `t_c` of the lightest pair (0.02 is the engine's former fixed
+    /// `t_c / 50`; above 0.28 the engine refuses). Not with
+    /// `restitution_tolerance`. Default: none.
+    #[serde(default, deserialize_with = "optional_positive")]
+    pub dt_over_tc: Option<f64>,
     /// Default: `flat`.
     #[serde(default)]
     pub floor: Floor,
@@ -808,6 +821,17 @@ impl RigConfig {
                 "a DEM scene sizes its wheel by [dem] wheel_diameter_ratio and wheel_density_ratio; remove [wheel]".into(),
             ));
         }
+        if let Some(dem) = &self.dem
+            && dem.restitution_tolerance.is_some()
+            && dem.dt_over_tc.is_some()
+        {
+            return Err(semantic_error(
+                path,
+                text,
+                "dt_over_tc",
+                "give either restitution_tolerance (the step chosen by accuracy) or dt_over_tc (a fixed fraction of t_c), not both".into(),
+            ));
+        }
         if let Some(table) = &self.table
             && table.track_radius_m > table.diameter_m / 2.0
         {
@@ -1033,5 +1057,27 @@ width_m = 0.02
         let table = c.to_table();
         let back: RigConfig = table.try_into().unwrap();
         assert_eq!(back, c);
+    }
+
+    const MINIMAL_DEM: &str = "kind = \"dem\"\nname = \"t\"\n\n[dem]\nperiodic_length_m = 0.4\n";
+
+    #[test]
+    fn a_dem_step_is_a_tolerance_or_a_fraction_of_t_c_not_both() {
+        let c = RigConfig::parse(MINIMAL_DEM, Path::new("x.toml")).unwrap();
+        let dem = c.dem.as_ref().unwrap();
+        assert_eq!((dem.restitution_tolerance, dem.dt_over_tc), (None, None));
+        let text = format!("{MINIMAL_DEM}restitution_tolerance = 0.002\n");
+        let c = RigConfig::parse(&text, Path::new("x.toml")).unwrap();
+        assert_eq!(c.dem.as_ref().unwrap().restitution_tolerance, Some(0.002));
+        let text = format!("{MINIMAL_DEM}restitution_tolerance = 0.002\ndt_over_tc = 0.02\n");
+        let shown = err(&text).to_string();
+        assert!(shown.starts_with("x.toml:7:"), "{shown}");
+        assert!(shown.contains("not both"), "{shown}");
+        let text = format!("{MINIMAL_DEM}dt_over_tc = -0.02\n");
+        let shown = err(&text).to_string();
+        assert!(
+            shown.starts_with("x.toml:6:") && shown.contains("> 0"),
+            "{shown}"
+        );
     }
 }

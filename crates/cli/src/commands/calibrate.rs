@@ -56,8 +56,9 @@ enum What {
 ///
 /// The wheel is always the paper's, 100 mm across and 5 g; the grains are
 /// --wheel-grain-ratio times smaller (8 mm by default) with the same 2D
-/// density, so a grain's mass goes as d^2, and the time step, t_c/50 of
-/// the lightest pair, as d. The cost of a drag goes about as the cube of
+/// density, so a grain's mass goes as d^2, and the time step (the DEM
+/// engine's default, chosen for a 0.5 % restitution error: t_c/31.9 of
+/// the lightest pair) as d. The cost of a drag goes about as the cube of
 /// the ratio (grains times steps): 25 costs 8 times the default, 50 64
 /// times.
 #[derive(Debug, clap::Args)]
@@ -160,8 +161,9 @@ impl DepthUnit {
     }
 }
 
-/// Force samples per window: every 5 steps, i.e. 10 per collision time at
-/// the default `dt = t_c / 50`, so each grain impact is sampled.
+/// Force samples per window: every 5 steps, i.e. 6.4 per collision time
+/// of the lightest pair at the default `dt = t_c / 31.9` (more for the
+/// heavier pairs), so each grain impact is sampled.
 const SAMPLE_EVERY_STEPS: u64 = 5;
 
 /// One drag of the wheel at imposed depth and speed.

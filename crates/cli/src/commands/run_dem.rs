@@ -9,7 +9,7 @@ use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use washboard_dem::{
     Base, BedParams, ContactParams, DemError, DemParams, Floor as DemFloor, GrainInit, GrainParams,
-    GrainView, Observer, OutputSchedule, Profile, SimParams, Simulation, State, make_bed,
+    GrainView, Observer, OutputSchedule, Profile, SimParams, Simulation, State, TimeStep, make_bed,
 };
 use washboard_session::config::{DemConfig, Floor};
 use washboard_session::grains::{GrainRow, Snapshot, read_grain_table};
@@ -40,6 +40,12 @@ pub(super) fn engine_params(dem: &DemConfig) -> DemParams {
             floor: match dem.floor {
                 Floor::None => DemFloor::None,
                 Floor::Flat | Floor::Rough => DemFloor::Flat { y_m: 0.0 },
+            },
+            // The scene file refuses both at once.
+            time_step: match (dem.restitution_tolerance, dem.dt_over_tc) {
+                (_, Some(r)) => TimeStep::StepsPerCollision(1.0 / r),
+                (Some(tol), None) => TimeStep::RestitutionTolerance(tol),
+                (None, None) => TimeStep::default(),
             },
             ..SimParams::default()
         },
@@ -168,13 +174,11 @@ pub fn run(
     let mut writer = SessionWriter::create(out, source, run)?;
     writer.log(Event::now(
         EventKind::Info,
-        format!(
-            "{} bodies, dt = {:.3e} s = t_c / {:.1}",
-            sim.len(),
-            sim.dt_s(),
-            sim.collision_time_s() / sim.dt_s()
-        ),
+        format!("{} bodies, {}", sim.len(), sim.time_step()),
     ))?;
+    if !quiet {
+        eprintln!("time step: {}", sim.time_step());
+    }
     let profile_interval_s = dem.snapshot_interval_s.unwrap_or(duration_s / 10.0);
     let schedule = OutputSchedule {
         snapshot_interval_s: dem.snapshot_interval_s,

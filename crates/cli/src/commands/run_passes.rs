@@ -192,8 +192,9 @@ pub fn run(
         if !opts.quiet {
             let verb = if closed { "extending" } else { "resuming" };
             eprintln!(
-                "{verb} {} after pass {done} to pass {passes}",
-                out.display()
+                "{verb} {} after pass {done} to pass {passes}; time step (the checkpoint's): {}",
+                out.display(),
+                wb.sim().time_step()
             );
         }
         (wb, writer)
@@ -215,14 +216,20 @@ pub fn run(
         writer.log(Event::now(
             EventKind::Info,
             format!(
-                "{} bodies, dt = {:.3e} s = t_c / {:.1}, {:.0} steps per pass, active zone {}",
+                "{} bodies, {}, {:.0} steps per pass, active zone {}",
                 sim.len(),
-                sim.dt_s(),
-                sim.collision_time_s() / sim.dt_s(),
+                sim.time_step(),
                 wb.steps_per_pass(),
                 if dem.active_zone { "on" } else { "off" }
             ),
         ))?;
+        if !opts.quiet {
+            eprintln!(
+                "time step: {}, {:.0} steps per pass",
+                sim.time_step(),
+                wb.steps_per_pass()
+            );
+        }
         if dem.snapshot_every_passes.is_some() {
             writer.append_snapshot(&snapshot_of(sim.time_s(), &sim.grains()))?;
         }

@@ -495,7 +495,7 @@ pub fn execute(exe: &Path, run_dir: &Path, options: &RunOptions) -> anyhow::Resu
             return Ok(Outcome::Failed {
                 log: run_dir.join("log.txt"),
                 reason: format!(
-                    "it blew up (session aborted, its state in {}); the engine would stop at the same pass again, so it is left as it is: change the scene (a smaller dt_s), or remove the session to run it again",
+                    "it blew up (session aborted, its state in {}); the engine would stop at the same pass again, so it is left as it is: change the scene (a smaller restitution_tolerance or dt_over_tc), or remove the session to run it again",
                     session.join(super::run_passes::BLOWUP).display()
                 ),
             });
