@@ -4,6 +4,11 @@
 //!
 //! `cargo run --release -p washboard-dem --example dem_washboard [--quick]`
 //!
+//! With `--time-step`, instead: the cost of a pass at the default time step
+//! (chosen by the restitution tolerance) against the former fixed
+//! `t_c / 50`, on the 300 d bed with the wheel at 3 m/s, full DEM and
+//! active zone, the two steps measured in turn, twice, minima kept.
+//!
 //! Beds are the settled 100 x 20 d base bed of the other benchmarks tiled
 //! along x (so 1500 d is about 31,000 disks: the base bed packs 20.6 disks
 //! per diameter of length, where the paper's 25,000 over 1500 d is 16.7),
@@ -66,7 +71,70 @@ fn coarse_base() -> (Vec<GrainInit>, DemParams) {
     (g, p)
 }
 
+/// Wall seconds per pass at the default step and at `t_c / 50`.
+fn time_step_choice() {
+    let (g, p) = bench_util::tiled_bed(3).unwrap();
+    let steps = [
+        ("default (tolerance 0.5 %)", TimeStep::default()),
+        ("t_c / 50", TimeStep::StepsPerCollision(50.0)),
+    ];
+    println!(
+        "\n## one pass of the 300 d bed ({} disks), wheel at 3 m/s, one thread\n",
+        g.len()
+    );
+    println!("| level | time step | steps per pass | us per step | s per pass |");
+    println!("| --- | --- | ---: | ---: | ---: |");
+    let mut best = [[f64::INFINITY; 2]; 2];
+    let mut spp = [[0.0; 2]; 2];
+    let mut label = [
+        [String::new(), String::new()],
+        [String::new(), String::new()],
+    ];
+    for _round in 0..2 {
+        for (z, zone) in [false, true].into_iter().enumerate() {
+            for (k, (_, step)) in steps.iter().enumerate() {
+                let mut q = p.clone();
+                q.sim.time_step = *step;
+                let mut wb = washboard(&g, &q, zone, 3.0);
+                spp[z][k] = wb.steps_per_pass();
+                label[z][k] = wb.sim().time_step().to_string();
+                let n = if zone { 6000 } else { 2000 };
+                best[z][k] = best[z][k].min(per_step(&mut wb, 4000, n));
+            }
+        }
+    }
+    for (z, name) in ["full DEM", "active zone"].into_iter().enumerate() {
+        for k in 0..2 {
+            println!(
+                "| {name} | {} | {:.0} | {:.1} | {:.2} |",
+                label[z][k],
+                spp[z][k],
+                best[z][k] * 1e6,
+                best[z][k] * spp[z][k]
+            );
+        }
+        println!(
+            "\n{name}: a pass at t_c / 50 costs {:.2} times one at the default step ({:.2} times the steps, {:.3} the cost per step)\n",
+            best[z][1] * spp[z][1] / (best[z][0] * spp[z][0]),
+            spp[z][1] / spp[z][0],
+            best[z][1] / best[z][0]
+        );
+    }
+}
+
 fn main() {
+    if std::env::args().any(|a| a == "--time-step") {
+        println!(
+            "load average at start: {:.2}",
+            bench_util::load_average().unwrap_or(f64::NAN)
+        );
+        time_step_choice();
+        println!(
+            "load average at end: {:.2}",
+            bench_util::load_average().unwrap_or(f64::NAN)
+        );
+        return;
+    }
     let quick = std::env::args().any(|a| a == "--quick");
     let steps: u64 = if quick { 4_000 } else { 15_000 };
     let warm: u64 = if quick { 4_000 } else { 15_000 };

@@ -106,7 +106,8 @@ fn split_csv(line: &str) -> Vec<String> {
 /// The DEM time-step study (`docs/dem_timestep.csv` from the dem crate's
 /// `dem_timestep` example): restitution error and energy drift (left) and
 /// speed (right) against dt/t_c, the measured stability limit, the
-/// unstable region and the default step.
+/// unstable region, the engine's error law and the step it picks for the
+/// default restitution tolerance.
 pub(crate) fn dem_timestep(csv: &Csv) -> anyhow::Result<XyChart> {
     let r = csv.number("dt_over_tc")?;
     let gas = csv.number("gas_stable")?;
@@ -197,10 +198,45 @@ pub(crate) fn dem_timestep(csv: &Csv) -> anyhow::Result<XyChart> {
             colour: Rgb(214, 39, 40),
         });
     }
+    // The error law the engine picks its step with, for the chart's e =
+    // 0.5, over its range; and the step it picks by default.
+    let e = washboard_dem::ContactParams::default().restitution;
+    let tol = washboard_dem::DEFAULT_RESTITUTION_TOLERANCE;
+    let law: Vec<(f64, f64)> = r
+        .iter()
+        .copied()
+        .filter(|&x| x <= washboard_dem::ERROR_LAW_MAX_DT_OVER_TC)
+        .filter_map(|x| washboard_dem::restitution_error_bound(x, e).map(|b| (x, b)))
+        .collect();
+    if !law.is_empty() {
+        c.series.push(
+            Series::line(
+                format!("error law A(e) (dt/t_c)^2, e = {e} (the engine's bound)"),
+                law,
+            )
+            .dashed()
+            .colour(Rgb(148, 103, 189)),
+        );
+    }
+    let default = washboard_dem::dt_over_tc_for_tolerance(tol, e)?;
+    c.rules.push(Rule::vertical(
+        default,
+        format!(
+            "default dt = t_c / {:.1} (restitution error <= {} %)",
+            1.0 / default,
+            100.0 * tol
+        ),
+        Rgb(31, 119, 180),
+    ));
+    c.rules.push(Rule::horizontal(
+        tol,
+        format!("default tolerance {} %", 100.0 * tol),
+        Rgb(31, 119, 180),
+    ));
     c.rules.push(Rule::vertical(
         0.02,
-        "default dt = t_c / 50",
-        Rgb(120, 120, 120),
+        "t_c / 50 (the fixed default before)",
+        Rgb(160, 160, 160),
     ));
     Ok(c)
 }
