@@ -2127,8 +2127,8 @@ fn calibrate_reduced_drags_the_wheel_and_writes_a_calibration_a_scene_reads() {
 }
 
 /// `--wheel-grain-ratio` shrinks the grains under the same wheel: at 25
-/// the grains are 4 mm instead of 8, the time step (t_c/50 of the lightest
-/// pair, t_c growing as sqrt(m) and m as d^2) halves, the same bed in
+/// the grains are 4 mm instead of 8, the time step (a fixed fraction of
+/// t_c of the lightest pair, t_c growing as sqrt(m) and m as d^2) halves, the same bed in
 /// metres holds four times the grains, and depths given in mm or wheel
 /// radii are the same metres at both sizes. Tiny beds and windows, one
 /// speed; read from the printed bed line and table, which come before the
