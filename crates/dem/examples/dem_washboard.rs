@@ -82,14 +82,18 @@ fn time_step_choice() {
         "\n## one pass of the 300 d bed ({} disks), wheel at 3 m/s, one thread\n",
         g.len()
     );
-    println!("| level | time step | steps per pass | us per step | s per pass |");
-    println!("| --- | --- | ---: | ---: | ---: |");
+    println!(
+        "| level | time step | steps per pass | us per step | s per pass | builds, refreshes per 1000 steps |"
+    );
+    println!("| --- | --- | ---: | ---: | ---: | ---: |");
     let mut best = [[f64::INFINITY; 2]; 2];
     let mut spp = [[0.0; 2]; 2];
     let mut label = [
         [String::new(), String::new()],
         [String::new(), String::new()],
     ];
+    // Neighbour builds and contact-list refreshes per 1000 steps.
+    let mut lists = [[[0.0; 2]; 2]; 2];
     for _round in 0..2 {
         for (z, zone) in [false, true].into_iter().enumerate() {
             for (k, (_, step)) in steps.iter().enumerate() {
@@ -99,18 +103,29 @@ fn time_step_choice() {
                 spp[z][k] = wb.steps_per_pass();
                 label[z][k] = wb.sim().time_step().to_string();
                 let n = if zone { 6000 } else { 2000 };
-                best[z][k] = best[z][k].min(per_step(&mut wb, 4000, n));
+                wb.advance(4000).unwrap();
+                let (b0, r0) = (
+                    wb.sim().neighbour_builds(),
+                    wb.sim().contact_list_refreshes(),
+                );
+                best[z][k] = best[z][k].min(per_step(&mut wb, 0, n));
+                lists[z][k] = [
+                    1000.0 * (wb.sim().neighbour_builds() - b0) as f64 / n as f64,
+                    1000.0 * (wb.sim().contact_list_refreshes() - r0) as f64 / n as f64,
+                ];
             }
         }
     }
     for (z, name) in ["full DEM", "active zone"].into_iter().enumerate() {
         for k in 0..2 {
             println!(
-                "| {name} | {} | {:.0} | {:.1} | {:.2} |",
+                "| {name} | {} | {:.0} | {:.1} | {:.2} | {:.1}, {:.1} |",
                 label[z][k],
                 spp[z][k],
                 best[z][k] * 1e6,
-                best[z][k] * spp[z][k]
+                best[z][k] * spp[z][k],
+                lists[z][k][0],
+                lists[z][k][1]
             );
         }
         println!(
