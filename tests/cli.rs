@@ -2596,7 +2596,10 @@ fn inspect_gives_experiment_time_and_wall_time_apart() {
     let wall = v["wall_s"].as_f64().unwrap();
     // Four periods of 1/0.6 s, recorded at 8x.
     assert!((experiment - 4.0 / 0.6).abs() < 0.05, "{experiment}");
-    assert!(wall < experiment / 3.0, "wall {wall} s against {experiment} s");
+    assert!(
+        wall < experiment / 3.0,
+        "wall {wall} s against {experiment} s"
+    );
     let (text, _) = ok(&["inspect", s(&out)]);
     assert!(text.contains("of experiment time (wall clock"), "{text}");
 }
