@@ -2433,6 +2433,29 @@ fn inspect_shows_the_metadata_of_a_session_with_a_damaged_table() {
     assert!(stdout.contains(&id), "{stdout}");
     assert!(stdout.contains("source     import"), "{stdout}");
     assert!(stderr.contains("profiles.parquet"), "{stderr}");
+    assert!(stderr.contains("recover --salvage"), "{stderr}");
+    // Salvage keeps the intact tables and every rotation, moves the
+    // damaged table aside, and says what was lost.
+    let (stdout, stderr) = ok(&["recover", s(&out), "--salvage"]);
+    assert!(stdout.contains("salvaged 6 rotations"), "{stdout}");
+    assert!(stderr.contains("lost profiles.parquet"), "{stderr}");
+    assert!(out.join("profiles.parquet.damaged").is_file());
+    let session = Session::open(&out).unwrap();
+    assert_eq!(session.meta.status, washboard_session::Status::Recovered);
+    assert_eq!(session.rotations.len(), 6);
+    assert!(session.rotations.iter().all(|r| r.profile.x_m.is_empty()));
+    assert!(
+        session
+            .meta
+            .events
+            .iter()
+            .any(|e| e.message.contains("profiles.parquet did not read")),
+        "{:?}",
+        session.meta.events
+    );
+    // Nothing left to salvage.
+    let e = fails(&["recover", s(&out), "--salvage"]);
+    assert!(e.contains("nothing to salvage"), "{e}");
 }
 
 #[test]

@@ -30,4 +30,4 @@ pub use meta::{
     Event, EventKind, RunParameters, SessionMeta, Source, SourceKind, Status, TableDigest,
 };
 pub use rotation::{BedProfile, Rotation, WheelTrack};
-pub use store::{Recovery, Session, SessionWriter, read_meta, recover};
+pub use store::{Recovery, Salvage, Session, SessionWriter, read_meta, recover, salvage};

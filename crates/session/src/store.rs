@@ -331,6 +331,99 @@ pub fn recover(dir: &Path) -> Result<Recovery> {
     finalize(dir, Status::Recovered, journal)
 }
 
+/// What `salvage` kept and lost.
+#[derive(Debug, Clone)]
+pub struct Salvage {
+    pub meta: SessionMeta,
+    pub rotations: usize,
+    /// Each table that did not read, and why; it is kept beside the
+    /// session as `NAME.damaged`.
+    pub lost: Vec<(String, String)>,
+}
+
+/// Rebuilds a closed session whose tables do not all read (a truncated or
+/// altered file): every intact table is kept, every rotation any of them
+/// names is kept with the parts they hold, each damaged table is moved
+/// aside as `NAME.damaged` (nothing is deleted), what was lost goes into
+/// the event log, and the status becomes `recovered`. A session still
+/// recording is [`recover`]ed instead; one whose tables all read is left
+/// alone.
+pub fn salvage(dir: &Path) -> Result<Salvage> {
+    let mut meta = read_meta(dir)?;
+    if meta.status == Status::Recording {
+        return Err(Error::state(
+            dir,
+            "is still recording (or its writer died): `washboard recover` closes it from its journal",
+        ));
+    }
+    if tables::read_all(dir, &meta.tables).is_ok()
+        && meta
+            .tables
+            .get(GRAINS_FILE)
+            .is_none_or(|d| tables::verify(&dir.join(GRAINS_FILE), Some(d)).is_ok())
+    {
+        return Err(Error::state(
+            dir,
+            "has no damaged table: nothing to salvage",
+        ));
+    }
+    let (rotations, mut lost) = tables::read_salvageable(dir, &meta.tables);
+    let grains_ok = match meta.tables.get(GRAINS_FILE) {
+        None => true,
+        Some(d) => {
+            let path = dir.join(GRAINS_FILE);
+            match tables::verify(&path, Some(d)).and_then(|()| crate::grains::read_snapshots(&path))
+            {
+                Ok(_) => true,
+                Err(e) => {
+                    lost.push((GRAINS_FILE.to_string(), e.to_string()));
+                    false
+                }
+            }
+        }
+    };
+    for (name, _) in &lost {
+        let from = dir.join(name);
+        if from.exists() {
+            let to = dir.join(format!("{name}.damaged"));
+            fs::rename(&from, &to).map_err(|e| Error::io(&from, e))?;
+        }
+    }
+    let grains_digest = meta.tables.get(GRAINS_FILE).cloned().filter(|_| grains_ok);
+    meta.tables = tables::write_all(dir, &rotations)?;
+    if let Some(d) = grains_digest {
+        meta.tables.insert(GRAINS_FILE.to_string(), d);
+    }
+    for (name, why) in &lost {
+        meta.events.push(Event::now(
+            EventKind::Recovered,
+            format!("salvage: {name} did not read and is kept as {name}.damaged: {why}"),
+        ));
+    }
+    meta.events.push(Event::now(
+        EventKind::Recovered,
+        format!(
+            "salvage: kept {} rotations from the intact tables{}",
+            rotations.len(),
+            if lost.iter().any(|(n, _)| n == tables::PROFILES) {
+                " (their bed profiles are lost)"
+            } else if lost.iter().any(|(n, _)| n == tables::WHEEL) {
+                " (their wheel tracks are lost)"
+            } else {
+                ""
+            }
+        ),
+    ));
+    meta.status = Status::Recovered;
+    fsutil::write_atomic(&dir.join(META_FILE), meta.to_toml().as_bytes())?;
+    fsutil::sync_dir(dir)?;
+    Ok(Salvage {
+        meta,
+        rotations: rotations.len(),
+        lost,
+    })
+}
+
 /// Turns the journal into Parquet tables and sets the final status. The
 /// order (tables, then `session.toml`, then removing the journal) means a
 /// crash at any step leaves a session that is either still `recording`

@@ -345,6 +345,153 @@ pub(crate) fn read_all(
     Ok(rotations)
 }
 
+/// What can be read of a session whose tables do not fit together or do
+/// not all read: each of the three tables on its own (checked against
+/// its digest), the rotations numbered by whichever intact table has
+/// them, and for each table that failed, its name and why. A rotation
+/// keeps every part an intact table holds; a part whose table is lost is
+/// empty (a profile or wheel track) or unknown (times, speed).
+pub(crate) fn read_salvageable(
+    dir: &Path,
+    digests: &BTreeMap<String, TableDigest>,
+) -> (Vec<Rotation>, Vec<(String, String)>) {
+    let mut lost = Vec::new();
+    let mut keep = |name: &str, r: Result<RowsByRotation>| match r {
+        Ok(rows) => Some(rows),
+        Err(e) => {
+            lost.push((name.to_string(), e.to_string()));
+            None
+        }
+    };
+    let load = |name: &str| -> Result<(DataFrame, std::path::PathBuf)> {
+        let path = dir.join(name);
+        verify(&path, digests.get(name))?;
+        Ok((read_table(&path)?, path))
+    };
+    let rotations = keep(
+        ROTATIONS,
+        load(ROTATIONS).and_then(|(t, path)| {
+            let numbers = u32_column(&t, "rotation", &path)?;
+            let start = optional_f64_column(&t, "start_t_s", &path)?;
+            let period = optional_f64_column(&t, "period_s", &path)?;
+            let speed = optional_f64_column(&t, "speed_m_s", &path)?;
+            let dropped = u32_column(&t, "dropped_samples", &path)?;
+            Ok(numbers
+                .iter()
+                .enumerate()
+                .map(|(i, &n)| {
+                    let mut r = Rotation {
+                        rotation: n,
+                        start_t_s: start[i],
+                        period_s: period[i],
+                        speed_m_s: speed[i],
+                        dropped_samples: dropped[i],
+                        ..Rotation::default()
+                    };
+                    r.profile = BedProfile::default();
+                    (n, r)
+                })
+                .collect())
+        }),
+    );
+    let profiles = keep(
+        PROFILES,
+        load(PROFILES).and_then(|(t, path)| {
+            let n = u32_column(&t, "rotation", &path)?;
+            let x = f64_column(&t, "x_m", &path)?;
+            let h = f64_column(&t, "height_m", &path)?;
+            Ok(group_rows(&n, |range, r: &mut Rotation| {
+                r.profile = BedProfile {
+                    x_m: x[range.clone()].to_vec(),
+                    height_m: h[range].to_vec(),
+                };
+            }))
+        }),
+    );
+    let wheel = keep(
+        WHEEL,
+        load(WHEEL).and_then(|(t, path)| {
+            let n = u32_column(&t, "rotation", &path)?;
+            let ts = f64_column(&t, "t_s", &path)?;
+            let x = f64_column(&t, "x_m", &path)?;
+            let z = f64_column(&t, "z_m", &path)?;
+            let c = bool_column(&t, "in_contact", &path)?;
+            let valid = if t.get_column_names().iter().any(|c| c.as_str() == "valid") {
+                bool_column(&t, "valid", &path)?
+            } else {
+                Vec::new()
+            };
+            Ok(group_rows(&n, |range, r: &mut Rotation| {
+                let v = valid.get(range.clone()).unwrap_or_default();
+                r.wheel = WheelTrack {
+                    t_s: ts[range.clone()].to_vec(),
+                    x_m: x[range.clone()].to_vec(),
+                    z_m: z[range.clone()].to_vec(),
+                    in_contact: c[range].to_vec(),
+                    // Validity, kept: a rail sample stays marked.
+                    valid: if v.iter().any(|ok| !ok) {
+                        v.to_vec()
+                    } else {
+                        Vec::new()
+                    },
+                    ..WheelTrack::default()
+                };
+            }))
+        }),
+    );
+    // Every rotation any intact table names, in order; the parts merged.
+    let mut merged: BTreeMap<u32, Rotation> = BTreeMap::new();
+    for rows in [rotations, profiles, wheel].into_iter().flatten() {
+        for (n, part) in rows {
+            let r = merged.entry(n).or_insert_with(|| Rotation {
+                rotation: n,
+                ..Rotation::default()
+            });
+            if part.start_t_s.is_some() || part.period_s.is_some() || part.speed_m_s.is_some() {
+                r.start_t_s = part.start_t_s;
+                r.period_s = part.period_s;
+                r.speed_m_s = part.speed_m_s;
+                r.dropped_samples = part.dropped_samples;
+            }
+            if !part.profile.x_m.is_empty() {
+                r.profile = part.profile;
+            }
+            if !part.wheel.is_empty() {
+                r.wheel = part.wheel;
+            }
+        }
+    }
+    (merged.into_values().collect(), lost)
+}
+
+/// Rows of a table grouped by their rotation number, in order.
+type RowsByRotation = Vec<(u32, Rotation)>;
+
+/// One partial rotation per run of equal rotation numbers, filled by `fill`
+/// from the rows of that run.
+fn group_rows(
+    numbers: &[u32],
+    mut fill: impl FnMut(std::ops::Range<usize>, &mut Rotation),
+) -> RowsByRotation {
+    let mut out = Vec::new();
+    let mut start = 0;
+    while start < numbers.len() {
+        let n = numbers[start];
+        let end = numbers[start..]
+            .iter()
+            .position(|&m| m != n)
+            .map_or(numbers.len(), |k| start + k);
+        let mut r = Rotation {
+            rotation: n,
+            ..Rotation::default()
+        };
+        fill(start..end, &mut r);
+        out.push((n, r));
+        start = end;
+    }
+    out
+}
+
 /// The `len` rows from `at`, which must all belong to rotation `n`.
 fn rows_of(
     numbers: &[u32],

@@ -103,7 +103,9 @@ fn inspect_damaged(args: &Args, damage: washboard_session::Error) -> anyhow::Res
         }
     }
     Err(anyhow::Error::new(damage).context(format!(
-        "{}: the metadata above reads, but the tables do not",
+        "{}: the metadata above reads, but the tables do not; `washboard recover --salvage {}` \
+         keeps every intact table and rotation",
+        dir.display(),
         dir.display()
     )))
 }

@@ -184,10 +184,10 @@ mod tests {
             .into(),
         ];
         for e in errors {
-            assert_eq!(
-                format!("{:#}", e.context("reading")),
-                "reading: a.toml: no such file"
-            );
+            // Once, and first; a port's error may add a hint after it.
+            let text = format!("{:#}", e.context("reading"));
+            assert!(text.starts_with("reading: a.toml: no such file"), "{text}");
+            assert_eq!(text.matches("no such file").count(), 1, "{text}");
         }
     }
 }
