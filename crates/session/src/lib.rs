@@ -17,6 +17,7 @@ mod fsutil;
 pub mod grains;
 pub mod import;
 pub mod journal;
+pub mod layout;
 pub mod meta;
 pub mod rotation;
 mod sheet;

@@ -12,6 +12,7 @@ use washboard_analysis::{
     analyze_session, fit_critical_speed, froude_number, scaled_wavelength,
 };
 use washboard_session::Session;
+use washboard_session::layout;
 use washboard_session::tables::{ColumnData, write_columns};
 
 /// Ripple count, amplitude, wavelength, drift, growth, onset and
@@ -246,7 +247,10 @@ pub(super) fn analyze_dir(
         Session::open(dir).with_context(|| format!("reading session {}", dir.display()))?;
     let summary = analyze_one(&session, params, saturated_fraction)
         .with_context(|| format!("analysing session {}", dir.display()))?;
-    write_json(&dir.join("analysis").join("summary.json"), &summary)?;
+    write_json(
+        &dir.join(layout::ANALYSIS_DIR).join(layout::SUMMARY),
+        &summary,
+    )?;
     if summary.partial {
         eprintln!(
             "note: {} is still recording: this analysis covers the {} rotations written so far \
@@ -447,7 +451,7 @@ fn event_rows(analysis: &SessionAnalysis) -> Vec<EventRow> {
 }
 
 fn write_tables(session: &Session, analysis: &SessionAnalysis) -> anyhow::Result<()> {
-    let dir = session.dir.join("analysis");
+    let dir = session.dir.join(layout::ANALYSIS_DIR);
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
     let r = &analysis.rotations;
     let f = |get: &dyn Fn(&washboard_analysis::RotationRecord) -> Option<f64>| {
@@ -471,7 +475,7 @@ fn write_tables(session: &Session, analysis: &SessionAnalysis) -> anyhow::Result
         .map(|rot| washboard_analysis::smoothed_rms_m(&rot.profile.height_m, c, &smoothing))
         .collect();
     write_columns(
-        &dir.join("metrics.parquet"),
+        &dir.join(layout::METRICS),
         vec![
             (
                 "rotation",
@@ -517,7 +521,7 @@ fn write_tables(session: &Session, analysis: &SessionAnalysis) -> anyhow::Result
     )?;
     let events = event_rows(analysis);
     write_columns(
-        &dir.join("events.parquet"),
+        &dir.join(layout::EVENTS),
         vec![
             (
                 "kind",

@@ -31,7 +31,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         println!("{}", serde_json::to_string_pretty(&summary)?);
     } else {
         print!("{summary}");
-        if args.session.join(super::run_passes::CHECKPOINT).is_file() {
+        if args
+            .session
+            .join(washboard_session::layout::CHECKPOINT)
+            .is_file()
+        {
             // What can be done with it, since the checkpoint is ours and not
             // part of the session format.
             let what = match session.meta.status {
@@ -43,7 +47,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             };
             println!(
                 "checkpoint {} (the state after the last pass): {what}",
-                super::run_passes::CHECKPOINT
+                washboard_session::layout::CHECKPOINT
             );
         }
     }

@@ -190,7 +190,12 @@ fn run_kind(args: Args) -> anyhow::Result<()> {
         if args.resume {
             return super::run_dem::run(&rig, &args.rig, &args.output, &opts);
         }
-        if !args.force && args.output.join(super::run_passes::CHECKPOINT).is_file() {
+        if !args.force
+            && args
+                .output
+                .join(washboard_session::layout::CHECKPOINT)
+                .is_file()
+        {
             bail!(
                 "{} already exists and holds a DEM run with a checkpoint: continue it with\n  \
                  washboard run {} -o {} --resume\n(add --passes N to extend it; --force \

@@ -203,7 +203,7 @@ pub fn run(
         next_rotation: 0,
         error: None,
         bar,
-        checkpoint: out.join("checkpoint.bin"),
+        checkpoint: out.join(washboard_session::layout::CHECKPOINT),
         checkpoint_written: None,
     };
     let result = sim.run(duration_s, &schedule, &mut observer);
@@ -237,7 +237,7 @@ pub fn run(
             let where_ = match checkpoint {
                 Some(Ok(())) => format!(
                     "checkpoint written to {}",
-                    out.join("checkpoint.bin").display()
+                    out.join(washboard_session::layout::CHECKPOINT).display()
                 ),
                 Some(Err(w)) => format!("the checkpoint could not be written: {w}"),
                 None => "no checkpoint".to_string(),

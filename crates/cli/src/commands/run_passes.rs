@@ -46,11 +46,7 @@ use washboard_session::{
 
 use super::run_dem::{DemOptions, engine_params, initial_bed, snapshot_of};
 
-/// Checkpoint file inside the session directory.
-pub const CHECKPOINT: &str = "checkpoint.bin";
-
-/// The engine state where a pass blew up, beside the aborted session.
-pub const BLOWUP: &str = "blowup.bin";
+use washboard_session::layout::{BLOWUP, CHECKPOINT};
 
 /// Engine parameters of the washboard run (the active zone switched on when
 /// the scene asks for it).

@@ -402,7 +402,9 @@ pub fn state(run_dir: &Path, wanted: Option<u32>) -> RunState {
         Ok(m) => m,
         Err(e) => return RunState::Partial(format!("unreadable session.toml: {e}")),
     };
-    let checkpoint = session.join(super::run_passes::CHECKPOINT).is_file();
+    let checkpoint = session
+        .join(washboard_session::layout::CHECKPOINT)
+        .is_file();
     // A closed session's passes are counted off its rotation table; only
     // one that comes out short is then read whole, so that a session that
     // cannot be read (a damaged profile or wheel table) is left as it is
@@ -435,7 +437,9 @@ pub fn state(run_dir: &Path, wanted: Option<u32>) -> RunState {
                 _ => RunState::Partial("left recording by a run that died".into()),
             }
         }
-        Status::Aborted if session.join(super::run_passes::BLOWUP).is_file() => RunState::BlownUp,
+        Status::Aborted if session.join(washboard_session::layout::BLOWUP).is_file() => {
+            RunState::BlownUp
+        }
         other => RunState::Partial(format!("left {}", other.as_str())),
     }
 }
@@ -496,7 +500,7 @@ pub fn execute(exe: &Path, run_dir: &Path, options: &RunOptions) -> anyhow::Resu
                 log: run_dir.join("log.txt"),
                 reason: format!(
                     "it blew up (session aborted, its state in {}); the engine would stop at the same pass again, so it is left as it is: change the scene (a smaller restitution_tolerance or dt_over_tc), or remove the session to run it again",
-                    session.join(super::run_passes::BLOWUP).display()
+                    session.join(washboard_session::layout::BLOWUP).display()
                 ),
             });
         }
@@ -785,7 +789,7 @@ mod tests {
         write_meta(r, "aborted");
         assert!(matches!(state(r, None), RunState::Partial(m) if m.contains("aborted")));
         // Aborted by a blow-up: left alone, not redone.
-        let blowup = r.join("session").join(super::super::run_passes::BLOWUP);
+        let blowup = r.join("session").join(washboard_session::layout::BLOWUP);
         std::fs::write(&blowup, b"").unwrap();
         assert_eq!(state(r, None), RunState::BlownUp);
         std::fs::remove_file(&blowup).unwrap();
@@ -797,7 +801,9 @@ mod tests {
         std::fs::write(&journal, b"").unwrap();
         assert!(matches!(state(r, None), RunState::Partial(m) if m.contains("died")));
         // The same with a DEM checkpoint: continued, not redone.
-        let checkpoint = r.join("session").join(super::super::run_passes::CHECKPOINT);
+        let checkpoint = r
+            .join("session")
+            .join(washboard_session::layout::CHECKPOINT);
         std::fs::write(&checkpoint, b"").unwrap();
         assert_eq!(state(r, None), RunState::Resumable);
         // With a live writer holding the lock.
@@ -850,7 +856,7 @@ mod tests {
         std::fs::write(
             run_dir
                 .join("session")
-                .join(super::super::run_passes::CHECKPOINT),
+                .join(washboard_session::layout::CHECKPOINT),
             b"",
         )
         .unwrap();
