@@ -8,6 +8,7 @@
 //! | [`frame`] | COBS framing with CRC-16, resynchronising decoder |
 //! | [`protocol`] | the messages of both devices, byte by byte |
 //! | [`device`] | commands with replies and timeouts, data frames |
+//! | [`driver`] | the instrument interface the recorder uses, and the protocol's driver |
 //! | [`clock`] | unwrapping device counters, fitting them to host time |
 //! | [`calibration`] | counts to angles, heights and track positions |
 //! | [`bed`] | the synthetic washboard the emulator measures |
@@ -19,6 +20,7 @@ pub mod bed;
 pub mod calibration;
 pub mod clock;
 pub mod device;
+pub mod driver;
 pub mod emulator;
 pub mod frame;
 pub mod ports;

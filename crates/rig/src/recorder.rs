@@ -17,7 +17,6 @@ use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use serialport::{DataBits, Parity as SpParity, SerialPort, StopBits, TTYPort};
 use washboard_session::config::{Parity, PortConfig, PortName, RigConfig};
 use washboard_session::{
     BedProfile, Event, EventKind, Rotation, RunParameters, SessionMeta, SessionWriter, Status,
@@ -26,7 +25,8 @@ use washboard_session::{
 
 use crate::calibration::Calibration;
 use crate::clock::{ClockMap, Unwrapper};
-use crate::device::{Device, DeviceError};
+use crate::device::DeviceError;
+use crate::driver::{Driver, Opener, ProtocolDriver};
 use crate::frame::FrameStats;
 use crate::protocol::{ARM_CLOCK_MODULUS_US, Command, DeviceMessage, PROFILER_CLOCK_MODULUS_US};
 
@@ -159,69 +159,11 @@ fn port_label(port: PortName) -> &'static str {
     }
 }
 
-fn open_port(config: &PortConfig, name: &str, shared: bool) -> Result<TTYPort, DeviceError> {
-    let io = |e: std::io::Error| DeviceError::Io {
-        port: name.to_string(),
-        error: e,
-    };
-    let builder = serialport::new(config.path.to_string_lossy(), config.baud)
-        .data_bits(match config.data_bits {
-            5 => DataBits::Five,
-            6 => DataBits::Six,
-            7 => DataBits::Seven,
-            _ => DataBits::Eight,
-        })
-        .parity(match config.parity {
-            Parity::None => SpParity::None,
-            Parity::Even => SpParity::Even,
-            Parity::Odd => SpParity::Odd,
-        })
-        .stop_bits(if config.stop_bits == 2 {
-            StopBits::Two
-        } else {
-            StopBits::One
-        })
-        .exclusive(!shared)
-        .timeout(Duration::from_millis(20));
-    TTYPort::open(&builder).map_err(|e| io(e.into()))
-}
-
-/// Opens, identifies and starts one device.
-fn configure(
-    config: &PortConfig,
-    name: &str,
-    shared: bool,
-    setup: &[Command],
-    timeout: Duration,
-) -> Result<(Device<TTYPort>, String), DeviceError> {
-    let port = open_port(config, name, shared)?;
-    let _ = port.clear(serialport::ClearBuffer::All);
-    let mut device = Device::new(port, name.to_string());
-    let mut version = String::new();
-    for &command in setup {
-        if let DeviceMessage::Version {
-            major,
-            minor,
-            patch,
-            text,
-            ..
-        } = device.command(command, timeout)?
-        {
-            version = format!("{major}.{minor}.{patch} ({text})");
-        }
-    }
-    Ok((device, version))
-}
-
-#[allow(clippy::too_many_arguments)]
+/// One instrument's thread: opens its driver (again after each loss),
+/// starts it, and forwards what it measures to the recorder.
 fn port_thread(
     port: PortName,
-    config: PortConfig,
-    name: String,
-    shared: bool,
-    setup: Vec<Command>,
-    stop_command: Command,
-    timeout: Duration,
+    open: Opener,
     epoch: Instant,
     tx: Sender<PortEvent>,
     stop: Arc<AtomicBool>,
@@ -229,7 +171,8 @@ fn port_thread(
     let mut first = true;
     let mut backoff = Duration::from_millis(50);
     while !stop.load(Ordering::SeqCst) {
-        let (mut device, version) = match configure(&config, &name, shared, &setup, timeout) {
+        let started = open().and_then(|mut d| d.start().map(|v| (d, v)));
+        let (mut driver, version) = match started {
             Ok(d) => d,
             Err(e) if first => {
                 let _ = tx.send(PortEvent::Fatal(e));
@@ -249,17 +192,17 @@ fn port_thread(
         let mut messages = Vec::new();
         loop {
             if stop.load(Ordering::SeqCst) {
-                let _ = device.command(stop_command, Duration::from_millis(200));
+                driver.stop();
                 return;
             }
-            match device.poll(&mut messages) {
+            match driver.poll(&mut messages) {
                 Ok(()) => {
                     if !messages.is_empty() {
                         let event = PortEvent::Data {
                             port,
                             host_s: epoch.elapsed().as_secs_f64(),
                             messages: std::mem::take(&mut messages),
-                            stats: device.frame_stats(),
+                            stats: driver.frame_stats(),
                         };
                         if tx.send(event).is_err() {
                             return;
@@ -549,7 +492,8 @@ fn fill_periodic_gaps(cells: &mut [Option<f64>]) {
     }
 }
 
-/// Records a session from the rig's two ports into `out`.
+/// Records a session from the rig's two ports into `out`, both devices
+/// speaking the rig protocol ([`ProtocolDriver`]).
 ///
 /// `on_rotation` is called after each rotation is on disk (for the live
 /// status line). The session is created only once both devices answered.
@@ -558,79 +502,84 @@ pub fn record(
     ports: &PortPaths,
     out: &Path,
     options: &RecordOptions,
+    on_rotation: impl FnMut(&LiveStatus, &Rotation),
+) -> Result<RecordOutcome, RecordError> {
+    let sections = rig.rig_sections().map_err(RecordError::Setup)?;
+    let (arm_rate, profiler_rate) = (
+        sections.arm.sample_rate_hz,
+        sections.profiler.sample_rate_hz,
+    );
+    let opener = |port: PortName, setup: Vec<Command>, stop_command: Command| -> Opener {
+        let config = match port {
+            PortName::Arm => ports.arm.clone(),
+            PortName::Profiler => ports.profiler.clone(),
+        };
+        let (name, shared, timeout) = (ports.describe(port), ports.shared, options.command_timeout);
+        Box::new(move || {
+            ProtocolDriver::open(&config, &name, shared, setup.clone(), stop_command, timeout)
+                .map(|d| Box::new(d) as Box<dyn Driver>)
+        })
+    };
+    let arm = opener(
+        PortName::Arm,
+        vec![
+            Command::ArmGetVersion,
+            Command::ArmSetRate {
+                rate_hz: arm_rate.round() as u16,
+            },
+            Command::ArmStart,
+        ],
+        Command::ArmStop,
+    );
+    let profiler = opener(
+        PortName::Profiler,
+        vec![
+            Command::ProfilerGetVersion,
+            Command::ProfilerSetRate {
+                rate_hz: profiler_rate.round().min(65535.0) as u16,
+            },
+            Command::ProfilerStart,
+        ],
+        Command::ProfilerStop,
+    );
+    record_with_drivers(rig, arm, profiler, out, options, on_rotation)
+}
+
+/// Records a session into `out` from any two drivers ([`crate::driver`]):
+/// `arm` yields arm samples and trigger edges, `profiler` profiles, each
+/// in its own clock. What [`record`] does with the rig protocol's devices.
+pub fn record_with_drivers(
+    rig: &RigConfig,
+    arm: Opener,
+    profiler: Opener,
+    out: &Path,
+    options: &RecordOptions,
     mut on_rotation: impl FnMut(&LiveStatus, &Rotation),
 ) -> Result<RecordOutcome, RecordError> {
     let calibration = Calibration::from_rig(rig).map_err(RecordError::Setup)?;
     let sections = rig.rig_sections().map_err(RecordError::Setup)?;
-    let (table, profiler, arm, trigger) = (
+    let (table, profiler_config, trigger) = (
         sections.table.clone(),
         sections.profiler.clone(),
-        sections.arm.clone(),
         sections.trigger.clone(),
     );
     let epoch = Instant::now();
     let threads_stop = Arc::new(AtomicBool::new(false));
     let (tx, rx) = mpsc::channel();
-    let spawn = |port: PortName,
-                 config: &PortConfig,
-                 setup: Vec<Command>,
-                 stop_command: Command|
-     -> JoinHandle<()> {
-        let (config, tx, stop, timeout) = (
-            config.clone(),
-            tx.clone(),
-            threads_stop.clone(),
-            options.command_timeout,
-        );
-        let shared = ports.shared;
-        let name = ports.describe(port);
-        std::thread::spawn(move || {
-            port_thread(
-                port,
-                config,
-                name,
-                shared,
-                setup,
-                stop_command,
-                timeout,
-                epoch,
-                tx,
-                stop,
-            )
-        })
+    let spawn = |port: PortName, open: Opener| -> JoinHandle<()> {
+        let (tx, stop) = (tx.clone(), threads_stop.clone());
+        std::thread::spawn(move || port_thread(port, open, epoch, tx, stop))
     };
     let threads = [
-        spawn(
-            PortName::Arm,
-            &ports.arm,
-            vec![
-                Command::ArmGetVersion,
-                Command::ArmSetRate {
-                    rate_hz: arm.sample_rate_hz.round() as u16,
-                },
-                Command::ArmStart,
-            ],
-            Command::ArmStop,
-        ),
-        spawn(
-            PortName::Profiler,
-            &ports.profiler,
-            vec![
-                Command::ProfilerGetVersion,
-                Command::ProfilerSetRate {
-                    rate_hz: profiler.sample_rate_hz.round().min(65535.0) as u16,
-                },
-                Command::ProfilerStart,
-            ],
-            Command::ProfilerStop,
-        ),
+        spawn(PortName::Arm, arm),
+        spawn(PortName::Profiler, profiler),
     ];
     drop(tx);
     let result = run_recording(
         rig,
         &table,
         calibration,
-        &profiler,
+        &profiler_config,
         &trigger,
         out,
         options,

@@ -4,6 +4,8 @@
 #![allow(clippy::unwrap_used)]
 
 use std::path::Path;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering as AtomicOrdering};
 use std::time::{Duration, Instant};
 
 use washboard_rig::device::{Device, DeviceError};
@@ -289,5 +291,104 @@ fn clocks_unwrap_through_the_profilers_128_s_wrap_and_drift() {
     assert!(
         starts.windows(2).all(|w| w[1] > w[0]),
         "monotonic start times"
+    );
+}
+
+/// A driver of the test's own, wrapped round the protocol's: what a new
+/// instrument's driver does, seen by the recorder through the same
+/// interface. It counts the profiles it hands over.
+struct CountingDriver {
+    inner: Box<dyn washboard_rig::driver::Driver>,
+    profiles: Arc<AtomicUsize>,
+}
+
+impl washboard_rig::driver::Driver for CountingDriver {
+    fn start(&mut self) -> Result<String, washboard_rig::device::DeviceError> {
+        self.inner.start().map(|v| format!("{v} (counted)"))
+    }
+    fn poll(
+        &mut self,
+        out: &mut Vec<DeviceMessage>,
+    ) -> Result<(), washboard_rig::device::DeviceError> {
+        let before = out.len();
+        self.inner.poll(out)?;
+        let new = out[before..]
+            .iter()
+            .filter(|m| matches!(m, DeviceMessage::Profile { .. }))
+            .count();
+        self.profiles.fetch_add(new, AtomicOrdering::SeqCst);
+        Ok(())
+    }
+    fn stop(&mut self) {
+        self.inner.stop();
+    }
+}
+
+#[test]
+fn the_recorder_takes_any_driver_behind_the_interface() {
+    use washboard_rig::driver::{Driver, ProtocolDriver};
+    let _serial = serial();
+    let tmp = tempfile::tempdir().unwrap();
+    let rig = rig_with(8.0, FaultConfig::default());
+    let emulator = Emulator::start(&rig, &tmp.path().join("ports")).unwrap();
+    let ports = PortPaths::at(&emulator.arm_path, &emulator.profiler_path);
+    let timeout = std::time::Duration::from_secs(1);
+    let (arm_cfg, prof_cfg) = (ports.arm.clone(), ports.profiler.clone());
+    let arm: washboard_rig::driver::Opener = Box::new(move || {
+        let setup = vec![
+            Command::ArmGetVersion,
+            Command::ArmSetRate { rate_hz: 2000 },
+            Command::ArmStart,
+        ];
+        ProtocolDriver::open(&arm_cfg, "arm", true, setup, Command::ArmStop, timeout)
+            .map(|d| Box::new(d) as Box<dyn Driver>)
+    });
+    let profiles = Arc::new(AtomicUsize::new(0));
+    let counted = profiles.clone();
+    let profiler: washboard_rig::driver::Opener = Box::new(move || {
+        let setup = vec![
+            Command::ProfilerGetVersion,
+            Command::ProfilerSetRate { rate_hz: 2000 },
+            Command::ProfilerStart,
+        ];
+        let inner = ProtocolDriver::open(
+            &prof_cfg,
+            "profiler",
+            true,
+            setup,
+            Command::ProfilerStop,
+            timeout,
+        )?;
+        Ok(Box::new(CountingDriver {
+            inner: Box::new(inner),
+            profiles: counted.clone(),
+        }) as Box<dyn Driver>)
+    });
+    let out = tmp.path().join("session");
+    let options = RecordOptions {
+        rotations: Some(2),
+        duration_s: Some(60.0),
+        ..RecordOptions::default()
+    };
+    let outcome = washboard_rig::recorder::record_with_drivers(
+        &rig,
+        arm,
+        profiler,
+        &out,
+        &options,
+        |_, _| {},
+    )
+    .unwrap();
+    emulator.stop().unwrap();
+    assert_eq!(outcome.rotations, 2);
+    assert!(profiles.load(AtomicOrdering::SeqCst) > 2048, "{profiles:?}");
+    let s = Session::open(&out).unwrap();
+    assert!(
+        s.meta
+            .events
+            .iter()
+            .any(|e| e.message.contains("(counted)")),
+        "{:?}",
+        s.meta.events
     );
 }
