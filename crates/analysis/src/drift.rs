@@ -162,7 +162,9 @@ fn mutual_nn(prev: &[f64], next: &[f64], c: f64, shift: f64, gate: f64) -> Vec<(
     pairs
 }
 
-fn median(v: &mut [f64]) -> Option<f64> {
+/// Median (mean of the two middle values for an even count); `None` when
+/// empty.
+pub(crate) fn median(v: &mut [f64]) -> Option<f64> {
     if v.is_empty() {
         return None;
     }

@@ -112,16 +112,10 @@ pub fn window_median(series: &[f64], first: usize, last: usize) -> Option<f64> {
 /// Median of finite values (mean of the two middle ones for an even
 /// count); `None` when empty or any value is not finite.
 pub(crate) fn median(v: &mut [f64]) -> Option<f64> {
-    if v.is_empty() || v.iter().any(|x| !x.is_finite()) {
+    if v.iter().any(|x| !x.is_finite()) {
         return None;
     }
-    v.sort_by(f64::total_cmp);
-    let m = v.len() / 2;
-    Some(if v.len() % 2 == 1 {
-        v[m]
-    } else {
-        0.5 * (v[m - 1] + v[m])
-    })
+    crate::drift::median(v)
 }
 
 /// What counts as the smoothed rms starting to grow.

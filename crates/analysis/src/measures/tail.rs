@@ -5,7 +5,7 @@
 
 use super::flights::{FlightSummary, flight_summary, wheel_flights};
 use super::modes::{LongModes, ModeParams, ModeSpectrum};
-use super::roughness::{Smoothing, smoothed_rms_m};
+use super::roughness::{Smoothing, median, smoothed_rms_m};
 use crate::drift::{LaggedDriftParams, lagged_drift};
 
 /// One rotation (or pass) as the tail measures read it.
@@ -56,15 +56,7 @@ pub fn tail_measures(
         .iter()
         .filter_map(|r| smoothed_rms_m(r.heights_m, circumference_m, &smoothing))
         .collect();
-    rms.sort_by(f64::total_cmp);
-    let smoothed_rms = (!rms.is_empty()).then(|| {
-        let m = rms.len() / 2;
-        if rms.len() % 2 == 1 {
-            rms[m]
-        } else {
-            0.5 * (rms[m - 1] + rms[m])
-        }
-    });
+    let smoothed_rms = median(&mut rms);
     let heights: Vec<&[f64]> = tail.iter().map(|r| r.heights_m).collect();
     let long_modes = ModeSpectrum::of_passes(&heights, circumference_m, &smoothing)
         .and_then(|s| s.long_modes(&ModeParams::default()));
